@@ -1,0 +1,1 @@
+"""model_export layer (see DESIGN.md section 2)."""

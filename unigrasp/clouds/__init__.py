@@ -1,0 +1,1 @@
+"""clouds layer (see DESIGN.md section 2)."""

@@ -1,0 +1,1 @@
+"""grasp layer (see DESIGN.md section 2)."""

@@ -1,0 +1,1 @@
+"""hands layer (see DESIGN.md section 2)."""

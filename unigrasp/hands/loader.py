@@ -1,0 +1,338 @@
+"""Load a hand from a bundle: cut it out of an arm, lock or drop parts, find its fingers and tip frames.
+
+Pipeline: bundle -> :func:`parse_description` (URDF text + geometry + couplings, for URDF and MJCF
+alike) -> edits of the URDF tree (``root_link`` subtree, ``drop_links``, ``lock_joints``) ->
+pinocchio model -> :func:`compile_tree` -> fingers, contact frames -> :class:`Hand`.
+
+Couplings: URDF ``<mimic>`` tags and MJCF joint equalities are read by the parser; tags naming a
+joint that does not exist are dropped with a warning (vendor files do this); ``options.couplings``
+adds to or overrides them. We build pinocchio without its own mimic handling and apply the
+couplings as ``q = A x + b`` in :class:`KinematicTree`; the tests check the result against
+pinocchio's mimic model where pinocchio accepts the file.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import trimesh
+from lxml import etree
+
+from unigrasp.constants import MAX_FINGERS
+from unigrasp.errors import HandFormatError
+from unigrasp.hands.bundle import Bundle, BundleLimits, open_bundle
+from unigrasp.hands.description import Description, homogeneous, matrix_rpy, parse_description, rpy_matrix
+from unigrasp.hands.hand import Finger, Hand, JointInfo
+from unigrasp.hands.kinematics import KinematicTree, compile_tree
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ContactFrameSpec:
+    """A user-given contact frame on a tip link: point and outward pad normal, in the link frame."""
+
+    offset: tuple[float, float, float]
+    normal: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class HandOptions:
+    """What the user may say about a hand (API.md ``options``), plus catalog-only edits."""
+
+    name: str | None = None
+    fingers: tuple[str, ...] | None = None
+    finger_names: tuple[str, ...] | None = None
+    root_link: str | None = None
+    contact_frames: Mapping[str, ContactFrameSpec] = field(default_factory=dict)
+    couplings: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+    drop_links: tuple[str, ...] = ()
+    lock_joints: Mapping[str, float] = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------------- URDF tree edits
+def _joint_motion(j: etree._Element, value: float) -> np.ndarray:
+    axis_el = j.find("axis")
+    axis = np.array([float(v) for v in axis_el.get("xyz", "1 0 0").split()]) if axis_el is not None else (
+        np.array([1.0, 0.0, 0.0])
+    )
+    axis = axis / np.linalg.norm(axis)
+    if j.get("type") == "prismatic":
+        return homogeneous(np.eye(3), axis * value)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    R = np.eye(3) + math.sin(value) * K + (1 - math.cos(value)) * K @ K
+    return homogeneous(R, np.zeros(3))
+
+
+def _set_origin(j: etree._Element, T: np.ndarray) -> None:
+    o = j.find("origin")
+    if o is None:
+        o = etree.SubElement(j, "origin")
+    o.set("xyz", " ".join(f"{v:.17g}" for v in T[:3, 3]))
+    o.set("rpy", " ".join(f"{v:.17g}" for v in matrix_rpy(T[:3, :3])))
+
+
+def edit_tree(
+    desc: Description, root_link: str, drop_links: tuple[str, ...], lock: dict[str, float]
+) -> tuple[str, set[str]]:
+    """Apply the subtree cut, link drops and joint locks to the URDF text.
+
+    Returns the new URDF text and the set of links kept.
+    """
+    root = etree.fromstring(desc.urdf.encode())
+    links = {el.get("name"): el for el in root.findall("link")}
+    joints = root.findall("joint")
+    if root_link not in links:
+        raise HandFormatError(f"root_link {root_link!r} is not a link of this hand; links are {sorted(links)}")
+    for name in drop_links:
+        if name not in links:
+            raise HandFormatError(f"drop_links names {name!r}, which is not a link")
+    children: dict[str, list[etree._Element]] = {}
+    for j in joints:
+        children.setdefault(j.find("parent").get("link"), []).append(j)
+    keep: set[str] = set()
+    stack = [root_link]
+    while stack:
+        link = stack.pop()
+        if link in drop_links:
+            continue
+        keep.add(link)
+        stack += [j.find("child").get("link") for j in children.get(link, [])]
+    jnames = {j.get("name"): j for j in joints}
+    for name in lock:
+        if name not in jnames:
+            raise HandFormatError(f"lock_joints names {name!r}, which is not a joint")
+    for j in joints:
+        if j.find("parent").get("link") not in keep or j.find("child").get("link") not in keep:
+            root.remove(j)
+            continue
+        if j.get("name") in lock and j.get("type") != "fixed":
+            T = homogeneous(rpy_matrix(np.array([float(v) for v in (j.find("origin").get("rpy", "0 0 0") if
+                                                                    j.find("origin") is not None else "0 0 0").split()])),
+                            np.array([float(v) for v in (j.find("origin").get("xyz", "0 0 0") if
+                                                         j.find("origin") is not None else "0 0 0").split()]))
+            _set_origin(j, T @ _joint_motion(j, lock[j.get("name")]))
+            j.set("type", "fixed")
+            for tag in ("axis", "limit", "mimic", "dynamics", "safety_controller"):
+                for el in j.findall(tag):
+                    j.remove(el)
+    for name, el in links.items():
+        if name not in keep:
+            root.remove(el)
+    return etree.tostring(root, encoding="unicode"), keep
+
+
+def _resolve_couplings(raw: dict[str, tuple[str, float, float]], movable: set[str]) -> dict[str, tuple[str, float, float]]:
+    """Drop couplings to missing joints, and flatten chains f -> l -> m into f -> m."""
+    out = {}
+    for f, (leader, m, o) in raw.items():
+        if f not in movable:
+            continue
+        if leader not in movable:
+            log.warning("coupling %s -> %s dropped: %s is not a movable joint of this hand", f, leader, leader)
+            continue
+        seen = {f}
+        while leader in raw and raw[leader][0] in movable:
+            if leader in seen:
+                raise HandFormatError(f"mimic joints form a cycle through {leader}")
+            seen.add(leader)
+            l2, m2, o2 = raw[leader]
+            leader, m, o = l2, m * m2, m * o2 + o
+        if leader == f:
+            raise HandFormatError(f"joint {f} mimics itself")
+        out[f] = (leader, m, o)
+    return out
+
+
+# ------------------------------------------------------------------------- fingers and tips
+def _link_area(mesh: trimesh.Trimesh | None) -> float:
+    return 0.0 if mesh is None else float(mesh.area)
+
+
+def find_fingers(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], depth: dict[str, int],
+                 chosen: tuple[str, ...] | None) -> list[tuple[str, tuple[str, ...]]]:
+    """Fingers as (tip link, movable joints root->tip).
+
+    Automatic rule: one finger per leaf of the movable-joint tree; its tip is the deepest link moved by
+    that joint carrying geometry. ``chosen`` names tip links (any link moved by a joint) in order.
+    """
+    def chain(j: int) -> tuple[str, ...]:
+        mask = tree.ancestors(j)
+        return tuple(n for n, m in zip(tree.joint_names, mask, strict=True) if m)
+
+    if chosen:
+        out = []
+        for link in chosen:
+            i = tree.link_index(link)
+            j = int(tree.link_joint[i])
+            if j < 0:
+                raise HandFormatError(f"finger link {link!r} is not moved by any joint: name a fingertip link")
+            out.append((link, chain(j)))
+        return out
+    has_child = np.zeros(tree.n, dtype=bool)
+    has_child[tree.parent[tree.parent >= 0]] = True
+    out = []
+    for j in np.flatnonzero(~has_child):
+        moved = [n for n, lj in zip(tree.link_names, tree.link_joint, strict=True) if lj == j and n in meshes]
+        if not moved:
+            continue
+        tip = max(moved, key=lambda n: (depth.get(n, 0), _link_area(meshes.get(n))))
+        out.append((tip, chain(int(j))))
+    if len(out) > MAX_FINGERS:
+        raise HandFormatError(
+            f"this hand has {len(out)} finger chains ({[t for t, _ in out]}); name at most {MAX_FINGERS} "
+            "fingertip links in options.fingers"
+        )
+    return out
+
+
+def _link_depths(urdf: str) -> dict[str, int]:
+    root = etree.fromstring(urdf.encode())
+    parent = {j.find("child").get("link"): j.find("parent").get("link") for j in root.findall("joint")}
+    depth: dict[str, int] = {}
+
+    def d(link: str) -> int:
+        if link not in depth:
+            depth[link] = 0 if link not in parent else d(parent[link]) + 1
+        return depth[link]
+
+    for el in root.findall("link"):
+        d(el.get("name"))
+    return depth
+
+
+def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
+                           x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """DESIGN section 3 default: at the central configuration x0, the point of each tip's surface nearest
+    the grasp centre (mean of the tips' surface centroids), normal towards it. Returns (k, 3) offsets and
+    normals in the tip link frames."""
+    idx = np.array([tree.link_index(t) for t in tips])
+    R, p = tree.link_poses(x0[None], idx)
+    R, p = R[0], p[0]
+    centroids = np.stack([R[k] @ meshes[t].center_mass + p[k] if meshes[t].is_watertight
+                          else R[k] @ meshes[t].triangles_center.mean(0) + p[k] for k, t in enumerate(tips)])
+    centre = centroids.mean(0)
+    offsets, normals = [], []
+    for k, t in enumerate(tips):
+        local_centre = R[k].T @ (centre - p[k])
+        closest, dist, tri = trimesh.proximity.closest_point(meshes[t], local_centre[None])
+        n = local_centre - closest[0]
+        if np.linalg.norm(n) < 1e-6:  # the centre lies on the tip: use the face normal there
+            n = meshes[t].face_normals[tri[0]]
+        offsets.append(closest[0])
+        normals.append(n / np.linalg.norm(n))
+    return np.array(offsets), np.array(normals)
+
+
+# ------------------------------------------------------------------------- entry point
+def _build_model(urdf: str) -> pin.Model:
+    try:
+        return pin.buildModelFromXML(urdf)
+    except (RuntimeError, ValueError) as e:
+        raise HandFormatError(f"pinocchio could not read the hand description: {e}") from None
+
+
+def _link_meshes(desc: Description, keep: set[str]) -> dict[str, trimesh.Trimesh]:
+    out = {}
+    for link, geoms in desc.geometry.items():
+        if link not in keep or not geoms:
+            continue
+        chosen = [g for g in geoms if g.collision] or [g for g in geoms if not g.collision]
+        parts = [g.to_trimesh() for g in chosen]
+        parts = [m for m in parts if len(m.faces)]
+        if parts:
+            out[link] = trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]
+    return out
+
+
+def load_hand(
+    source: Bundle | Path | str | bytes,
+    options: HandOptions | None = None,
+    *,
+    filename: str | None = None,
+    limits: BundleLimits | None = None,
+) -> Hand:
+    """Load a hand from a bundle, a file path (URDF, MJCF, .zip, .tar.gz) or uploaded bytes."""
+    options = options or HandOptions()
+    if isinstance(source, Bundle):
+        return _load(source, options)
+    with open_bundle(Path(source) if isinstance(source, str) else source, filename, limits=limits) as bundle:
+        return _load(bundle, options)
+
+
+def _load(bundle: Bundle, options: HandOptions) -> Hand:
+    desc = parse_description(bundle)
+    root_link = options.root_link or desc.root_link
+    urdf, keep = edit_tree(desc, root_link, tuple(options.drop_links), dict(options.lock_joints))
+    model = _build_model(urdf)
+    movable = {model.names[i] for i in range(1, model.njoints)}
+    raw = dict(desc.couplings)
+    for f, c in options.couplings.items():
+        if f not in movable or c[0] not in movable:
+            raise HandFormatError(f"coupling {f} -> {c[0]} names a joint that is not movable in this hand")
+        raw[f] = (str(c[0]), float(c[1]), float(c[2]))
+    couplings = _resolve_couplings(raw, movable)
+    tree = compile_tree(model, root_link, couplings)
+    meshes = _link_meshes(desc, keep)
+    if not meshes:
+        raise HandFormatError("the hand has no collision or visual geometry")
+    depth = _link_depths(urdf)
+    fingers = find_fingers(tree, meshes, depth, options.fingers)
+    if len(fingers) < 2:
+        raise HandFormatError(
+            f"a hand needs at least 2 contact fingers (chains of movable joints ending in a link with "
+            f"geometry); found {len(fingers)}: check joint types and that fingertip links have geometry"
+        )
+    tips = [t for t, _ in fingers]
+    missing = [t for t in tips if t not in meshes and t not in options.contact_frames]
+    if missing:
+        raise HandFormatError(f"fingertip links {missing} have no geometry: give them contact_frames")
+    x0 = 0.5 * (tree.lower + tree.upper)
+    auto_tips = [t for t in tips if t in meshes]
+    offsets = np.zeros((len(tips), 3))
+    normals = np.zeros((len(tips), 3))
+    if auto_tips:
+        o, n = default_contact_frames(tree, meshes, auto_tips, x0)
+        for k, t in enumerate(auto_tips):
+            offsets[tips.index(t)], normals[tips.index(t)] = o[k], n[k]
+    for link, spec in options.contact_frames.items():
+        if link not in tips:
+            raise HandFormatError(f"contact_frames names {link!r}, which is not a fingertip link ({tips})")
+        nrm = np.asarray(spec.normal, dtype=float)
+        if not np.all(np.isfinite(nrm)) or np.linalg.norm(nrm) < 1e-9:
+            raise HandFormatError(f"contact_frames[{link!r}].normal must be a non-zero vector")
+        offsets[tips.index(link)] = spec.offset
+        normals[tips.index(link)] = nrm / np.linalg.norm(nrm)
+    names = list(options.finger_names) if options.finger_names else tips
+    if len(names) != len(fingers):
+        raise HandFormatError(f"finger_names has {len(names)} names for {len(fingers)} fingers")
+    joint_types = desc.joint_types
+    jinfo = []
+    for i, j in enumerate(tree.joint_names):
+        jtype = joint_types.get(j) or ("prismatic" if tree.prismatic[i] else "revolute")
+        if j in couplings:
+            leader, m, o = couplings[j]
+            k = tree.independent.index(leader)
+            lo, hi = sorted((m * tree.lower[k] + o, m * tree.upper[k] + o))
+            jinfo.append(JointInfo(j, jtype, float(lo), float(hi), (leader, m, o)))
+        else:
+            k = tree.independent.index(j)
+            jinfo.append(JointInfo(j, jtype, float(tree.lower[k]), float(tree.upper[k]), None))
+    return Hand(
+        name=options.name or bundle.description.stem,
+        format=desc.format,
+        tree=tree,
+        fingers=[Finger(nm, t, ch) for nm, (t, ch) in zip(names, fingers, strict=True)],
+        tip_links=np.array([tree.link_index(t) for t in tips]),
+        tip_offsets=offsets,
+        tip_normals=normals,
+        link_meshes=meshes,
+        joints=jinfo,
+        palm_link=root_link,
+    )

@@ -1,0 +1,68 @@
+"""Pictures of a hand: its surface at a few configurations with the tip contact frames drawn.
+
+A wrong contact frame (on the back of a finger, normal pointing away from the grasp) is easy to
+see in these and hard to see in numbers, so every catalog hand has one under ``docs/hands/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from unigrasp.hands.hand import Hand
+
+#: Drawn length of a contact normal, metres.
+NORMAL_LENGTH = 0.03
+
+
+def _set_equal(ax: object, pts: np.ndarray) -> None:
+    lo, hi = pts.min(0), pts.max(0)
+    c, r = (lo + hi) / 2, (hi - lo).max() / 2 + 1e-3
+    ax.set_xlim(c[0] - r, c[0] + r)  # type: ignore[attr-defined]
+    ax.set_ylim(c[1] - r, c[1] + r)  # type: ignore[attr-defined]
+    ax.set_zlim(c[2] - r, c[2] + r)  # type: ignore[attr-defined]
+    ax.set_box_aspect((1, 1, 1))  # type: ignore[attr-defined]
+
+
+def render_hand(hand: Hand, out: Path, configs: np.ndarray | None = None, titles: list[str] | None = None) -> Path:
+    """Write a PNG of the hand at its central, all-lower and all-upper configurations (or ``configs``).
+
+    Points are coloured by link; each tip's contact point is a red dot and its pad normal a red arrow.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if configs is None:
+        C = hand.configurations()
+        configs = np.stack([C[0], hand.lower, hand.upper])
+        titles = ["central", "all lower", "all upper"]
+    titles = titles or [f"config {i}" for i in range(len(configs))]
+    clouds = hand.surface_clouds(configs)
+    tips, normals = hand.tip_frames(configs)
+    pts_all, owner = hand.surface_samples
+    fig = plt.figure(figsize=(5 * len(configs), 5.4))
+    for c in range(len(configs)):
+        ax = fig.add_subplot(1, len(configs), c + 1, projection="3d")
+        R, p = hand.link_poses(configs[c])
+        world = np.einsum("sij,sj->si", R[0, owner], pts_all) + p[0, owner]
+        ax.scatter(*world.T, c=owner, cmap="tab20", s=1.5, alpha=0.35, depthshade=False)
+        ax.scatter(*tips[c].T, c="red", s=40, depthshade=False)
+        ax.quiver(*tips[c].T, *(normals[c] * NORMAL_LENGTH).T, color="red", linewidth=2)
+        for k, f in enumerate(hand.fingers):
+            ax.text(*tips[c, k], f" {f.name}", fontsize=7, color="darkred")
+        _set_equal(ax, np.vstack([clouds[c], tips[c]]))
+        ax.view_init(elev=20, azim=-60)
+        ax.set_title(f"{hand.name}: {titles[c]}", fontsize=10)
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.set_zlabel("z")
+    fig.suptitle(f"{hand.name} — {hand.n_fingers} fingers, {hand.dof} DoF; red: tip contact frames", fontsize=11)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out

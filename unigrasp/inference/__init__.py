@@ -1,0 +1,1 @@
+"""inference layer (see DESIGN.md section 2)."""
