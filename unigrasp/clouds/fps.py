@@ -14,8 +14,9 @@ import numpy as np
 def farthest_point_sample(points: np.ndarray, k: int, start: int = 0, *, fast: bool = True) -> np.ndarray:
     """Indices of k farthest-point samples.
 
-    points : (N, 3) or (B, N, 3) float; k <= N; start : first index (per batch or shared).
-    Returns idx : (k,) or (B, k) int. Deterministic for a given start. ``fast`` uses ``fpsample``.
+    points : (N, 3) or (B, N, 3) float; k <= N; start : first index (the fast path may start elsewhere).
+    Returns idx : (k,) or (B, k) int. Deterministic for a given start. ``fast`` uses ``fpsample``
+    (whose indices come in no particular order; the reference returns them in selection order).
     """
     pts = np.asarray(points, dtype=np.float64)
     single = pts.ndim == 2
@@ -29,7 +30,8 @@ def farthest_point_sample(points: np.ndarray, k: int, start: int = 0, *, fast: b
     if fast:
         import fpsample
 
-        out = np.stack([fpsample.bucket_fps_kdline_sampling(c, k, h=7, start_idx=start) for c in pts])
+        h = int(np.clip(np.log2(N) - 5, 1, 7))  # kd-tree height: fpsample's advice, ~7 for 4096 points
+        out = np.stack([fpsample.bucket_fps_kdline_sampling(c, k, h=h, start_idx=start) for c in pts])
         out = out.astype(np.int64)
         return out[0] if single else out
     idx = np.empty((B, k), dtype=np.int64)

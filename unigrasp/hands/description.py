@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -240,35 +241,26 @@ def _urdf_link(name: str) -> str:
 
 
 def _mjcf_assets(bundle: Bundle) -> dict[str, bytes]:
-    """Every file the MJCF references, read through the bundle (confined), keyed as MuJoCo asks."""
-    from unigrasp.hands.xml_safety import check_xml, file_references
+    """Every file the MJCF references, read through the bundle (confined, included files checked), under
+    each name MuJoCo may look it up by in its virtual file system: as written, and joined to the
+    compiler's meshdir / texturedir / assetdir."""
+    from unigrasp.hands.meshes import check_mesh_bytes
 
+    refs = bundle.references()
+    dirs = {r.kind: r.ref for r in refs if r.kind in ("meshdir", "texturedir", "assetdir")}
     assets: dict[str, bytes] = {}
-    pending = [(bundle.text, bundle.description.parent)]
-    seen: set[str] = set()
-    while pending:
-        text, base = pending.pop()
-        meshdir = ""
-        for kind, ref in file_references(text, "mjcf"):
-            if kind in ("meshdir", "assetdir"):
-                meshdir = ref
-        for kind, ref in file_references(text, "mjcf"):
-            if kind in ("meshdir", "assetdir", "texturedir") or ref in seen:
-                continue
-            seen.add(ref)
-            if kind == "include":
-                path = bundle.resolve(ref, base)
-                data = path.read_bytes()
-                pending.append((check_xml(data, what=f"included file {ref}"), path.parent))
-                assets[ref] = data
-                continue
-            key = f"{meshdir.rstrip('/')}/{ref}" if meshdir and not ref.startswith("/") else ref
-            try:
-                path = bundle.resolve(key, bundle.description.parent)
-            except HandFormatError:
-                path = bundle.resolve(ref, base)
-            assets[ref] = path.read_bytes()
-            assets[key] = assets[ref]
+    for r in refs:
+        if r.path is None or r.kind in ("meshdir", "texturedir", "assetdir"):
+            continue
+        data = r.path.read_bytes()
+        if r.kind == "mesh":
+            check_mesh_bytes(r.ref, data, bundle.limits)
+        keys = {r.ref}
+        prefix = dirs.get("texturedir" if r.kind == "texture" else "meshdir", dirs.get("assetdir"))
+        if prefix and r.kind != "include":
+            keys |= {f"{prefix.rstrip('/')}/{r.ref}", os.path.normpath(os.path.join(prefix, r.ref))}
+        for key in keys:
+            assets[key] = data
     return assets
 
 
@@ -276,12 +268,7 @@ def parse_mjcf(bundle: Bundle) -> Description:
     """Compile an MJCF with MuJoCo (files from the bundle only) and express it as URDF + geometry."""
     import mujoco
 
-    from unigrasp.hands.meshes import check_mesh_size
-
     assets = _mjcf_assets(bundle)
-    for ref, data in assets.items():
-        if ref.lower().endswith((".stl", ".obj", ".ply", ".dae")):
-            check_mesh_size(ref, data, bundle.limits)
     try:
         m = mujoco.MjModel.from_xml_string(bundle.text, assets)
     except (ValueError, mujoco.FatalError) as e:  # MuJoCo reports XML errors as ValueError

@@ -170,10 +170,7 @@ def find_fingers(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], depth:
         out = []
         for link in chosen:
             i = tree.link_index(link)
-            j = int(tree.link_joint[i])
-            if j < 0:
-                raise HandFormatError(f"finger link {link!r} is not moved by any joint: name a fingertip link")
-            out.append((link, chain(j)))
+            out.append((link, chain(int(tree.link_joint[i]))))
         return out
     has_child = np.zeros(tree.n, dtype=bool)
     has_child[tree.parent[tree.parent >= 0]] = True

@@ -91,6 +91,16 @@ def _check_counts(name: str, faces: int, vertices: int, max_faces: int, max_vert
         )
 
 
+def check_mesh_bytes(name: str, data: bytes, limits: BundleLimits) -> None:
+    """Refuse a mesh file over the face/vertex caps from its header alone, before any parser reads it
+    (used where another library -- MuJoCo -- parses the file). Unknown types pass."""
+    file_type = MESH_TYPES.get(Path(name).suffix.lower())
+    if file_type is None:
+        return
+    faces, vertices = _precount(data, file_type, name)
+    _check_counts(name, faces, vertices, limits.max_mesh_faces, limits.max_mesh_vertices)
+
+
 def _as_scale(scale: float | Sequence[float]) -> tuple[float, float, float]:
     s = np.broadcast_to(np.asarray(scale, dtype=float), (3,))
     if not np.isfinite(s).all() or (s == 0).any():
