@@ -13,19 +13,19 @@ import numpy as np
 import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import time_call, write_json, write_section  # noqa: E402
+from common import time_call, write_json, write_section
 
-from unigrasp.hands.catalog import catalog, catalog_bundle  # noqa: E402
-from unigrasp.hands.hand import Hand  # noqa: E402
-from unigrasp.hands.loader import load_hand  # noqa: E402
-from unigrasp.hands.meshes import clear_cache  # noqa: E402
+from unigrasp.hands.catalog import catalog, catalog_bundle
+from unigrasp.hands.hand import Hand
+from unigrasp.hands.loader import load_hand
+from unigrasp.hands.meshes import clear_cache
 
 TARGET_MS = 5.0  # DESIGN section 9: B = 1024, 16-DoF hand
 
 
 def ours(hand: Hand, x: np.ndarray) -> None:
     """FK of every link and the tip Jacobians, one batched pass."""
-    hand.tree.point_jacobians(x, hand.tip_links, hand.tip_offsets, all_links=True)
+    hand.tree.fk_and_point_jacobians(x, hand.tip_links, hand.tip_offsets)
 
 
 def pinocchio_loop(hand: Hand, x: np.ndarray, model: pin.Model, data: pin.Data, tips: list[int]) -> None:

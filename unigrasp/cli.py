@@ -82,7 +82,7 @@ def hands_show(
     typer.echo(f"{hand.name} ({hand.format}): {hand.n_fingers} fingers, {hand.dof} independent joints, "
                f"{len(hand.joints)} movable joints, {len(C)} configurations (central + {len(C) - 1} boundary)")
     typer.echo(f"palm link: {hand.palm_link}")
-    for f in info["fingers"]:  # type: ignore[attr-defined]
+    for f in info["fingers"]:  # type: ignore[attr-defined,unused-ignore]
         typer.echo(f"  finger {f['name']}: tip {f['tip_link']}, joints {', '.join(f['joints'])}")
         typer.echo(f"    contact offset {f['contact_offset']} normal {f['contact_normal']} (tip frame)")
     for j in hand.joints:

@@ -18,6 +18,7 @@ from unigrasp.hands.catalog import (
     load_catalog_hand,
     sdf_to_urdf,
 )
+from unigrasp.hands.hand import Hand
 
 #: name -> (DoF, finger names in contact order, tip links). Written out here, not read from the
 #: catalog, so that a changed entry fails a test.
@@ -52,14 +53,14 @@ ROBOSUITE_FILES = {
 }
 
 
-def _hand(name: str):  # type: ignore[no-untyped-def]
+def _hand(name: str) -> Hand:
     try:
         return load_catalog_hand(name)
     except MissingPackageError as e:
         pytest.skip(str(e))
 
 
-def _poses(hand, x: np.ndarray, links: list[str]) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+def _poses(hand: Hand, x: np.ndarray, links: list[str]) -> tuple[np.ndarray, np.ndarray]:
     """Root-frame (R, p) of ``links`` at independent joint values x : (d,)."""
     R, p = hand.tree.link_poses(np.atleast_2d(x), np.array([hand.tree.link_index(n) for n in links]))
     return R[0], p[0]

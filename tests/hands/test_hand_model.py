@@ -18,8 +18,8 @@ INERTIAL = '<inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-
 
 
 def _link(name: str, box: str | None = "0.02 0.02 0.02", xyz: str = "0 0 0") -> str:
-    geom = "" if box is None else (f'<collision><origin xyz="{xyz}"/><geometry><box size="{box}"/></geometry></collision>'
-                                   f'<visual><origin xyz="{xyz}"/><geometry><box size="{box}"/></geometry></visual>')
+    shape = f'<origin xyz="{xyz}"/><geometry><box size="{box}"/></geometry>'
+    geom = "" if box is None else f"<collision>{shape}</collision><visual>{shape}</visual>"
     return f'<link name="{name}">{INERTIAL}{geom}</link>'
 
 
@@ -36,9 +36,11 @@ def two_finger_urdf(mimic: str = "", extra_joint: str = "", continuous: bool = F
   <joint name="left_joint" type="{ltype}"><parent link="palm"/><child link="left"/>
     <origin xyz="0 -0.06 0.01"/><axis xyz="0 1 0"/>{llimit}</joint>
   <joint name="right_joint" type="prismatic"><parent link="palm"/><child link="right"/>
-    <origin xyz="0 0.06 0.01"/><axis xyz="0 -1 0"/><limit lower="0" upper="0.05" effort="1" velocity="1"/>{mimic}</joint>
+    <origin xyz="0 0.06 0.01"/><axis xyz="0 -1 0"/>
+    <limit lower="0" upper="0.05" effort="1" velocity="1"/>{mimic}</joint>
   <joint name="left_pad" type="fixed"><parent link="left"/><child link="left_tip"/><origin xyz="0 0.01 0.1"/></joint>
-  <joint name="right_pad" type="fixed"><parent link="right"/><child link="right_tip"/><origin xyz="0 -0.01 0.1"/></joint>
+  <joint name="right_pad" type="fixed"><parent link="right"/><child link="right_tip"/>
+    <origin xyz="0 -0.01 0.1"/></joint>
   {extra_joint}
 </robot>"""
 
@@ -127,7 +129,7 @@ def test_root_link_cut_from_arm() -> None:
     hand = load_catalog_hand("panda-hand")
     assert not any(j.startswith("panda_joint") for j in hand.joint_names)
     assert hand.n_fingers == 2 and hand.palm_link == "panda_hand"
-    R, p = hand.link_poses(hand.central)
+    _R, p = hand.link_poses(hand.central)
     np.testing.assert_allclose(p[0, hand.tree.link_index("panda_hand")], 0.0, atol=1e-12)
 
 
@@ -186,5 +188,5 @@ def test_hand_from_zip_bundle_with_mesh(tmp_path: Path) -> None:
         z.writestr("jaws/meshes/pad.stl", stl)
     hand = load_hand(archive)
     assert hand.link_meshes["left_tip"].faces.shape == (12, 3)
-    p, n = hand.tip_frames(hand.central)
+    _p, n = hand.tip_frames(hand.central)
     np.testing.assert_allclose(n[0, 0], [0, 1, 0], atol=1e-9)

@@ -48,7 +48,7 @@ def _pinocchio_reference(hand: Hand, x: np.ndarray) -> tuple[np.ndarray, np.ndar
 def _check_against_pinocchio(hand: Hand, B: int = 4) -> None:
     x = _random_x(hand, B)
     R, p = hand.link_poses(x)
-    tip_p, _, J = hand.tip_jacobians(x)
+    _tip_p, _, J = hand.tip_jacobians(x)
     for b in range(B):
         poses, Jref, _ = _pinocchio_reference(hand, x[b])
         np.testing.assert_allclose(R[b], poses[:, :3, :3], atol=1e-9)
@@ -70,8 +70,8 @@ def test_procedural_gripper_matches_pinocchio(i: int) -> None:
 def _finite_difference_check(hand: Hand, eps: float = 1e-6) -> None:
     x = _random_x(hand, 3, seed=1)
     x = np.clip(x, hand.lower + 2 * eps, hand.upper - 2 * eps)
-    p, _, J = hand.tip_jacobians(x)
-    R, _ = hand.tree.link_poses(x, hand.tip_links)
+    _p, _, J = hand.tip_jacobians(x)
+    _R, _ = hand.tree.link_poses(x, hand.tip_links)
     for i in range(hand.dof):
         dx = np.zeros(hand.dof)
         dx[i] = eps
@@ -101,7 +101,7 @@ def test_mimic_coupling_matches_pinocchio_mimic_model() -> None:
         model = pin.buildModelFromXML(urdf, True)
         data = model.createData()
         x = _random_x(hand, 3, seed=2)
-        R, p = hand.link_poses(x)
+        _R, p = hand.link_poses(x)
         for b in range(3):
             q = pin.neutral(model)
             for j, v in zip(hand.tree.independent, x[b], strict=True):

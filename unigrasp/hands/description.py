@@ -17,7 +17,6 @@ import logging
 import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -79,6 +78,9 @@ class Description:
     geometry: dict[str, list[Geometry]] = field(default_factory=dict)
     couplings: dict[str, tuple[str, float, float]] = field(default_factory=dict)
     joint_types: dict[str, str] = field(default_factory=dict)
+    #: MJCF bodies with joints become a chain of URDF links; body -> the chain's first link, so that
+    #: dropping a body drops its joints too.
+    chain_top: dict[str, str] = field(default_factory=dict)
 
 
 # ------------------------------------------------------------------------- small maths
@@ -115,6 +117,13 @@ def quat_wxyz_matrix(q: np.ndarray) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """(4, 4) rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
+    a = axis / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return homogeneous(np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K, np.zeros(3))
 
 
 def homogeneous(R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -240,37 +249,76 @@ def _urdf_link(name: str) -> str:
             '<inertia ixx="1e-6" iyy="1e-6" izz="1e-6" ixy="0" ixz="0" iyz="0"/></inertial></link>\n')
 
 
-def _mjcf_assets(bundle: Bundle) -> dict[str, bytes]:
-    """Every file the MJCF references, read through the bundle (confined, included files checked), under
-    each name MuJoCo may look it up by in its virtual file system: as written, and joined to the
-    compiler's meshdir / texturedir / assetdir."""
-    from unigrasp.hands.meshes import check_mesh_bytes
+#: Nesting depth of MJCF includes we follow.
+MAX_INCLUDE_DEPTH = 8
 
-    refs = bundle.references()
-    dirs = {r.kind: r.ref for r in refs if r.kind in ("meshdir", "texturedir", "assetdir")}
+
+def _flatten_mjcf(bundle: Bundle) -> tuple[str, dict[str, bytes]]:
+    """The MJCF as one document for MuJoCo, and the files it needs, all read through the bundle.
+
+    Includes are inlined (MuJoCo semantics: the included root's children replace the element; paths
+    relative to the main file's folder). Every mesh / height-field / skin file gets a unique flat
+    name in the asset table, because MuJoCo's asset table keys on the bare file name, so two
+    ``tip.stl`` in different folders would collide; the compiler's meshdir/assetdir/texturedir are
+    then removed. Textures are dropped (they do not change geometry). Mesh caps are checked on the
+    file headers before MuJoCo parses them.
+    """
+    from unigrasp.hands.meshes import check_mesh_bytes
+    from unigrasp.hands.xml_safety import check_xml, parse_xml
+
+    model_dir = bundle.description.parent
+    root = parse_xml(bundle.text)
+
+    def inline(el: etree._Element, depth: int) -> None:
+        for inc in list(el.iter("include")):
+            if depth >= MAX_INCLUDE_DEPTH:
+                raise HandFormatError(f"MJCF includes nest deeper than {MAX_INCLUDE_DEPTH} levels")
+            ref = inc.get("file")
+            if not ref:
+                raise HandFormatError("an MJCF <include> has no file")
+            sub = parse_xml(check_xml(bundle.resolve(ref, model_dir).read_bytes(), what=f"included file {ref}"))
+            inline(sub, depth + 1)
+            parent = inc.getparent()
+            at = parent.index(inc)
+            for k, child in enumerate(list(sub)):
+                parent.insert(at + k, child)
+            parent.remove(inc)
+
+    inline(root, 0)
+    if next(root.iter("model"), None) is not None:
+        raise HandFormatError("MJCF <model> assets (attach) are not supported: inline the sub-model")
+    dirs: dict[str, str] = {}
+    for comp in root.iter("compiler"):
+        for key in ("meshdir", "assetdir", "texturedir"):
+            if comp.get(key) is not None:
+                dirs[key] = comp.attrib.pop(key)
+    mesh_dir = dirs.get("meshdir", dirs.get("assetdir"))
+    mesh_base = bundle.resolve_dir(mesh_dir, model_dir) if mesh_dir else model_dir
     assets: dict[str, bytes] = {}
-    for r in refs:
-        if r.path is None or r.kind in ("meshdir", "texturedir", "assetdir"):
+    for el in root.iter("mesh", "hfield", "skin"):
+        ref = el.get("file")
+        if not ref:
             continue
-        data = r.path.read_bytes()
-        if r.kind == "mesh":
-            check_mesh_bytes(r.ref, data, bundle.limits)
-        keys = {r.ref}
-        prefix = dirs.get("texturedir" if r.kind == "texture" else "meshdir", dirs.get("assetdir"))
-        if prefix and r.kind != "include":
-            keys |= {f"{prefix.rstrip('/')}/{r.ref}", os.path.normpath(os.path.join(prefix, r.ref))}
-        for key in keys:
-            assets[key] = data
-    return assets
+        data = bundle.resolve(ref, mesh_base).read_bytes()
+        if el.tag == "mesh":
+            check_mesh_bytes(ref, data, bundle.limits)
+        name = f"asset{len(assets):04d}{os.path.splitext(ref)[1].lower()}"
+        assets[name] = data
+        el.set("file", name)
+    for tex in list(root.iter("texture")):
+        tex.getparent().remove(tex)
+    for mat in root.iter("material"):
+        mat.attrib.pop("texture", None)
+    return etree.tostring(root, encoding="unicode"), assets
 
 
 def parse_mjcf(bundle: Bundle) -> Description:
     """Compile an MJCF with MuJoCo (files from the bundle only) and express it as URDF + geometry."""
     import mujoco
 
-    assets = _mjcf_assets(bundle)
+    text, assets = _flatten_mjcf(bundle)
     try:
-        m = mujoco.MjModel.from_xml_string(bundle.text, assets)
+        m = mujoco.MjModel.from_xml_string(text, assets)
     except (ValueError, mujoco.FatalError) as e:  # MuJoCo reports XML errors as ValueError
         raise HandFormatError(f"MuJoCo could not compile the MJCF: {e}") from None
 
@@ -282,6 +330,7 @@ def parse_mjcf(bundle: Bundle) -> Description:
     model_name = bytes(m.names[: m.names.find(b"\0")]).decode(errors="replace") or "hand"
     parts = [f'<robot name="{model_name}">\n', _urdf_link(root_link)]
     types: dict[str, str] = {}
+    chain_top: dict[str, str] = {}
     for i in range(1, m.nbody):
         parent = body_names[m.body_parentid[i]]
         if m.body_parentid[i] == 0 and root_link != "world":
@@ -297,7 +346,12 @@ def parse_mjcf(bundle: Bundle) -> Description:
             if jt not in (_MJ_SLIDE, _MJ_HINGE):
                 raise HandFormatError(f"joint {jname} is a ball or free joint: a hand needs hinge or slide joints")
             c = np.asarray(m.jnt_pos[j], dtype=float)
-            T = T @ homogeneous(np.eye(3), c)
+            # MuJoCo moves the body by (q - ref), ref = qpos0: fold -ref into the joint origin so the
+            # URDF joint value equals MuJoCo's qpos.
+            ref = float(m.qpos0[m.jnt_qposadr[j]])
+            axis = np.asarray(m.jnt_axis[j], dtype=float)
+            T = T @ homogeneous(np.eye(3), c) @ (_axis_rotation(axis, -ref) if jt == _MJ_HINGE else
+                                                 homogeneous(np.eye(3), -ref * axis))
             limited = bool(m.jnt_limited[j]) if hasattr(m, "jnt_limited") else True
             rng = (float(m.jnt_range[j][0]), float(m.jnt_range[j][1]))
             if jt == _MJ_HINGE:
@@ -308,8 +362,10 @@ def parse_mjcf(bundle: Bundle) -> Description:
                 utype = "prismatic"
             types[jname] = utype
             link = f"{body_names[i]}__{jname}"
+            chain_top.setdefault(body_names[i], link)
             parts.append(_urdf_link(link))
-            parts.append(_urdf_joint(jname, utype, prev, link, T, m.jnt_axis[j], rng if utype != "continuous" else None))
+            lim = rng if utype != "continuous" else None
+            parts.append(_urdf_joint(jname, utype, prev, link, T, m.jnt_axis[j], lim))
             prev, T = link, homogeneous(np.eye(3), -c)
         parts.append(_urdf_link(body_names[i]))
         parts.append(_urdf_joint(f"{body_names[i]}__fixed", "fixed", prev, body_names[i], T))
@@ -346,15 +402,18 @@ def parse_mjcf(bundle: Bundle) -> Description:
         geometry.setdefault("world", [])
 
     couplings: dict[str, tuple[str, float, float]] = {}
-    for e in range(m.neq):
-        if int(m.eq_type[e]) != _MJ_EQ_JOINT or not m.eq_active0[e] or m.eq_obj2id[e] < 0:
+    for k in range(m.neq):
+        if int(m.eq_type[k]) != _MJ_EQ_JOINT or not m.eq_active0[k] or m.eq_obj2id[k] < 0:
             continue
-        follower, leader = m.joint(int(m.eq_obj1id[e])).name, m.joint(int(m.eq_obj2id[e])).name
-        c0, c1 = float(m.eq_data[e][0]), float(m.eq_data[e][1])
-        if np.any(np.abs(m.eq_data[e][2:5]) > 1e-12):
+        follower, leader = m.joint(int(m.eq_obj1id[k])).name, m.joint(int(m.eq_obj2id[k])).name
+        c0, c1 = float(m.eq_data[k][0]), float(m.eq_data[k][1])
+        if np.any(np.abs(m.eq_data[k][2:5]) > 1e-12):
             log.warning("equality %s -> %s is nonlinear; only its linear part is kept", follower, leader)
-        couplings[follower] = (leader, c1, c0)
-    return Description("".join(parts), "mjcf", root_link, geometry, couplings, types)
+        # MuJoCo: y - y0 = c0 + c1 (x - x0), with y0, x0 the joints' qpos0.
+        y0 = float(m.qpos0[m.jnt_qposadr[int(m.eq_obj1id[k])]])
+        x0 = float(m.qpos0[m.jnt_qposadr[int(m.eq_obj2id[k])]])
+        couplings[follower] = (leader, c1, c0 + y0 - c1 * x0)
+    return Description("".join(parts), "mjcf", root_link, geometry, couplings, types, chain_top)
 
 
 def parse_description(bundle: Bundle) -> Description:

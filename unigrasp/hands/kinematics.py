@@ -222,16 +222,22 @@ class KinematicTree:
         return table
 
     def point_jacobians(
-        self, x: np.ndarray, links: np.ndarray, offsets: np.ndarray, all_links: bool = False
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                                          np.ndarray]:
+        self, x: np.ndarray, links: np.ndarray, offsets: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Positions, link rotations and Jacobians of points fixed on links.
 
         x : (B, d); links : (k,) link indices; offsets : (k, 3) point in each link frame.
-        Returns p : (B, k, 3), R : (B, k, 3, 3), J : (B, k, 6, d) with rows [v; w] in the root frame,
-        and with ``all_links`` also the poses of every link, (B, m, 3, 3) and (B, m, 3), from the same
-        pass. Only the joints that move each point are evaluated (a table of ancestors, padded).
+        Returns p : (B, k, 3), R : (B, k, 3, 3), J : (B, k, 6, d) with rows [v; w] in the root frame.
         """
+        p, R, J, _, _ = self.fk_and_point_jacobians(x, links, offsets, all_links=False)
+        return p, R, J
+
+    def fk_and_point_jacobians(
+        self, x: np.ndarray, links: np.ndarray, offsets: np.ndarray, all_links: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """:meth:`point_jacobians` plus, with ``all_links``, the poses of every link, (B, m, 3, 3) and
+        (B, m, 3), from the same pass (None otherwise). Only the joints that move each point are
+        evaluated (a table of ancestors, padded)."""
         joints = self._joint_poses_T(x)
         Rj, pj = joints
         links = np.asarray(links, dtype=int)
@@ -252,11 +258,12 @@ class KinematicTree:
         Jq[kk, 3:, anc] = np.where(prism, 0.0, w)
         Jq = Jq[:, :, : self.n]
         J = np.einsum("ksnb,nd->bksd", Jq, self.A, optimize=True) if self._coupled else Jq.transpose(3, 0, 1, 2)
-        out = (np.moveaxis(p, -1, 0), np.moveaxis(Rl, -1, 0), J)
+        Ra: np.ndarray | None = None
+        pa: np.ndarray | None = None
         if all_links:
             Ra, pa = self._link_poses_T(joints, np.arange(len(self.link_names)))
-            return (*out, np.moveaxis(Ra, -1, 0), np.moveaxis(pa, -1, 0))
-        return out
+            Ra, pa = np.moveaxis(Ra, -1, 0), np.moveaxis(pa, -1, 0)
+        return np.moveaxis(p, -1, 0), np.moveaxis(Rl, -1, 0), J, Ra, pa
 
     # ---------------------------------------------------------------- pinocchio bridge
     def pin_q(self, x: np.ndarray) -> np.ndarray:

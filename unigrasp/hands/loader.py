@@ -93,6 +93,7 @@ def edit_tree(
     for name in drop_links:
         if name not in links:
             raise HandFormatError(f"drop_links names {name!r}, which is not a link")
+    drop_links = tuple(desc.chain_top.get(name, name) for name in drop_links)
     children: dict[str, list[etree._Element]] = {}
     for j in joints:
         children.setdefault(j.find("parent").get("link"), []).append(j)
@@ -113,10 +114,10 @@ def edit_tree(
             root.remove(j)
             continue
         if j.get("name") in lock and j.get("type") != "fixed":
-            T = homogeneous(rpy_matrix(np.array([float(v) for v in (j.find("origin").get("rpy", "0 0 0") if
-                                                                    j.find("origin") is not None else "0 0 0").split()])),
-                            np.array([float(v) for v in (j.find("origin").get("xyz", "0 0 0") if
-                                                         j.find("origin") is not None else "0 0 0").split()]))
+            o = j.find("origin")
+            rpy = np.array([float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()])
+            xyz = np.array([float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()])
+            T = homogeneous(rpy_matrix(rpy), xyz)
             _set_origin(j, T @ _joint_motion(j, lock[j.get("name")]))
             j.set("type", "fixed")
             for tag in ("axis", "limit", "mimic", "dynamics", "safety_controller"):
@@ -128,7 +129,10 @@ def edit_tree(
     return etree.tostring(root, encoding="unicode"), keep
 
 
-def _resolve_couplings(raw: dict[str, tuple[str, float, float]], movable: set[str]) -> dict[str, tuple[str, float, float]]:
+Coupling = tuple[str, float, float]
+
+
+def _resolve_couplings(raw: dict[str, Coupling], movable: set[str]) -> dict[str, Coupling]:
     """Drop couplings to missing joints, and flatten chains f -> l -> m into f -> m."""
     out = {}
     for f, (leader, m, o) in raw.items():
@@ -218,7 +222,7 @@ def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimes
     offsets, normals = [], []
     for k, t in enumerate(tips):
         local_centre = R[k].T @ (centre - p[k])
-        closest, dist, tri = trimesh.proximity.closest_point(meshes[t], local_centre[None])
+        closest, _dist, tri = trimesh.proximity.closest_point(meshes[t], local_centre[None])
         n = local_centre - closest[0]
         if np.linalg.norm(n) < 1e-6:  # the centre lies on the tip: use the face normal there
             n = meshes[t].face_normals[tri[0]]
@@ -236,15 +240,14 @@ def _build_model(urdf: str) -> pin.Model:
 
 
 def _link_meshes(desc: Description, keep: set[str]) -> dict[str, trimesh.Trimesh]:
-    out = {}
+    out: dict[str, trimesh.Trimesh] = {}
     for link, geoms in desc.geometry.items():
         if link not in keep or not geoms:
             continue
         chosen = [g for g in geoms if g.collision] or [g for g in geoms if not g.collision]
-        parts = [g.to_trimesh() for g in chosen]
-        parts = [m for m in parts if len(m.faces)]
+        parts = [mesh for mesh in (g.to_trimesh() for g in chosen) if len(mesh.faces)]
         if parts:
-            out[link] = trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]
+            out[link] = trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]  # type: ignore[assignment]
     return out
 
 
@@ -314,10 +317,10 @@ def _load(bundle: Bundle, options: HandOptions) -> Hand:
     for i, j in enumerate(tree.joint_names):
         jtype = joint_types.get(j) or ("prismatic" if tree.prismatic[i] else "revolute")
         if j in couplings:
-            leader, m, o = couplings[j]
+            leader, mult, off = couplings[j]
             k = tree.independent.index(leader)
-            lo, hi = sorted((m * tree.lower[k] + o, m * tree.upper[k] + o))
-            jinfo.append(JointInfo(j, jtype, float(lo), float(hi), (leader, m, o)))
+            lo, hi = sorted((mult * float(tree.lower[k]) + off, mult * float(tree.upper[k]) + off))
+            jinfo.append(JointInfo(j, jtype, lo, hi, (leader, mult, off)))
         else:
             k = tree.independent.index(j)
             jinfo.append(JointInfo(j, jtype, float(tree.lower[k]), float(tree.upper[k]), None))

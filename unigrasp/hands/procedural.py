@@ -306,10 +306,7 @@ def _phalanges(rng: np.random.Generator, n: int, reach: float,
     lengths = np.maximum(np.clip(reach * _u(rng, 1.15, 1.7), 0.05, 0.28) * prop, 0.015)
     open0 = np.radians(_u(rng, -10.0, 0.0))  # the proximal joint may splay the open finger outward
     max0 = np.radians(_u(rng, 60.0, 100.0))
-    if ratio:
-        distal = [r * (max0 - open0) for r in ratio]
-    else:
-        distal = list(np.radians(rng.uniform(15.0, 60.0, n - 1)))
+    distal = [r * (max0 - open0) for r in ratio] if ratio else list(np.radians(rng.uniform(15.0, 60.0, n - 1)))
     return (tuple(lengths.tolist()), (float(open0), *([0.0] * (n - 1))),
             (float(max0), *(float(d) for d in distal)))
 
@@ -370,10 +367,7 @@ def _draw(rng: np.random.Generator, seed: int, stream: int) -> GripperSpec | Non
             shapes = [_phalanges(rng, c, p_open, ratio) for c in counts]
         stroke = 0.0
     tip_min = min(sh[0][-1] for sh in shapes)  # the pad must fit on the shortest tip segment
-    if pad_shape == "box":
-        pad = (pad[0], pad[1], min(pad[2], 0.8 * tip_min))
-    else:
-        pad = (min(pad[0], 0.4 * tip_min),) * 3
+    pad = (pad[0], pad[1], min(pad[2], 0.8 * tip_min)) if pad_shape == "box" else (min(pad[0], 0.4 * tip_min),) * 3
 
     fingers = tuple(FingerSpec(float(angles[i]), 0.0, spread if i > 0 else 0.0, stroke, *shapes[i])
                     for i in range(n))
