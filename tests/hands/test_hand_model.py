@@ -190,3 +190,20 @@ def test_hand_from_zip_bundle_with_mesh(tmp_path: Path) -> None:
     assert hand.link_meshes["left_tip"].faces.shape == (12, 3)
     _p, n = hand.tip_frames(hand.central)
     np.testing.assert_allclose(n[0, 0], [0, 1, 0], atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["allegro", "allegro-3f", "panda-hand", "wsg-50", "pr2-gripper", "robotiq-2f-85",
+                                  "robotiq-2f-140", "robotiq-3f", "jaco-3f", "kinova-2f", "sawyer-gripper",
+                                  "shadow", "shadow-3f"])
+def test_catalog_contact_frames_sit_on_pads_and_face_the_grasp(name: str) -> None:
+    """Each contact point is on its tip's surface; each normal faces the other tips (two-finger: head on)."""
+    hand = load_catalog_hand(name)
+    p, n = hand.tip_frames(hand.central)
+    meshes = hand.meshes_at(hand.central)
+    for k, f in enumerate(hand.fingers):
+        _, d, _ = trimesh.proximity.closest_point(meshes[f.tip_link], p[0, k][None])
+        assert d[0] < 5e-4, f"{f.name} contact is {d[0] * 1e3:.2f} mm off its tip surface"
+    centre = p[0].mean(0)
+    to_centre = centre - p[0]
+    cos = np.einsum("ki,ki->k", n[0], to_centre) / np.linalg.norm(to_centre, axis=1)
+    assert np.all(cos > (0.95 if hand.n_fingers == 2 else 0.5)), cos

@@ -35,7 +35,7 @@ from lxml import etree
 
 from unigrasp.hands.bundle import Bundle
 from unigrasp.hands.hand import Hand
-from unigrasp.hands.loader import HandOptions, load_hand
+from unigrasp.hands.loader import ContactFrameSpec, HandOptions, load_hand
 from unigrasp.hands.xml_safety import parse_xml
 
 #: What to tell a user whose environment lacks the vendor packages.
@@ -490,7 +490,13 @@ def _entries() -> list[CatalogEntry]:
             HandOptions(name="panda-hand", root_link="panda_hand",
                         fingers=("panda_leftfinger", "panda_rightfinger"), finger_names=("left", "right"),
                         # the file's <mimic>, restated so the hand stays 1-DoF whatever the file says
-                        couplings={"panda_finger_joint2": ("panda_finger_joint1", 1.0, 0.0)}),
+                        couplings={"panda_finger_joint2": ("panda_finger_joint1", 1.0, 0.0)},
+                        # the pad is the flat distal face of the collision hull (y = 0, z 36..54 mm); the
+                        # default rule lands on the slanted face below it (normal 30 deg off the jaw axis).
+                        # The right finger's mesh is turned by pi in its geometry origin, not its link.
+                        contact_frames={
+                            "panda_leftfinger": ContactFrameSpec((0.0, 0.0, 0.045), (0.0, -1.0, 0.0)),
+                            "panda_rightfinger": ContactFrameSpec((0.0, 0.0, 0.045), (0.0, 1.0, 0.0))}),
             1, "robots/panda_description/urdf/panda.urdf",
             lambda h: _erd_bundle("robots/panda_description/urdf/panda.urdf", h)),
         CatalogEntry(

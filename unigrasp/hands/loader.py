@@ -208,26 +208,50 @@ def _link_depths(urdf: str) -> dict[str, int]:
     return depth
 
 
+#: A tip face counts as "facing the grasp centre" when its normal is within this angle of the
+#: direction to the centre.
+FACING_DEG = 30.0
+
+
+def _nearest_facing_point(mesh: trimesh.Trimesh, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Point of ``mesh`` nearest ``centre`` among the faces that face it, and that face's normal.
+
+    The plain nearest point often lands on an edge of a pad (the normal then points diagonally); the
+    faces whose outward normal looks at the centre are the pad. Falls back to the nearest point of the
+    whole mesh, normal towards the centre, when no face qualifies. centre : (3,) in the mesh frame.
+    """
+    to_c = centre - mesh.triangles_center
+    dist = np.linalg.norm(to_c, axis=1)
+    cos = np.einsum("fi,fi->f", mesh.face_normals, to_c) / np.maximum(dist, 1e-12)
+    facing = np.flatnonzero(cos > np.cos(np.deg2rad(FACING_DEG)))
+    if len(facing):
+        sub = mesh.submesh([facing], append=True)
+        closest, _, tri = trimesh.proximity.closest_point(sub, centre[None])
+        return closest[0], sub.face_normals[tri[0]]
+    closest, _, tri = trimesh.proximity.closest_point(mesh, centre[None])
+    n = centre - closest[0]
+    if np.linalg.norm(n) < 1e-9:  # the centre lies on the tip: use the face normal there
+        return closest[0], mesh.face_normals[tri[0]]
+    return closest[0], n / np.linalg.norm(n)
+
+
 def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
                            x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """DESIGN section 3 default: at the central configuration x0, the point of each tip's surface nearest
-    the grasp centre (mean of the tips' surface centroids), normal towards it. Returns (k, 3) offsets and
+    the grasp centre (mean of the tips' surface centroids), normal towards it -- taken among the faces
+    that face the centre (the pad), see :func:`_nearest_facing_point`. Returns (k, 3) offsets and
     normals in the tip link frames."""
     idx = np.array([tree.link_index(t) for t in tips])
     R, p = tree.link_poses(x0[None], idx)
     R, p = R[0], p[0]
-    centroids = np.stack([R[k] @ meshes[t].center_mass + p[k] if meshes[t].is_watertight
-                          else R[k] @ meshes[t].triangles_center.mean(0) + p[k] for k, t in enumerate(tips)])
+    centroids = np.stack([R[k] @ meshes[t].triangles_center.mean(0) + p[k] if not meshes[t].is_watertight
+                          else R[k] @ meshes[t].center_mass + p[k] for k, t in enumerate(tips)])
     centre = centroids.mean(0)
     offsets, normals = [], []
     for k, t in enumerate(tips):
-        local_centre = R[k].T @ (centre - p[k])
-        closest, _dist, tri = trimesh.proximity.closest_point(meshes[t], local_centre[None])
-        n = local_centre - closest[0]
-        if np.linalg.norm(n) < 1e-6:  # the centre lies on the tip: use the face normal there
-            n = meshes[t].face_normals[tri[0]]
-        offsets.append(closest[0])
-        normals.append(n / np.linalg.norm(n))
+        point, normal = _nearest_facing_point(meshes[t], R[k].T @ (centre - p[k]))
+        offsets.append(point)
+        normals.append(normal / np.linalg.norm(normal))
     return np.array(offsets), np.array(normals)
 
 

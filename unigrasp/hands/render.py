@@ -25,7 +25,9 @@ def _set_equal(ax: object, pts: np.ndarray) -> None:
     ax.set_box_aspect((1, 1, 1))  # type: ignore[attr-defined]
 
 
-def render_hand(hand: Hand, out: Path, configs: np.ndarray | None = None, titles: list[str] | None = None) -> Path:
+def render_hand(
+    hand: Hand, out: Path, configs: np.ndarray | None = None, titles: list[str] | None = None
+) -> Path:
     """Write a PNG of the hand at its central, all-lower and all-upper configurations (or ``configs``).
 
     Points are coloured by link; each tip's contact point is a red dot and its pad normal a red arrow.
@@ -43,26 +45,33 @@ def render_hand(hand: Hand, out: Path, configs: np.ndarray | None = None, titles
     clouds = hand.surface_clouds(configs)
     tips, normals = hand.tip_frames(configs)
     pts_all, owner = hand.surface_samples
-    fig = plt.figure(figsize=(5 * len(configs), 5.4))
-    for c in range(len(configs)):
-        ax = fig.add_subplot(1, len(configs), c + 1, projection="3d")
+    tip_set = set(hand.tip_links.tolist())
+    n = len(configs)
+    fig = plt.figure(figsize=(5 * n, 10))
+    for c in range(n):
         R, p = hand.link_poses(configs[c])
         world = np.einsum("sij,sj->si", R[0, owner], pts_all) + p[0, owner]
-        ax.scatter(*world.T, c=owner, cmap="tab20", s=1.5, alpha=0.35, depthshade=False)
-        ax.scatter(*tips[c].T, c="red", s=40, depthshade=False)
-        ax.quiver(*tips[c].T, *(normals[c] * NORMAL_LENGTH).T, color="red", linewidth=2)
-        for k, f in enumerate(hand.fingers):
-            ax.text(*tips[c, k], f" {f.name}", fontsize=7, color="darkred")
-        _set_equal(ax, np.vstack([clouds[c], tips[c]]))
-        ax.view_init(elev=20, azim=-60)
-        ax.set_title(f"{hand.name}: {titles[c]}", fontsize=10)
-        ax.set_xlabel("x")
-        ax.set_ylabel("y")
-        ax.set_zlabel("z")
+        near_tips = np.isin(owner, list(tip_set))
+        # Top row: the whole hand. Bottom row: a close-up of the fingertips from another side.
+        for row, (elev, azim) in enumerate(((20, -60), (35, 30))):
+            ax = fig.add_subplot(2, n, row * n + c + 1, projection="3d")
+            ax.scatter(*world.T, c=owner, cmap="tab20", s=1.5 if row == 0 else 4, alpha=0.35, depthshade=False)
+            ax.scatter(*tips[c].T, c="red", s=40, depthshade=False)
+            scale = NORMAL_LENGTH if row == 0 else NORMAL_LENGTH / 2
+            ax.quiver(*tips[c].T, *(normals[c] * scale).T, color="red", linewidth=2)
+            for k, f in enumerate(hand.fingers):
+                ax.text(*tips[c, k], f" {f.name}", fontsize=7, color="darkred")
+            focus = clouds[c] if row == 0 else world[near_tips]
+            _set_equal(ax, np.vstack([focus, tips[c]]))
+            ax.view_init(elev=elev, azim=azim)
+            ax.set_title(f"{titles[c]}" + (" (fingertips)" if row else ""), fontsize=10)
+            ax.set_xlabel("x")
+            ax.set_ylabel("y")
+            ax.set_zlabel("z")
     fig.suptitle(f"{hand.name} — {hand.n_fingers} fingers, {hand.dof} DoF; red: tip contact frames", fontsize=11)
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
+    fig.savefig(out, dpi=70)
     plt.close(fig)
     return out
