@@ -225,7 +225,7 @@ def _nearest_facing_point(mesh: trimesh.Trimesh, centre: np.ndarray) -> tuple[np
     cos = np.einsum("fi,fi->f", mesh.face_normals, to_c) / np.maximum(dist, 1e-12)
     facing = np.flatnonzero(cos > np.cos(np.deg2rad(FACING_DEG)))
     if len(facing):
-        sub = mesh.submesh([facing], append=True)
+        sub: trimesh.Trimesh = mesh.submesh([facing], append=True)  # type: ignore[assignment]
         closest, _, tri = trimesh.proximity.closest_point(sub, centre[None])
         return closest[0], sub.face_normals[tri[0]]
     closest, _, tri = trimesh.proximity.closest_point(mesh, centre[None])
