@@ -35,3 +35,20 @@ CONTINUOUS_LIMITS = (-3.141592653589793, 3.141592653589793)
 
 #: Seed for every "fixed, seeded" choice that is part of a hand's identity (corner sampling, surface sampling).
 HAND_SEED = 0
+
+#: A cloud sent to the service or read from a file has between this many and MAX_CLOUD_POINTS points.
+MIN_CLOUD_POINTS = 64
+MAX_CLOUD_POINTS = 20000
+
+#: Estimated normals: PCA of this many nearest neighbours (the paper's baseline).
+NORMAL_K = 30
+
+#: Rendered points lower than this above the table (z = 0) are table points and are dropped.
+TABLE_EPS_M = 0.001
+
+#: Longest side of the 5 instances of every object (metres), smallest first.
+OBJECT_SCALES_M = (0.05, 0.10, 0.15, 0.20, 0.25)
+
+#: Seed for every "fixed, seeded" choice that is part of an object's identity (procedural shapes, rest pose,
+#: the train/test split, render viewpoints).
+OBJECT_SEED = 0

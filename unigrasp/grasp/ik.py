@@ -1,0 +1,295 @@
+"""Batched grasp inverse kinematics: hand root pose and joint values that put the fingertips on contacts.
+
+For each candidate contact set (B of them) and each finger-to-contact assignment (cyclic shifts of the
+contacts) and seed, Levenberg-Marquardt solves all problems at once:
+
+    unknowns   xi = (dv, dw) a world-frame twist on the root pose T = (R, t), and x (d) joint values
+    residuals  R p_i(x) + t - c_s(i)                       (3 per finger, metres)
+               W_N * (R n_i(x) + m_s(i))                   (3 per finger: pad normal against surface normal)
+
+with p_i, n_i the contact point and pad normal of finger i in the root frame (:meth:`Hand.tip_jacobians`),
+c, m the contact points and OUTWARD surface normals. Joint limits are enforced by projection after each
+step. A problem succeeds when every tip is within CONTACT_TOL_M of its contact and every pad normal is
+within NORMAL_TOL_DEG of the inward surface normal.
+
+Seeds align the hand's canonical grasp frame (its tips at the central configuration) with the contacts:
+Kabsch on the assigned points for 3+ fingers; for 2 fingers the contact axis is matched and the free
+rotation about it is sampled. Every problem of the batch runs the same number of iterations; problems
+that have converged are frozen (their step is zero) so the batch stays one array.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
+from unigrasp.hands.hand import Hand
+
+#: Weight of the normal residual: metres of position error per unit of normal-vector error.
+W_N = 0.02
+#: LM iterations.
+ITERATIONS = 40
+#: Initial LM damping (relative to the diagonal of J^T J) and its adaptation factors.
+DAMP0, DAMP_UP, DAMP_DOWN = 1e-2, 4.0, 0.3
+#: A problem whose cost has not fallen by 1 % in this many iterations in a row is given up (a local minimum).
+STALL_ITERATIONS = 6
+#: Extra random joint seeds tried, in a second round, for the candidates the central seed did not solve.
+RETRY_SEEDS = 3
+#: Rotations about the contact axis tried for two-finger seeds.
+TWO_FINGER_ROLLS = 4
+
+
+@dataclass
+class IKResult:
+    """Best solution per candidate.
+
+    success : (B,) bool; pos_err : (B, k) metres; ang_err : (B, k) degrees; residual : (B,) max pos_err.
+    R : (B, 3, 3), t : (B, 3) root pose in the contacts' frame; x : (B, d) independent joint values;
+    assignment : (B, k) contact index assigned to each finger (finger i touches contact assignment[b, i]).
+    """
+
+    success: np.ndarray
+    pos_err: np.ndarray
+    ang_err: np.ndarray
+    residual: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+    x: np.ndarray
+    assignment: np.ndarray
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """(..., 3) -> (..., 3, 3) cross-product matrices."""
+    S = np.zeros((*v.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return S
+
+
+def _exp_so3(w: np.ndarray) -> np.ndarray:
+    """(..., 3) rotation vectors -> (..., 3, 3) rotations (Rodrigues)."""
+    th = np.linalg.norm(w, axis=-1)[..., None, None]
+    K = _skew(w)
+    small = th < 1e-12
+    th_s = np.where(small, 1.0, th)
+    A = np.where(small, 1.0, np.sin(th_s) / th_s)
+    Bc = np.where(small, 0.5, (1.0 - np.cos(th_s)) / th_s**2)
+    return np.eye(3) + A * K + Bc * (K @ K)
+
+
+def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Rotations R (B, 3, 3) minimising |R src_c - dst_c| over centred point sets (B, k, 3)."""
+    H = np.einsum("bki,bkj->bij", src - src.mean(1, keepdims=True), dst - dst.mean(1, keepdims=True))
+    U, _, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(np.einsum("bij,bjk->bik", U, Vt)))
+    D = np.zeros_like(H)
+    D[:, 0, 0], D[:, 1, 1], D[:, 2, 2] = 1.0, 1.0, d
+    return np.einsum("bji,bjk,bkl->bil", Vt, D, np.swapaxes(U, 1, 2))
+
+
+def _orthonormal(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (B, 3) orthogonal to unit a (B, 3) and to each other."""
+    helper = np.where(np.abs(a[:, :1]) < 0.9, np.array([1.0, 0, 0]), np.array([0, 1.0, 0]))
+    u = np.cross(a, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    return u, np.cross(a, u)
+
+
+def assignments(k: int) -> np.ndarray:
+    """(A, k) finger-to-contact assignments tried: the cyclic shifts (2 for 2 fingers, k for k)."""
+    return np.stack([np.roll(np.arange(k), -s) for s in range(k)])
+
+
+def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TWO_FINGER_ROLLS
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Root poses that put the hand's tips (at x0) over the assigned contacts (B, k, 3).
+
+    Returns R (B, S, 3, 3), t (B, S, 3): S = 1 for 3+ fingers (Kabsch), S = ``rolls`` for 2 fingers.
+    """
+    tips, _ = hand.tip_frames(x0)
+    tips = np.broadcast_to(tips[0], contacts.shape)
+    B, k, _ = contacts.shape
+    if k >= 3:
+        R = _kabsch(tips, contacts)[:, None]
+    else:
+        # Match the tip axis to the contact axis, then roll about it.
+        a_h = tips[:, 1] - tips[:, 0]
+        a_h /= np.linalg.norm(a_h, axis=1, keepdims=True)
+        a_c = contacts[:, 1] - contacts[:, 0]
+        a_c /= np.maximum(np.linalg.norm(a_c, axis=1, keepdims=True), 1e-12)
+        u_h, v_h = _orthonormal(a_h)
+        u_c, v_c = _orthonormal(a_c)
+        F_h = np.stack([a_h, u_h, v_h], axis=-1)  # (B, 3, 3) columns
+        rot = []
+        for r in range(rolls):
+            th = 2 * np.pi * r / rolls
+            u = np.cos(th) * u_c + np.sin(th) * v_c
+            F_c = np.stack([a_c, u, np.cross(a_c, u)], axis=-1)
+            rot.append(F_c @ np.swapaxes(F_h, 1, 2))
+        R = np.stack(rot, axis=1)
+    t = contacts.mean(1)[:, None] - np.einsum("bsij,bj->bsi", R, tips.mean(1))
+    return R, t
+
+
+def _residuals(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, m: np.ndarray,
+               jac: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Residual vectors (N, 6k), world tips (N, k, 3), world pad normals (N, k, 3) and, with ``jac``, the
+    Jacobian (N, 6k, 6 + d) of the residual w.r.t. (dv, dw, dx)."""
+    N, k, _ = c.shape
+    if jac:
+        p, n, J = hand.tip_jacobians(x)  # (N, k, 3), (N, k, 3), (N, k, 6, d)
+    else:
+        p, n = hand.tip_frames(x)
+    pw = p @ np.swapaxes(R, 1, 2) + t[:, None]
+    nw = n @ np.swapaxes(R, 1, 2)
+    r = np.concatenate([(pw - c).reshape(N, 3 * k), (W_N * (nw + m)).reshape(N, 3 * k)], axis=1)
+    if not jac:
+        return r, pw, nw, None
+    d = x.shape[1]
+    Jr = np.zeros((N, k, 2, 3, 6 + d))
+    Jr[:, :, 0, :, :3] = np.eye(3)
+    Jr[:, :, 0, :, 3:6] = -_skew(pw)
+    Rn = R[:, None]
+    Jr[:, :, 0, :, 6:] = Rn @ J[:, :, :3]
+    Sn = -_skew(nw)
+    Jr[:, :, 1, :, 3:6] = W_N * Sn
+    Jr[:, :, 1, :, 6:] = (W_N * Sn) @ (Rn @ J[:, :, 3:])
+    # Order rows as the residual: all positions, then all normals.
+    Jr = np.concatenate([Jr[:, :, 0].reshape(N, 3 * k, 6 + d), Jr[:, :, 1].reshape(N, 3 * k, 6 + d)], axis=1)
+    return r, pw, nw, Jr
+
+
+def _errors(pw: np.ndarray, nw: np.ndarray, c: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    pos = np.linalg.norm(pw - c, axis=-1)
+    cos = np.clip(-np.einsum("nki,nki->nk", nw, m), -1.0, 1.0)
+    return pos, np.degrees(np.arccos(cos))
+
+
+def _lm(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, m: np.ndarray,
+        iterations: int, group: np.ndarray | None = None
+        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Levenberg-Marquardt on N flat problems; returns R, t, x, pos_err (N, k), ang_err (N, k).
+
+    Only unconverged problems are evaluated each iteration (the batch shrinks as problems converge);
+    problems sharing a ``group`` id (the same candidate under other assignments or seeds) stop as
+    soon as one of them has converged.
+    Joint limits: a joint at a bound whose descent direction points outside is frozen for that step
+    (an active set), the rest of the step is solved without it, and the result is clipped.
+    """
+    N, d = x.shape
+    R, t, x = R.copy(), t.copy(), x.copy()
+    damp = np.full(N, DAMP0)
+    r, pw, nw, Jr = _residuals(hand, R, t, x, c, m, jac=True)
+    cost = np.einsum("ni,ni->n", r, r)
+    pos, ang = _errors(pw, nw, c, m)
+    idx = np.arange(N)  # problems still being solved
+    group = np.arange(N) if group is None else group
+    group_done = np.zeros(int(group.max()) + 1 if N else 0, dtype=bool)
+    stall = np.zeros(N, dtype=int)  # iterations in a row without a 1 % cost decrease
+    for _ in range(iterations):
+        done = (pos[idx] < 0.1 * CONTACT_TOL_M).all(1) & (ang[idx] < 0.2 * NORMAL_TOL_DEG).all(1)
+        group_done[group[idx[done]]] = True
+        keep = ~group_done[group[idx]] & (stall[idx] < STALL_ITERATIONS)
+        idx, r, Jr = idx[keep], r[keep], Jr[keep]  # type: ignore[index]
+        if not len(idx):
+            break
+        JrT = np.swapaxes(Jr, 1, 2)
+        H = JrT @ Jr
+        g = (JrT @ r[..., None])[..., 0]
+        xi = x[idx]
+        at_lo = (xi <= hand.lower + 1e-12) & (g[:, 6:] > 0)
+        at_hi = (xi >= hand.upper - 1e-12) & (g[:, 6:] < 0)
+        frozen = np.concatenate([np.zeros((len(idx), 6), dtype=bool), at_lo | at_hi], axis=1)
+        H = np.where(frozen[:, :, None] | frozen[:, None, :], 0.0, H)
+        g = np.where(frozen, 0.0, g)
+        diag = np.einsum("nii->ni", H)
+        Hd = H + (damp[idx, None] * diag + 1e-12 + frozen)[:, :, None] * np.eye(6 + d)
+        step = -np.linalg.solve(Hd, g[..., None])[..., 0]
+        Rot = _exp_so3(step[:, 3:6])
+        R_new = Rot @ R[idx]
+        t_new = np.einsum("nij,nj->ni", Rot, t[idx]) + step[:, :3]
+        x_new = hand.clip(xi + step[:, 6:])
+        r_new, pw_new, nw_new, _ = _residuals(hand, R_new, t_new, x_new, c[idx], m[idx], jac=False)
+        cost_new = np.einsum("ni,ni->n", r_new, r_new)
+        better = cost_new < cost[idx]
+        stall[idx] = np.where(cost_new < 0.99 * cost[idx], 0, stall[idx] + 1)
+        b = idx[better]
+        R[b], t[b], x[b] = R_new[better], t_new[better], x_new[better]
+        damp[idx] = np.clip(np.where(better, damp[idx] * DAMP_DOWN, damp[idx] * DAMP_UP), 1e-7, 1e7)
+        r, pw_i, nw_i, Jr = _residuals(hand, R[idx], t[idx], x[idx], c[idx], m[idx], jac=True)
+        cost[idx] = np.einsum("ni,ni->n", r, r)
+        pos[idx], ang[idx] = _errors(pw_i, nw_i, c[idx], m[idx])
+    return R, t, x, pos, ang
+
+
+def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, iterations: int, rolls: int
+                 ) -> IKResult:
+    """Every (assignment, seed, roll) problem of every candidate, solved in one batch; best per candidate."""
+    B, k, _ = c.shape
+    d = hand.dof
+    assign = assignments(k)  # (A, k)
+    A, Jn = len(assign), len(seeds)
+    # Problems: candidate b, assignment a, seed j, roll s -> flattened N = B * A * J * S.
+    ca = c[:, assign]  # (B, A, k, 3): contact assigned to finger i
+    ma = m[:, assign]
+    Rs, ts = [], []
+    for j in range(Jn):
+        R0, t0 = seed_poses(hand, ca.reshape(B * A, k, 3), seeds[j][None], rolls)
+        Rs.append(R0)
+        ts.append(t0)
+    R = np.stack(Rs, axis=1)  # (B*A, J, S, 3, 3)
+    t = np.stack(ts, axis=1)
+    S = R.shape[2]
+    N = B * A * Jn * S
+    x = np.broadcast_to(seeds[None, None, :, None, :], (B, A, Jn, S, d)).reshape(N, d).copy()
+    cN = np.broadcast_to(ca[:, :, None, None], (B, A, Jn, S, k, 3)).reshape(N, k, 3)
+    mN = np.broadcast_to(ma[:, :, None, None], (B, A, Jn, S, k, 3)).reshape(N, k, 3)
+    group = np.repeat(np.arange(B), A * Jn * S)
+    R, t, x, pos, ang = _lm(hand, R.reshape(N, 3, 3), t.reshape(N, 3), x, cN, mN, iterations, group)
+    ok = (pos < CONTACT_TOL_M).all(1) & (ang < NORMAL_TOL_DEG).all(1)
+    # Best problem per candidate: successful first, then the lowest worst-tip error.
+    score = pos.max(1) + np.where(ok, 0.0, 1e3)
+    per = A * Jn * S
+    best = np.argmin(score.reshape(B, per), axis=1) + np.arange(B) * per
+    a_idx = (best % per) // (Jn * S)
+    return IKResult(
+        success=ok[best], pos_err=pos[best], ang_err=ang[best], residual=pos[best].max(1),
+        R=R[best], t=t[best], x=x[best], assignment=assign[a_idx],
+    )
+
+
+def solve_ik(
+    hand: Hand,
+    points: np.ndarray,
+    normals: np.ndarray,
+    *,
+    x_seeds: np.ndarray | None = None,
+    retry_seeds: int = RETRY_SEEDS,
+    iterations: int = ITERATIONS,
+    rolls: int = TWO_FINGER_ROLLS,
+    seed: int = 0,
+) -> IKResult:
+    """IK for B candidate contact sets at once.
+
+    points, normals : (B, k, 3) contact points and OUTWARD unit surface normals, k = hand.n_fingers.
+    x_seeds : (J, d) joint seeds of the first round (default: the central configuration). Every
+    (assignment, roll, seed) combination is solved; candidates still unsolved get a second round with
+    ``retry_seeds`` random joint seeds (seeded by ``seed``). The best per candidate is returned.
+    """
+    c = np.asarray(points, dtype=float)
+    m = np.asarray(normals, dtype=float)
+    if c.ndim != 3 or c.shape != m.shape or c.shape[1] != hand.n_fingers or c.shape[2] != 3:
+        raise ValueError(f"points and normals must be (B, {hand.n_fingers}, 3), got {c.shape} and {m.shape}")
+    seeds = hand.central[None] if x_seeds is None else np.atleast_2d(np.asarray(x_seeds, dtype=float))
+    res = _solve_stage(hand, c, m, seeds, iterations, rolls)
+    fail = np.flatnonzero(~res.success)
+    if len(fail) and retry_seeds > 0 and hand.dof > 0:
+        rng = np.random.default_rng(seed)
+        more = rng.uniform(hand.lower, hand.upper, size=(retry_seeds, hand.dof))
+        again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls)
+        take = again.success | (again.residual < res.residual[fail])
+        for name in ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment"):
+            getattr(res, name)[fail[take]] = getattr(again, name)[take]
+    return res
