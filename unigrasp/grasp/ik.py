@@ -33,6 +33,8 @@ W_N = 0.02
 ITERATIONS = 40
 #: Initial LM damping (relative to the diagonal of J^T J) and its adaptation factors.
 DAMP0, DAMP_UP, DAMP_DOWN = 1e-2, 4.0, 0.3
+#: A problem is solved when every tip is within these fractions of the success tolerances.
+DONE_POS, DONE_ANG = 0.1, 0.2
 #: A problem whose cost has not fallen by 1 % in this many iterations in a row is given up (a local minimum).
 STALL_ITERATIONS = 6
 #: Extra random joint seeds tried, in a second round, for the candidates the central seed did not solve.
@@ -110,7 +112,7 @@ def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TW
     """
     tips, _ = hand.tip_frames(x0)
     tips = np.broadcast_to(tips[0], contacts.shape)
-    B, k, _ = contacts.shape
+    _B, k, _ = contacts.shape
     if k >= 3:
         R = _kabsch(tips, contacts)[:, None]
     else:
@@ -189,7 +191,7 @@ def _lm(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, 
     group_done = np.zeros(int(group.max()) + 1 if N else 0, dtype=bool)
     stall = np.zeros(N, dtype=int)  # iterations in a row without a 1 % cost decrease
     for _ in range(iterations):
-        done = (pos[idx] < 0.1 * CONTACT_TOL_M).all(1) & (ang[idx] < 0.2 * NORMAL_TOL_DEG).all(1)
+        done = (pos[idx] < DONE_POS * CONTACT_TOL_M).all(1) & (ang[idx] < DONE_ANG * NORMAL_TOL_DEG).all(1)
         group_done[group[idx[done]]] = True
         keep = ~group_done[group[idx]] & (stall[idx] < STALL_ITERATIONS)
         idx, r, Jr = idx[keep], r[keep], Jr[keep]  # type: ignore[index]
@@ -211,16 +213,19 @@ def _lm(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, 
         R_new = Rot @ R[idx]
         t_new = np.einsum("nij,nj->ni", Rot, t[idx]) + step[:, :3]
         x_new = hand.clip(xi + step[:, 6:])
-        r_new, pw_new, nw_new, _ = _residuals(hand, R_new, t_new, x_new, c[idx], m[idx], jac=False)
+        # One kinematics pass per iteration: the trial point's residual and Jacobian; a rejected trial
+        # keeps the current ones.
+        r_new, pw_new, nw_new, J_new = _residuals(hand, R_new, t_new, x_new, c[idx], m[idx], jac=True)
+        assert J_new is not None
         cost_new = np.einsum("ni,ni->n", r_new, r_new)
         better = cost_new < cost[idx]
         stall[idx] = np.where(cost_new < 0.99 * cost[idx], 0, stall[idx] + 1)
         b = idx[better]
         R[b], t[b], x[b] = R_new[better], t_new[better], x_new[better]
+        cost[b] = cost_new[better]
+        r[better], Jr[better] = r_new[better], J_new[better]
+        pos[b], ang[b] = _errors(pw_new[better], nw_new[better], c[b], m[b])
         damp[idx] = np.clip(np.where(better, damp[idx] * DAMP_DOWN, damp[idx] * DAMP_UP), 1e-7, 1e7)
-        r, pw_i, nw_i, Jr = _residuals(hand, R[idx], t[idx], x[idx], c[idx], m[idx], jac=True)
-        cost[idx] = np.einsum("ni,ni->n", r, r)
-        pos[idx], ang[idx] = _errors(pw_i, nw_i, c[idx], m[idx])
     return R, t, x, pos, ang
 
 
