@@ -253,7 +253,7 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     mN = np.broadcast_to(ma[:, :, None, None], (B, A, Jn, S, k, 3)).reshape(N, k, 3)
     group = np.repeat(np.arange(B), A * Jn * S)
     R, t, x, pos, ang = _lm(hand, R.reshape(N, 3, 3), t.reshape(N, 3), x, cN, mN, iterations, group)
-    ok = (pos < CONTACT_TOL_M).all(1) & (ang < NORMAL_TOL_DEG).all(1)
+    ok: np.ndarray = np.all(pos < CONTACT_TOL_M, axis=1) & np.all(ang < NORMAL_TOL_DEG, axis=1)
     # Best problem per candidate: successful first, then the lowest worst-tip error.
     score = pos.max(1) + np.where(ok, 0.0, 1e3)
     per = A * Jn * S
