@@ -39,6 +39,8 @@ DONE_POS, DONE_ANG = 0.1, 0.2
 STALL_ITERATIONS = 6
 #: Extra random joint seeds tried, in a second round, for the candidates the central seed did not solve.
 RETRY_SEEDS = 3
+#: Retry rounds; round r uses r * RETRY_SEEDS new seeds, on the candidates still unsolved.
+RETRY_ROUNDS = 2
 #: Rotations about the contact axis tried for two-finger seeds.
 TWO_FINGER_ROLLS = 4
 
@@ -289,10 +291,12 @@ def solve_ik(
         raise ValueError(f"points and normals must be (B, {hand.n_fingers}, 3), got {c.shape} and {m.shape}")
     seeds = hand.central[None] if x_seeds is None else np.atleast_2d(np.asarray(x_seeds, dtype=float))
     res = _solve_stage(hand, c, m, seeds, iterations, rolls)
-    fail = np.flatnonzero(~res.success)
-    if len(fail) and retry_seeds > 0 and hand.dof > 0:
-        rng = np.random.default_rng(seed)
-        more = rng.uniform(hand.lower, hand.upper, size=(retry_seeds, hand.dof))
+    rng = np.random.default_rng(seed)
+    for round_ in range(RETRY_ROUNDS if hand.dof > 0 and retry_seeds > 0 else 0):
+        fail = np.flatnonzero(~res.success)
+        if not len(fail):
+            break
+        more = rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof))
         again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls)
         take = again.success | (again.residual < res.residual[fail])
         for name in ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment"):

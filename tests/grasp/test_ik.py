@@ -1,0 +1,64 @@
+"""Batched IK: targets made by FK of random configurations are solved; unreachable ones are refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from unigrasp.constants import CONTACT_TOL_M
+from unigrasp.grasp.ik import _exp_so3, assignments, solve_ik
+from unigrasp.hands.catalog import catalog, load_catalog_hand
+from unigrasp.hands.hand import Hand
+
+
+def _reachable_targets(hand: Hand, B: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Contacts where the hand's tips are at random configurations and root poses, in shuffled cyclic order."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(hand.lower, hand.upper, (B, hand.dof))
+    p, n = hand.tip_frames(x)
+    R = _exp_so3(rng.normal(size=(B, 3)) * 2)
+    t = rng.normal(size=(B, 3)) * 0.1
+    c = np.einsum("bij,bkj->bki", R, p) + t[:, None]
+    m = -np.einsum("bij,bkj->bki", R, n)  # surface normals face the pads
+    shift = rng.integers(0, hand.n_fingers, B)
+    order = (np.arange(hand.n_fingers)[None] + shift[:, None]) % hand.n_fingers
+    return np.take_along_axis(c, order[..., None], 1), np.take_along_axis(m, order[..., None], 1), order
+
+
+@pytest.mark.parametrize("name", list(catalog()))
+def test_reachable_targets_are_solved(name: str) -> None:
+    hand = load_catalog_hand(name)
+    c, m, _ = _reachable_targets(hand, 100, seed=3)
+    res = solve_ik(hand, c, m)
+    assert res.success.mean() >= 0.99, f"{name}: {res.success.mean():.3f} solved"
+    assert np.median(res.residual) < 0.001
+    # The reported pose and joints really put the tips on the contacts.
+    p, n = hand.tip_frames(res.x)
+    pw = np.einsum("bij,bkj->bki", res.R, p) + res.t[:, None]
+    assigned = np.take_along_axis(c, res.assignment[..., None], 1)
+    err = np.linalg.norm(pw - assigned, axis=-1)
+    np.testing.assert_allclose(err, res.pos_err, atol=1e-9)
+    assert np.all(err[res.success] < CONTACT_TOL_M)
+    assert np.all((res.x >= hand.lower - 1e-12) & (res.x <= hand.upper + 1e-12))
+
+
+@pytest.mark.parametrize("name", ["panda-hand", "robotiq-3f", "allegro-3f"])
+def test_targets_beyond_the_span_are_refused(name: str) -> None:
+    hand = load_catalog_hand(name)
+    c, m, _ = _reachable_targets(hand, 30, seed=4)
+    centre = c.mean(1, keepdims=True)
+    out = c - centre + 1e-6 * np.random.default_rng(0).standard_normal(c.shape)
+    far = centre + 0.5 * out / np.linalg.norm(out, axis=-1, keepdims=True)  # contacts ~1 m apart
+    res = solve_ik(hand, far, m)
+    assert not res.success.any()
+
+
+def test_assignments_are_cyclic() -> None:
+    assert assignments(2).tolist() == [[0, 1], [1, 0]]
+    assert assignments(3).tolist() == [[0, 1, 2], [1, 2, 0], [2, 0, 1]]
+
+
+def test_bad_shapes() -> None:
+    hand = load_catalog_hand("panda-hand")
+    with pytest.raises(ValueError, match="must be"):
+        solve_ik(hand, np.zeros((4, 3, 3)), np.zeros((4, 3, 3)))
