@@ -33,7 +33,7 @@ def test_reachable_targets_are_solved(name: str) -> None:
     assert res.success.mean() >= 0.99, f"{name}: {res.success.mean():.3f} solved"
     assert np.median(res.residual) < 0.001
     # The reported pose and joints really put the tips on the contacts.
-    p, n = hand.tip_frames(res.x)
+    p, _n = hand.tip_frames(res.x)
     pw = np.einsum("bij,bkj->bki", res.R, p) + res.t[:, None]
     assigned = np.take_along_axis(c, res.assignment[..., None], 1)
     err = np.linalg.norm(pw - assigned, axis=-1)
