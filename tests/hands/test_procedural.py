@@ -231,3 +231,16 @@ def test_mimic_limits_consistent(texts: list[str]) -> None:
             mapped = sorted(mult * np.array(limits[leader]) + off)
             assert np.allclose(mapped, limits[j.get("name")], atol=1e-6)
     assert coupled > 0
+
+
+def test_all_2000_load_through_the_hand_loader() -> None:
+    """Every training gripper becomes a Hand with the fingers and independent joints its spec says."""
+    from unigrasp.hands.loader import load_hand
+
+    bad = []
+    for i, (name, urdf) in enumerate(generate_grippers(2000)):
+        spec = sample_spec(i)
+        hand = load_hand(urdf.encode(), filename=f"{name}.urdf")
+        if (hand.n_fingers, hand.dof) != (spec.n_fingers, spec.n_independent):
+            bad.append((name, hand.n_fingers, hand.dof, spec.n_fingers, spec.n_independent))
+    assert not bad, bad[:5]
