@@ -49,6 +49,8 @@ class HandCollisionModel:
     centre: np.ndarray
     radius: np.ndarray
     tol: np.ndarray
+    box: np.ndarray
+    n_facets: np.ndarray
 
 
 def _hull(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -84,7 +86,10 @@ def collision_model(hand: Hand) -> HandCollisionModel:
     centre = np.stack([(v.min(0) + v.max(0)) / 2 for _, v in pieces])
     radius = np.array([np.linalg.norm(v - c, axis=1).max() for (_, v), c in zip(pieces, centre, strict=True)])
     tol = np.array([TIP_TOL_M if n in tips else LINK_TOL_M for n in names])
-    model = HandCollisionModel(np.array([hand.tree.link_index(n) for n in names]), planes, verts, centre, radius, tol)
+    box = np.stack([np.stack([v.min(0), v.max(0)]) for _, v in pieces])
+    n_facets = np.array([len(p) for p, _ in pieces])
+    model = HandCollisionModel(np.array([hand.tree.link_index(n) for n in names]), planes, verts, centre, radius, tol,
+                               box, n_facets)
     hand.info["collision_model"] = model
     return model
 
@@ -116,15 +121,27 @@ def hand_collides(
         hit |= (vw @ nrm - float(support_plane[1]) < -LINK_TOL_M).any(axis=(1, 2))
     P = np.asarray(points, dtype=float)
     Pb = np.broadcast_to(P, (B, *P.shape[-2:])) if P.ndim == 2 else P
-    # Bounding spheres: keep (b, l, p) triples that can touch.
-    cw = np.einsum("blij,lj->bli", Rw, model.centre) + tw  # (B, L, 3)
-    d2 = np.einsum("bpi,bpi->bp", Pb, Pb)[:, None, :] - 2 * np.einsum("bli,bpi->blp", cw, Pb) + \
-        np.einsum("bli,bli->bl", cw, cw)[:, :, None]
-    near = d2 < ((model.radius - model.tol)[None, :, None]).clip(min=0) ** 2
-    b, lnk, p = np.nonzero(near)
-    if len(b):
-        local = np.einsum("nji,nj->ni", Rw[b, lnk], Pb[b, p] - tw[b, lnk])  # R^T (p - t)
-        depth = np.einsum("nfi,ni->nf", model.planes[lnk, :, :3], local) - model.planes[lnk, :, 3]
-        inside = depth.max(axis=1) < -model.tol[lnk]
-        hit[b[inside]] = True
+    # Per link (tens of them, not candidates): a bounding-sphere pass keeps the (candidate, point) pairs
+    # that can touch, then one matrix product tests them against the link's facets.
+    cw = np.einsum("blij,lj->bli", Rw, model.centre) + tw  # (B, L, 3) sphere centres in the world
+    for li in range(len(model.links)):
+        reach = max(model.radius[li] - model.tol[li], 0.0)
+        diff = Pb - cw[:, li, None, :]
+        bb, pp = np.nonzero(np.einsum("bpi,bpi->bp", diff, diff) < reach**2)
+        if not len(bb):
+            continue
+        ub = np.unique(bb)
+        # Points of those candidates in the link frame, R^T (p - t), one batched product.
+        local = (Pb[ub] - tw[ub, li, None, :]) @ Rw[ub, li]
+        row = np.searchsorted(ub, bb)
+        q = local[row, pp]
+        # The hull's bounding box (shrunk by the tolerance) rejects most points, then the facets one by
+        # one, each keeping only the points still inside.
+        lo, hi = model.box[li, 0] + model.tol[li], model.box[li, 1] - model.tol[li]
+        keep = np.flatnonzero(np.all((q > lo) & (q < hi), axis=1))
+        for f in range(model.n_facets[li]):
+            if not len(keep):
+                break
+            keep = keep[q[keep] @ model.planes[li, f, :3] - model.planes[li, f, 3] < -model.tol[li]]
+        hit[bb[keep]] = True
     return hit

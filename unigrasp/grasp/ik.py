@@ -106,11 +106,20 @@ def assignments(k: int) -> np.ndarray:
     return np.stack([np.roll(np.arange(k), -s) for s in range(k)])
 
 
-def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TWO_FINGER_ROLLS
-               ) -> tuple[np.ndarray, np.ndarray]:
+def _perpendicular(v: np.ndarray, a: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """Unit part of v (B, 3) perpendicular to unit a (B, 3); ``fallback`` (B, 3) where v is parallel to a."""
+    u = v - np.einsum("bi,bi->b", v, a)[:, None] * a
+    norm = np.linalg.norm(u, axis=1, keepdims=True)
+    return np.where(norm > 1e-6, u / np.maximum(norm, 1e-12), fallback)
+
+
+def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TWO_FINGER_ROLLS,
+               prefer: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Root poses that put the hand's tips (at x0) over the assigned contacts (B, k, 3).
 
-    Returns R (B, S, 3, 3), t (B, S, 3): S = 1 for 3+ fingers (Kabsch), S = ``rolls`` for 2 fingers.
+    Returns R (B, S, 3, 3), t (B, S, 3): S = 1 for 3+ fingers (Kabsch), S = ``rolls`` for 2 fingers,
+    rolled about the contact axis; the first roll points the hand's approach as close to ``prefer``
+    (B, 3) as the axis allows.
     """
     tips, _ = hand.tip_frames(x0)
     tips = np.broadcast_to(tips[0], contacts.shape)
@@ -123,9 +132,14 @@ def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TW
         a_h /= np.linalg.norm(a_h, axis=1, keepdims=True)
         a_c = contacts[:, 1] - contacts[:, 0]
         a_c /= np.maximum(np.linalg.norm(a_c, axis=1, keepdims=True), 1e-12)
-        u_h, v_h = _orthonormal(a_h)
-        u_c, v_c = _orthonormal(a_c)
-        F_h = np.stack([a_h, u_h, v_h], axis=-1)  # (B, 3, 3) columns
+        u_h, _ = _orthonormal(a_h)
+        u_h = _perpendicular(np.broadcast_to(hand.approach, a_h.shape), a_h, u_h)
+        v_h = np.cross(a_h, u_h)
+        u_c, _ = _orthonormal(a_c)
+        if prefer is not None:
+            u_c = _perpendicular(np.asarray(prefer, dtype=float), a_c, u_c)
+        v_c = np.cross(a_c, u_c)
+        F_h = np.stack([a_h, u_h, v_h], axis=-1)  # (B, 3, 3) columns: axis, approach, third
         rot = []
         for r in range(rolls):
             th = 2 * np.pi * r / rolls
@@ -231,9 +245,13 @@ def _lm(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, 
     return R, t, x, pos, ang
 
 
-def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, iterations: int, rolls: int
-                 ) -> IKResult:
-    """Every (assignment, seed, roll) problem of every candidate, solved in one batch; best per candidate."""
+def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, iterations: int, rolls: int,
+                 prefer: np.ndarray | None = None) -> IKResult:
+    """Every (assignment, seed, roll) problem of every candidate, solved in one batch; best per candidate.
+
+    Best: a successful problem over a failed one; among successes the one whose approach direction
+    is closest to ``prefer`` (B, 3) when given, else the lowest residual; among failures the lowest
+    residual."""
     B, k, _ = c.shape
     d = hand.dof
     assign = assignments(k)  # (A, k)
@@ -243,7 +261,8 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     ma = m[:, assign]
     Rs, ts = [], []
     for j in range(Jn):
-        R0, t0 = seed_poses(hand, ca.reshape(B * A, k, 3), seeds[j][None], rolls)
+        pref = None if prefer is None else np.repeat(prefer, A, axis=0)
+        R0, t0 = seed_poses(hand, ca.reshape(B * A, k, 3), seeds[j][None], rolls, pref)
         Rs.append(R0)
         ts.append(t0)
     R = np.stack(Rs, axis=1)  # (B*A, J, S, 3, 3)
@@ -258,6 +277,11 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     ok: np.ndarray = np.all(pos < CONTACT_TOL_M, axis=1) & np.all(ang < NORMAL_TOL_DEG, axis=1)
     # Best problem per candidate: successful first, then the lowest worst-tip error.
     score = pos.max(1) + np.where(ok, 0.0, 1e3)
+    if prefer is not None:
+        approach = R @ hand.approach  # (N, 3)
+        pref = np.repeat(np.asarray(prefer, dtype=float).reshape(-1, 3), A * Jn * S, axis=0)
+        pref = pref / np.maximum(np.linalg.norm(pref, axis=1, keepdims=True), 1e-12)
+        score = np.where(ok, -np.einsum("ni,ni->n", approach, pref), score)
     per = A * Jn * S
     best = np.argmin(score.reshape(B, per), axis=1) + np.arange(B) * per
     a_idx = (best % per) // (Jn * S)
@@ -277,27 +301,32 @@ def solve_ik(
     iterations: int = ITERATIONS,
     rolls: int = TWO_FINGER_ROLLS,
     seed: int = 0,
+    prefer: np.ndarray | None = None,
 ) -> IKResult:
     """IK for B candidate contact sets at once.
 
     points, normals : (B, k, 3) contact points and OUTWARD unit surface normals, k = hand.n_fingers.
     x_seeds : (J, d) joint seeds of the first round (default: the central configuration). Every
     (assignment, roll, seed) combination is solved; candidates still unsolved get a second round with
-    ``retry_seeds`` random joint seeds (seeded by ``seed``). The best per candidate is returned.
+    ``retry_seeds`` random joint seeds (seeded by ``seed``). The best per candidate is returned: among
+    its successful solutions the one whose approach direction (``hand.approach`` in the world) is
+    closest to ``prefer`` (3,) or (B, 3) -- e.g. down onto a table -- else the lowest residual.
     """
     c = np.asarray(points, dtype=float)
     m = np.asarray(normals, dtype=float)
     if c.ndim != 3 or c.shape != m.shape or c.shape[1] != hand.n_fingers or c.shape[2] != 3:
         raise ValueError(f"points and normals must be (B, {hand.n_fingers}, 3), got {c.shape} and {m.shape}")
     seeds = hand.central[None] if x_seeds is None else np.atleast_2d(np.asarray(x_seeds, dtype=float))
-    res = _solve_stage(hand, c, m, seeds, iterations, rolls)
+    B = len(c)
+    pref = None if prefer is None else np.broadcast_to(np.asarray(prefer, dtype=float), (B, 3))
+    res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref)
     rng = np.random.default_rng(seed)
     for round_ in range(RETRY_ROUNDS if hand.dof > 0 and retry_seeds > 0 else 0):
         fail = np.flatnonzero(~res.success)
         if not len(fail):
             break
         more = rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof))
-        again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls)
+        again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail])
         take = again.success | (again.residual < res.residual[fail])
         for name in ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment"):
             getattr(res, name)[fail[take]] = getattr(again, name)[take]

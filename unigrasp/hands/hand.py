@@ -150,6 +150,16 @@ class Hand:
         nrm = np.einsum("bkij,kj->bki", R, self.tip_normals)
         return p, nrm, J
 
+    @cached_property
+    def approach(self) -> np.ndarray:
+        """(3,) unit direction in the root frame along which the hand moves in to close: from the root
+        origin to the centroid of the contact points at the central configuration."""
+        p, _ = self.tip_frames(self.central)
+        a = p[0].mean(0)
+        if np.linalg.norm(a) < 1e-9:  # tips centred on the root: fall back to the mean pad normal's normal
+            a = np.array([0.0, 0.0, 1.0])
+        return a / np.linalg.norm(a)
+
     # ---------------------------------------------------------------- surface
     @cached_property
     def surface_samples(self) -> tuple[np.ndarray, np.ndarray]:
