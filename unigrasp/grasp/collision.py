@@ -2,9 +2,9 @@
 
 Each hand link is a convex piece: the convex hull of its collision mesh (else visual), reduced to at
 most MAX_FACETS facets, as half-spaces ``n . p <= b`` in the link frame. An object point is inside a
-link when it is deeper than the link's tolerance behind every facet. Fingertip links get
-TIP_TOL_M (their pads touch the object by design; the IK puts the contact on the pad within 5 mm);
-other links LINK_TOL_M. A bounding-sphere test first keeps only the (candidate, link, point) triples
+link when it is deeper than the link's tolerance behind every facet. Fingertip links -- every link
+moved by the joint that moves a tip, i.e. the distal phalanx -- get TIP_TOL_M (their pads touch the
+object by design; the IK puts the contact on the pad within 5 mm); other links LINK_TOL_M. A bounding-sphere test first keeps only the (candidate, link, point) triples
 that can collide, so the facet test runs on few of them.
 
 The support plane ``normal . p = offset`` (a table) must have every hull vertex of every link on its
@@ -73,7 +73,11 @@ def collision_model(hand: Hand) -> HandCollisionModel:
     if isinstance(cached, HandCollisionModel):
         return cached
     names = [n for n in hand.tree.link_names if n in hand.link_meshes]
-    tips = {hand.tree.link_names[i] for i in hand.tip_links}
+    # The distal phalanx: every link moved by the same joint as a tip link (a tip link is often a
+    # small pad or sphere fixed on it) -- but not the palm, for a fixed jaw.
+    tip_joints = {int(hand.tree.link_joint[i]) for i in hand.tip_links} - {-1}
+    tips = {hand.tree.link_names[i] for i in hand.tip_links} | {
+        n for n in names if int(hand.tree.link_joint[hand.tree.link_index(n)]) in tip_joints}
     pieces = [_hull(np.asarray(hand.link_meshes[n].vertices)) for n in names]
     F = max(len(p) for p, _ in pieces)
     V = max(len(v) for _, v in pieces)

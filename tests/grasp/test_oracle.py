@@ -1,0 +1,84 @@
+"""The validity oracle on a sphere and a box, with a 2- and a 3-finger hand: the grasps it accepts are
+grasps a person would accept (closure, tips on the contacts, nothing through the object or the table)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
+from unigrasp.grasp.collision import LINK_TOL_M, TIP_TOL_M, collision_model
+from unigrasp.grasp.oracle import Cloud, validate
+from unigrasp.hands.catalog import load_catalog_hand
+
+TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+
+def _object(kind: str) -> tuple[trimesh.Trimesh, Cloud]:
+    mesh = trimesh.creation.icosphere(subdivisions=4, radius=0.03) if kind == "sphere" else (
+        trimesh.creation.box(extents=(0.05, 0.05, 0.05)))
+    mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])  # resting on the table
+    pts, face = trimesh.sample.sample_surface_even(mesh, 2048, seed=0)
+    return mesh, Cloud(np.asarray(pts), mesh.face_normals[face])
+
+
+def _candidates(cloud: Cloud, k: int, n: int, seed: int) -> np.ndarray:
+    """Random contact sets, biased to opposing normals so that many are in force closure."""
+    rng = np.random.default_rng(seed)
+    first = rng.integers(0, len(cloud.points), n)
+    cols = [first]
+    for _ in range(k - 1):
+        # Prefer points whose normal points away from the first one's.
+        score = -cloud.normals @ cloud.normals[first].T + rng.random((len(cloud.points), n))
+        cols.append(np.argmax(score, axis=0) if k == 2 else rng.integers(0, len(cloud.points), n))
+    return np.stack(cols, axis=1)
+
+
+@pytest.mark.parametrize(("hand_name", "kind"), [("panda-hand", "sphere"), ("panda-hand", "box"),
+                                                 ("allegro-3f", "sphere"), ("allegro-3f", "box")])
+def test_accepted_grasps_are_sound(hand_name: str, kind: str) -> None:
+    hand = load_catalog_hand(hand_name)
+    mesh, cloud = _object(kind)
+    sets = _candidates(cloud, hand.n_fingers, 400, seed=1)
+    v = validate(hand, cloud, sets, support_plane=TABLE)
+    assert v.valid.sum() >= 5, f"only {v.valid.sum()} valid of {len(sets)} ({v.force_closure.sum()} in closure)"
+    assert np.all(v.force_closure[v.valid] & v.ik_success[v.valid] & v.collision_free[v.valid])
+    model = collision_model(hand)
+    tol_of = {hand.tree.link_names[li]: tol for li, tol in zip(model.links, model.tol, strict=True)}
+    assert set(tol_of.values()) <= {TIP_TOL_M, LINK_TOL_M}
+    for b in np.flatnonzero(v.valid)[:8]:
+        sol = v.solution(int(b))
+        assert sol is not None
+        R, t, x, assign, residual = sol
+        p, n = hand.tip_frames(x)
+        pw, nw = p[0] @ R.T + t, n[0] @ R.T
+        c, m = cloud.points[sets[b][assign]], cloud.normals[sets[b][assign]]
+        assert np.all(np.linalg.norm(pw - c, axis=1) < CONTACT_TOL_M) and residual < CONTACT_TOL_M
+        assert np.all(np.einsum("ki,ki->k", nw, -m) > np.cos(np.radians(NORMAL_TOL_DEG)))
+        # Nothing of the hand is inside the object (beyond the tolerances) or under the table.
+        for link, piece in hand.meshes_at(x).items():
+            verts = piece.vertices @ R.T + t
+            assert verts[:, 2].min() > -LINK_TOL_M - 1e-9, f"{link} under the table"
+            samples = trimesh.sample.sample_surface(piece, 150, seed=0)[0] @ R.T + t
+            depth = -trimesh.proximity.signed_distance(mesh, samples)  # > 0 outside
+            tol = tol_of[link]
+            assert depth.min() > -tol - 1e-3, f"{link} {(-depth.min()) * 1e3:.1f} mm inside the {kind}"
+
+
+def test_same_face_pairs_are_never_valid() -> None:
+    hand = load_catalog_hand("panda-hand")
+    _, cloud = _object("box")
+    top = np.flatnonzero(cloud.normals[:, 2] > 0.99)
+    sets = np.stack([top[:50], top[50:100]], axis=1)
+    v = validate(hand, cloud, sets, support_plane=TABLE)
+    assert not v.force_closure.any() and not v.valid.any()
+
+
+def test_validate_checks_its_input() -> None:
+    hand = load_catalog_hand("panda-hand")
+    _, cloud = _object("sphere")
+    with pytest.raises(ValueError, match="contact_sets"):
+        validate(hand, cloud, np.zeros((3, 3), dtype=int))
+    with pytest.raises(ValueError, match="indices"):
+        validate(hand, cloud, np.array([[0, 5000]]))
