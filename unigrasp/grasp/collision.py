@@ -1,11 +1,13 @@
 """Hand-object and hand-table collision at IK solutions, batched.
 
-Each hand link is a convex piece: the convex hull of its collision mesh (else visual), reduced to at
-most MAX_FACETS facets, as half-spaces ``n . p <= b`` in the link frame. An object point is inside a
+Each hand link is a convex piece: the convex hull of its collision mesh (else visual), taken on at most
+MAX_HULL_VERTICES vertices, as half-spaces ``n . p <= b`` in the link frame. An object point is inside a
 link when it is deeper than the link's tolerance behind every facet. Fingertip links -- every link
 moved by the joint that moves a tip, i.e. the distal phalanx -- get TIP_TOL_M (their pads touch the
-object by design; the IK puts the contact on the pad within 5 mm); other links LINK_TOL_M. A bounding-sphere test first keeps only the (candidate, link, point) triples
-that can collide, so the facet test runs on few of them.
+object by design; the IK puts the contact on the pad within 5 mm); other links LINK_TOL_M.
+
+Per link, a bounding-sphere test keeps the (candidate, point) pairs that can collide, the hull's
+bounding box rejects most of those, and the facets are then tested one by one on the survivors.
 
 The support plane ``normal . p = offset`` (a table) must have every hull vertex of every link on its
 positive side, within LINK_TOL_M.
@@ -28,8 +30,7 @@ from unigrasp.hands.hand import Hand
 TIP_TOL_M = CONTACT_TOL_M
 #: Penetration allowed for every other link (and below the support plane).
 LINK_TOL_M = 0.002
-#: Facets per convex piece, at most (hulls of larger meshes are taken on an FPS subset of vertices).
-MAX_FACETS = 64
+#: Hulls of larger meshes are taken on an FPS subset of this many vertices.
 MAX_HULL_VERTICES = 48
 
 
@@ -54,7 +55,7 @@ class HandCollisionModel:
 
 
 def _hull(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(F, 4) facet planes and (V, 3) vertices of the convex hull, F <= MAX_FACETS where possible."""
+    """(F, 4) facet planes and (V, 3) vertices of the convex hull of at most MAX_HULL_VERTICES points."""
     v = np.unique(np.round(vertices, 9), axis=0)
     if len(v) > MAX_HULL_VERTICES:
         v = v[farthest_point_sample(v, MAX_HULL_VERTICES)]
