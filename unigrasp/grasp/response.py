@@ -1,0 +1,68 @@
+"""Grasps in the response form of API.md, so that anything outside the project can check them.
+
+Units are metres and radians; poses are in the cloud's frame; quaternions are [x, y, z, w].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from unigrasp.hands.hand import Hand
+
+
+@dataclass
+class Grasp:
+    """One IK-verified grasp.
+
+    indices : (k,) cloud indices of the contacts, in finger order (finger i touches indices[i]);
+    R : (3, 3), t : (3,) hand root pose; x : (d,) independent joint values.
+    """
+
+    indices: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+    x: np.ndarray
+    quality: float
+    score: float
+    ik_error_m: float
+
+
+def grasp_json(hand: Hand, points: np.ndarray, normals: np.ndarray, g: Grasp, rank: int) -> dict[str, Any]:
+    """One grasp as the API's JSON object."""
+    contacts = [
+        {"finger": f.name, "index": int(i), "point": [float(v) for v in points[i]],
+         "normal": [float(v) for v in normals[i]]}
+        for f, i in zip(hand.fingers, g.indices, strict=True)
+    ]
+    quat = Rotation.from_matrix(g.R).as_quat()  # scalar last: [x, y, z, w]
+    return {
+        "rank": rank,
+        "score": float(g.score),
+        "quality": float(g.quality),
+        "contacts": contacts,
+        "hand_pose": {"position": [float(v) for v in g.t], "orientation": [float(v) for v in quat]},
+        "joint_positions": hand.joint_positions(g.x),
+        "approach": [float(v) for v in g.R @ hand.approach],
+        "ik_error_mm": float(g.ik_error_m * 1e3),
+    }
+
+
+def response_json(hand: Hand, hand_id: str, points: np.ndarray, normals: np.ndarray, grasps: list[Grasp],
+                  candidates_evaluated: int, timing_ms: dict[str, float], model: dict[str, str]) -> dict[str, Any]:
+    """The whole ``POST /v1/hands/{id}/grasps`` response body."""
+    return {
+        "hand_id": hand_id,
+        "model": model,
+        "grasps": [grasp_json(hand, points, normals, g, r + 1) for r, g in enumerate(grasps)],
+        "candidates_evaluated": int(candidates_evaluated),
+        "timing_ms": {k: round(float(v), 3) for k, v in timing_ms.items()},
+    }
+
+
+def pose_from_json(pose: dict[str, list[float]]) -> tuple[np.ndarray, np.ndarray]:
+    """(R, t) from an API ``hand_pose`` object."""
+    return Rotation.from_quat(pose["orientation"]).as_matrix(), np.asarray(pose["position"], dtype=float)
