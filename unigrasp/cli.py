@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -11,6 +12,9 @@ import typer
 app = typer.Typer(help="UniGrasp: grasps for any hand from its URDF or MJCF.", no_args_is_help=True)
 hands_app = typer.Typer(help="Load, inspect, render and generate hands.", no_args_is_help=True)
 app.add_typer(hands_app, name="hands")
+grasp_app = typer.Typer(help="Plan and draw grasps (the analytic baseline until the network lands).",
+                        no_args_is_help=True)
+app.add_typer(grasp_app, name="grasp")
 
 
 def _load(source: str, fingers: str | None = None, root_link: str | None = None):  # type: ignore[no-untyped-def]
@@ -119,6 +123,103 @@ def hands_generate(
     for name, urdf in tqdm(generate_grippers(count, seed=seed), total=count, desc="grippers", unit="hand"):
         (out / f"{name}.urdf").write_text(urdf)
     typer.echo(f"wrote {count} grippers to {out}")
+
+
+def _plane(text: str | None):  # type: ignore[no-untyped-def]
+    if text is None:
+        return None
+    try:
+        v = [float(t) for t in text.split(",")]
+    except ValueError:
+        v = []
+    if len(v) != 4 or not all(map(math.isfinite, v)) or math.hypot(*v[:3]) == 0:
+        typer.echo("error: --support-plane takes nx,ny,nz,offset (plane normal . x = offset)", err=True)
+        raise typer.Exit(2)
+    import numpy as np
+
+    return np.array(v[:3]), v[3]
+
+
+def _plan(hand_src: str, cloud: Path, top_k: int, support_plane: str | None, timeout: float, seed: int):  # type: ignore[no-untyped-def]
+    from unigrasp.clouds.io import read_cloud
+    from unigrasp.errors import UniGraspError
+    from unigrasp.grasp.baseline import plan_baseline
+
+    hand = _load(hand_src)
+    plane = _plane(support_plane)
+    try:
+        points, normals = read_cloud(cloud)
+    except UniGraspError as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2) from None
+    if normals is None:
+        from unigrasp.clouds.normals import estimate_normals
+
+        normals = estimate_normals(points)
+    result = plan_baseline(hand, points, normals, top_k=top_k, support_plane=plane, timeout_s=timeout, seed=seed)
+    return hand, points, normals, result
+
+
+@grasp_app.command("plan")
+def grasp_plan(
+    hand: Annotated[str, typer.Argument(help="a catalog hand or a URDF/MJCF file or bundle")],
+    cloud: Annotated[Path, typer.Argument(help="object cloud: .ply, .pcd, .npy or .xyz (normals optional)")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="JSON file for the grasps (API response form)")],
+    top_k: Annotated[int, typer.Option(min=1, max=100, help="how many grasps")] = 10,
+    support_plane: Annotated[str | None, typer.Option(help="table the hand stays above: nx,ny,nz,offset")] = None,
+    timeout: Annotated[float, typer.Option(help="seconds before giving up (the paper's 10 s)")] = 10.0,
+    seed: Annotated[int, typer.Option(help="makes results repeatable")] = 0,
+) -> None:
+    """Plan grasps with the analytic baseline and write them in the API's response form."""
+    from unigrasp.grasp.response import response_json
+
+    h, points, normals, result = _plan(hand, cloud, top_k, support_plane, timeout, seed)
+    body = response_json(h, h.name, points, normals, result.grasps, result.candidates_evaluated, result.timing_ms,
+                         {"name": "unigrasp-baseline", "version": __import__("unigrasp").__version__})
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(body, indent=2) + "\n")
+    typer.echo(f"{len(result.grasps)} grasp(s), {result.candidates_evaluated} candidates checked, "
+               f"{result.timing_ms['total']:.0f} ms -> {out}")
+
+
+@grasp_app.command("render")
+def grasp_render(
+    hand: Annotated[str, typer.Argument(help="a catalog hand or a URDF/MJCF file or bundle")],
+    cloud: Annotated[Path, typer.Argument(help="object cloud file")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="PNG to write")],
+    grasps: Annotated[Path | None, typer.Option(help="grasps JSON from `grasp plan` (else plan now)")] = None,
+    top_k: Annotated[int, typer.Option(min=1, max=100)] = 4,
+    support_plane: Annotated[str | None, typer.Option(help="nx,ny,nz,offset")] = None,
+    seed: Annotated[int, typer.Option()] = 0,
+) -> None:
+    """PNG of the cloud with the contacts and the hand drawn at its IK pose."""
+    import numpy as np
+
+    from unigrasp.grasp.render import render_grasps
+    from unigrasp.grasp.response import Grasp, pose_from_json
+
+    if grasps is None:
+        h, points, normals, result = _plan(hand, cloud, top_k, support_plane, 10.0, seed)
+        found = result.grasps
+    else:
+        from unigrasp.clouds.io import read_cloud
+
+        h = _load(hand)
+        points, normals = read_cloud(cloud)
+        body = json.loads(grasps.read_text())
+        if normals is None:  # draw the contact normals the grasps carry
+            normals = np.zeros_like(points)
+            for g in body["grasps"]:
+                for c in g["contacts"]:
+                    normals[c["index"]] = c["normal"]
+        found = []
+        for g in body["grasps"]:
+            R, t = pose_from_json(g["hand_pose"])
+            q = g["joint_positions"]
+            x = np.array([q[j] for j in h.tree.independent])
+            found.append(Grasp(np.array([c["index"] for c in g["contacts"]]), R, t, x, g["quality"], g["score"],
+                               g["ik_error_mm"] / 1e3))
+    typer.echo(str(render_grasps(h, points, normals, found, out)))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,90 @@
+"""The analytic baseline and the planner CLI: grasps in the API's response form that check out."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+from typer.testing import CliRunner
+
+from unigrasp.cli import app
+from unigrasp.clouds.io import write_cloud
+from unigrasp.constants import CONTACT_TOL_M
+from unigrasp.grasp.baseline import plan_baseline
+from unigrasp.grasp.response import pose_from_json
+from unigrasp.hands.catalog import load_catalog_hand
+
+TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+
+@pytest.fixture(scope="module")
+def box_cloud() -> tuple[np.ndarray, np.ndarray]:
+    mesh = trimesh.creation.box(extents=(0.05, 0.04, 0.08))
+    mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])
+    pts, face = trimesh.sample.sample_surface_even(mesh, 2048, seed=0)
+    return np.asarray(pts), mesh.face_normals[face]
+
+
+@pytest.mark.parametrize("name", ["panda-hand", "allegro-3f"])
+def test_baseline_finds_valid_grasps_best_quality_first(name: str, box_cloud: tuple[np.ndarray, np.ndarray]) -> None:
+    hand = load_catalog_hand(name)
+    pts, _nrm = box_cloud
+    res = plan_baseline(hand, pts, None, top_k=3, support_plane=TABLE, timeout_s=20)  # estimated normals
+    assert len(res.grasps) == 3 and not res.timed_out
+    assert res.candidates_evaluated >= 3 and res.candidates_in_closure >= res.candidates_evaluated
+    qualities = [g.quality for g in res.grasps]
+    assert qualities == sorted(qualities, reverse=True)
+    for g in res.grasps:
+        p, _ = hand.tip_frames(g.x)
+        err = np.linalg.norm(p[0] @ g.R.T + g.t - pts[g.indices], axis=1)
+        assert err.max() < CONTACT_TOL_M
+
+
+def test_baseline_gives_up_at_the_timeout(box_cloud: tuple[np.ndarray, np.ndarray]) -> None:
+    hand = load_catalog_hand("allegro-3f")
+    pts, nrm = box_cloud
+    res = plan_baseline(hand, pts, nrm, top_k=100, support_plane=TABLE, timeout_s=0.0)
+    assert res.timed_out and res.grasps == [] and res.candidates_evaluated == 0
+
+
+def test_plan_cli_writes_the_api_response_form(tmp_path: Path, box_cloud: tuple[np.ndarray, np.ndarray]) -> None:
+    pts, nrm = box_cloud
+    cloud = tmp_path / "box.ply"
+    write_cloud(cloud, pts, nrm)
+    out = tmp_path / "grasps.json"
+    r = CliRunner().invoke(app, ["grasp", "plan", "panda-hand", str(cloud), "--top-k", "2",
+                                 "--support-plane", "0,0,1,0", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    body = json.loads(out.read_text())
+    assert set(body) == {"hand_id", "model", "grasps", "candidates_evaluated", "timing_ms"}
+    hand = load_catalog_hand("panda-hand")
+    assert len(body["grasps"]) == 2
+    for rank, g in enumerate(body["grasps"], start=1):
+        assert g["rank"] == rank
+        assert set(g["joint_positions"]) == set(hand.joint_names)  # every non-fixed joint, mimic included
+        assert [c["finger"] for c in g["contacts"]] == [f.name for f in hand.fingers]
+        assert abs(np.linalg.norm(g["hand_pose"]["orientation"]) - 1) < 1e-9
+        assert abs(np.linalg.norm(g["approach"]) - 1) < 1e-9
+        # Outside check: put the hand where the JSON says and look at its fingertips.
+        R, t = pose_from_json(g["hand_pose"])
+        x = np.array([g["joint_positions"][j] for j in hand.tree.independent])
+        p, _ = hand.tip_frames(x)
+        for c, tip in zip(g["contacts"], p[0] @ R.T + t, strict=True):
+            assert np.linalg.norm(tip - np.array(c["point"])) < CONTACT_TOL_M
+            assert np.allclose(c["point"], pts[c["index"]])
+    png = tmp_path / "grasps.png"
+    r = CliRunner().invoke(app, ["grasp", "render", "panda-hand", str(cloud), "--grasps", str(out), "-o", str(png)])
+    assert r.exit_code == 0, r.output
+    assert png.stat().st_size > 10_000
+
+
+def test_plan_cli_refuses_bad_input(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.xyz"
+    bad.write_text("1 2\n3 4\n")
+    r = CliRunner().invoke(app, ["grasp", "plan", "panda-hand", str(bad), "-o", str(tmp_path / "g.json")])
+    assert r.exit_code == 2
+    r = CliRunner().invoke(app, ["grasp", "plan", "panda-hand", str(bad), "--support-plane", "0,0,0,1", "-o", "x"])
+    assert r.exit_code == 2 and "support-plane" in r.output
