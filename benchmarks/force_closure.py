@@ -80,8 +80,14 @@ def main() -> None:
 
     # agreement: decision vs scipy LP, Q vs qhull (exact facet offsets)
     agree: list[dict[str, Any]] = []
-    for k, B_lp, B_hull in ((3, 2000, 400), (4, 1000, 200), (5, 1000, 100)):
-        p, n, c, r = random_grasps(rng, B_lp, k)
+    sub = idx[rng.permutation(len(idx))[:500]]
+    sets: list[tuple[str, int, int, int, Any]] = [
+            ("random", 3, 2000, 400, random_grasps(rng, 2000, 3)),
+            ("sphere cloud, heuristics", 3, 500, 150,
+             (0.05 * sphere[sub], sphere[sub], np.zeros((500, 3)), np.full(500, 0.05))),
+            ("random", 4, 1000, 200, random_grasps(rng, 1000, 4)),
+            ("random", 5, 1000, 100, random_grasps(rng, 1000, 5))]
+    for label, k, B_lp, B_hull, (p, n, c, r) in sets:
         W = contact_wrenches(p, n, MU_MULTI_FINGERS, c, r)
         Q = wrench_quality(p, n, MU_MULTI_FINGERS, c, r)
         ref = np.array([lp_inside(w) for w in W])
@@ -90,7 +96,7 @@ def main() -> None:
         hull_ms = (time.perf_counter() - t0) / B_hull * 1e3
         ins = R > 0
         rel = Q[:B_hull][ins] / R[ins] - 1.0
-        agree.append({"k": k, "lp_cases": B_lp, "lp_agreement": float(np.mean((Q > 0) == ref)),
+        agree.append({"case": label, "k": k, "lp_cases": B_lp, "lp_agreement": float(np.mean((Q > 0) == ref)),
                       "hull_cases": B_hull, "hull_inside": int(ins.sum()),
                       "hull_decision_agreement": float(np.mean((Q[:B_hull] > 0) == ins)),
                       "q_exact_fraction": float(np.mean(rel < 1e-6)), "q_rel_excess_p99": float(np.quantile(rel, 0.99)),
@@ -110,10 +116,10 @@ def main() -> None:
         target = ">= 20 k/s" if row["k"] == 3 else "-"
         table.append(f"| wrench quality, {row['case']} ({100 * row['inside']:.0f} % inside) | {row['B']} | "
                      f"{row['per_s'] / 1e3:.1f} k/s | {target} |")
-    table += ["", "| k | decision = scipy LP | decision = qhull | Q exact (qhull) | Q excess p99 | Q excess max | "
-              "qhull ms/candidate |", "|---:|---:|---:|---:|---:|---:|---:|"]
+    table += ["", "| cases | k | decision = scipy LP | decision = qhull | Q exact (qhull) | Q excess p99 | "
+              "Q excess max | qhull ms/candidate |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for a in agree:
-        table.append(f"| {a['k']} | {100 * a['lp_agreement']:.2f} % of {a['lp_cases']} | "
+        table.append(f"| {a['case']} | {a['k']} | {100 * a['lp_agreement']:.2f} % of {a['lp_cases']} | "
                      f"{100 * a['hull_decision_agreement']:.1f} % of {a['hull_cases']} | "
                      f"{100 * a['q_exact_fraction']:.1f} % of {a['hull_inside']} inside | "
                      f"{100 * a['q_rel_excess_p99']:.2f} % | {100 * a['q_rel_excess_max']:.2f} % | "

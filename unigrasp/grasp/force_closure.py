@@ -32,7 +32,8 @@ import numpy as np
 
 from unigrasp.constants import CONE_EDGES, FC_QUALITY_MIN, MU_MULTI_FINGERS, MU_TWO_FINGERS
 
-__all__ = ["antipodal", "antipodal_quality", "contact_wrenches", "force_closure", "mu_for", "wrench_quality"]
+__all__ = ["antipodal", "antipodal_quality", "contact_wrenches", "force_closure", "hull_quality", "mu_for",
+           "qhull_quality", "wrench_quality"]
 
 MAX_CONTACTS = 5
 
@@ -176,7 +177,7 @@ def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 def _ratio_test(W: np.ndarray, slack: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, ...]:
     """Longest feasible step along d. Returns wd (N, n), entering row j (N,), step s (N,), unbounded (N,).
 
-    Tight (basis) rows have w . d = 0 or -1 by construction and so never pass the blocking tolerance.
+    Basis rows carry slack = inf, so they never block (round-off cannot make one re-enter the basis).
     """
     wd = _matvec(W, d)
     tol = _TOL_DIR * np.sqrt(np.einsum("ni,ni->n", d, d))[:, None]
@@ -211,7 +212,7 @@ def _phase_a(W: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, ...]:
         unb |= u
         y += s[:, None] * d
         slack -= s[:, None] * wd
-        slack[ar, j], S[:, m] = 0.0, j
+        slack[ar, j], S[:, m] = np.inf, j
         q = W[ar, j]
         for _ in range(2):  # Gram-Schmidt, twice for accuracy
             q = q - _matvec(Qm, np.einsum("nim,ni->nm", Qm, q))
@@ -231,6 +232,7 @@ def _pivot(W: np.ndarray, y: np.ndarray, S: np.ndarray, c: np.ndarray | None) ->
     status, y_out, S_out = np.full(N, 3), y.copy(), S.copy()
     live, alive = np.arange(N), np.ones(N, bool)
     slack = 1.0 - _matvec(W, y)
+    np.put_along_axis(slack, S, np.inf, axis=1)
     y, S = y.copy(), S.copy()
     Binv = np.linalg.inv(np.take_along_axis(W, S[:, :, None], axis=1))
     for it in range(_MAX_PIVOTS):
@@ -259,7 +261,8 @@ def _pivot(W: np.ndarray, y: np.ndarray, S: np.ndarray, c: np.ndarray | None) ->
         v = W[ar, j] - W[ar, old]
         wdj = np.where(alive, wd[ar, j], 1.0)
         Binv -= d[:, :, None] * (np.einsum("ni,nij->nj", v, Binv) * (alive / wdj)[:, None])[:, None, :]
-        slack[ar, j] = np.where(alive, 0.0, slack[ar, j])
+        slack[ar, old] = np.where(alive, s, np.inf)  # the leaving row is s below its bound after the step
+        slack[ar, j] = np.where(alive, np.inf, slack[ar, j])
         S[ar, k] = np.where(alive, j, old)
         if alive.mean() < 0.75:  # compact the working set
             W, y, S, slack, Binv, live = W[alive], y[alive], S[alive], slack[alive], Binv[alive], live[alive]

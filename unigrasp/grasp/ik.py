@@ -245,20 +245,36 @@ def _lm(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, 
     return R, t, x, pos, ang
 
 
+def rank_assignments(hand: Hand, c: np.ndarray) -> np.ndarray:
+    """(B, A) indices into :func:`assignments`, best rigid fit first: the RMS distance between the hand's
+    tips at the central configuration, aligned by Kabsch, and the contacts (B, k, 3) under each."""
+    assign = assignments(c.shape[1])
+    B, A, k = len(c), len(assign), c.shape[1]
+    tips, _ = hand.tip_frames(hand.central)
+    ca = c[:, assign].reshape(B * A, k, 3)
+    src = np.broadcast_to(tips[0], ca.shape)
+    R = _kabsch(src, ca)
+    fit = np.einsum("bij,bkj->bki", R, src - src.mean(1, keepdims=True)) - (ca - ca.mean(1, keepdims=True))
+    rms = np.sqrt((fit**2).sum(-1).mean(-1)).reshape(B, A)
+    return np.argsort(rms, axis=1, kind="stable")
+
+
 def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, iterations: int, rolls: int,
-                 prefer: np.ndarray | None = None) -> IKResult:
+                 prefer: np.ndarray | None = None, assign: np.ndarray | None = None) -> IKResult:
     """Every (assignment, seed, roll) problem of every candidate, solved in one batch; best per candidate.
 
+    assign : (B, A, k) the finger-to-contact assignments to try per candidate (default: all cyclic ones).
     Best: a successful problem over a failed one; among successes the one whose approach direction
     is closest to ``prefer`` (B, 3) when given, else the lowest residual; among failures the lowest
     residual."""
     B, k, _ = c.shape
     d = hand.dof
-    assign = assignments(k)  # (A, k)
-    A, Jn = len(assign), len(seeds)
+    if assign is None:
+        assign = np.broadcast_to(assignments(k), (B, len(assignments(k)), k))
+    A, Jn = assign.shape[1], len(seeds)
     # Problems: candidate b, assignment a, seed j, roll s -> flattened N = B * A * J * S.
-    ca = c[:, assign]  # (B, A, k, 3): contact assigned to finger i
-    ma = m[:, assign]
+    ca = np.take_along_axis(c[:, None], assign[..., None], axis=2)  # (B, A, k, 3): contact of finger i
+    ma = np.take_along_axis(m[:, None], assign[..., None], axis=2)
     Rs, ts = [], []
     for j in range(Jn):
         pref = None if prefer is None else np.repeat(prefer, A, axis=0)
@@ -287,7 +303,7 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     a_idx = (best % per) // (Jn * S)
     return IKResult(
         success=ok[best], pos_err=pos[best], ang_err=ang[best], residual=pos[best].max(1),
-        R=R[best], t=t[best], x=x[best], assignment=assign[a_idx],
+        R=R[best], t=t[best], x=x[best], assignment=assign[np.arange(B), a_idx],
     )
 
 
@@ -319,7 +335,19 @@ def solve_ik(
     seeds = hand.central[None] if x_seeds is None else np.atleast_2d(np.asarray(x_seeds, dtype=float))
     B = len(c)
     pref = None if prefer is None else np.broadcast_to(np.asarray(prefer, dtype=float), (B, 3))
-    res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref)
+    k = c.shape[1]
+    if k >= 3 and B:
+        # Round 0: only the assignment that fits the hand's tip layout best; the others for what it misses.
+        order = rank_assignments(hand, c)
+        all_assign = assignments(k)
+        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, all_assign[order[:, :1]])
+        fail = np.flatnonzero(~res.success)
+        if len(fail):
+            again = _solve_stage(hand, c[fail], m[fail], seeds, iterations, rolls,
+                                 None if pref is None else pref[fail], all_assign[order[fail, 1:]])
+            _merge(res, again, fail)
+    else:
+        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref)
     rng = np.random.default_rng(seed)
     for round_ in range(RETRY_ROUNDS if hand.dof > 0 and retry_seeds > 0 else 0):
         fail = np.flatnonzero(~res.success)
@@ -327,7 +355,12 @@ def solve_ik(
             break
         more = rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof))
         again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail])
-        take = again.success | (again.residual < res.residual[fail])
-        for name in ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment"):
-            getattr(res, name)[fail[take]] = getattr(again, name)[take]
+        _merge(res, again, fail)
     return res
+
+
+def _merge(res: IKResult, again: IKResult, rows: np.ndarray) -> None:
+    """Take ``again``'s solutions for res[rows] where they succeed or have a lower residual."""
+    take = again.success | (again.residual < res.residual[rows])
+    for name in ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment"):
+        getattr(res, name)[rows[take]] = getattr(again, name)[take]
