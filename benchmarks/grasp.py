@@ -46,12 +46,7 @@ def reachable_targets(hand: Hand, B: int, seed: int = 0) -> tuple[np.ndarray, np
 def pinocchio_dls(hand: Hand, c: np.ndarray, m: np.ndarray, iterations: int = 40, damp: float = 1e-4) -> np.ndarray:
     """The same residual (tip positions + W_N * normals) solved one candidate at a time with pinocchio's
     kinematics, damped least squares, the finger assignment given, the same Kabsch seed. Returns success."""
-    model = hand.tree.pin_model.copy()
-    frames = []
-    for k, li in enumerate(hand.tip_links):
-        f = model.frames[model.getFrameId(hand.tree.link_names[li])]
-        M = f.placement * pin.SE3(np.eye(3), hand.tip_offsets[k])
-        frames.append(model.addFrame(pin.Frame(f"tip{k}", f.parentJoint, f.parentFrame, M, pin.FrameType.OP_FRAME)))
+    model, frames = hand.tree.pin_model_with_points(hand.tip_links, hand.tip_offsets)
     data = model.createData()
     root_inv = np.linalg.inv(hand.tree.pin_root)
     cols = [model.joints[model.getJointId(n)].idx_v for n in hand.tree.joint_names]
@@ -145,7 +140,7 @@ def bench_oracle_and_baseline(n_objects: int) -> tuple[list[dict[str, object]], 
         oracle_rows.append({"hand": hand.name, "fingers": label, "candidates": len(sets),
                             "ms_per_candidate": t["median_ms"] / max(len(sets), 1)})
         times, found = [], []
-        for iid, pts, _nrm in tqdm(clouds, desc=f"baseline {hand.name}", unit="object"):
+        for _iid, pts, _nrm in tqdm(clouds, desc=f"baseline {hand.name}", unit="object"):
             res = plan_baseline(hand, pts, None, top_k=1, support_plane=TABLE, timeout_s=10.0)
             found.append(bool(res.grasps))
             times.append(res.timing_ms["total"])

@@ -40,12 +40,7 @@ def pinocchio_loop(hand: Hand, x: np.ndarray, model: pin.Model, data: pin.Data, 
 
 def main() -> None:
     hand = load_hand(catalog_bundle("allegro"), catalog()["allegro"].options)
-    model = hand.tree.pin_model.copy()
-    tips = []
-    for k, li in enumerate(hand.tip_links):
-        f = model.frames[model.getFrameId(hand.tree.link_names[li])]
-        M = f.placement * pin.SE3(np.eye(3), hand.tip_offsets[k])
-        tips.append(model.addFrame(pin.Frame(f"tip{k}", f.parentJoint, f.parentFrame, M, pin.FrameType.OP_FRAME)))
+    model, tips = hand.tree.pin_model_with_points(hand.tip_links, hand.tip_offsets)
     data = model.createData()
     rng = np.random.default_rng(0)
     rows = []

@@ -22,12 +22,7 @@ def _random_x(hand: Hand, B: int, seed: int = 0) -> np.ndarray:
 def _pinocchio_reference(hand: Hand, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Link poses (m, 4, 4) and tip Jacobians (k, 6, d) in the root frame, by pinocchio itself."""
     tree = hand.tree
-    model = tree.pin_model.copy()
-    tip_frames = []
-    for k, li in enumerate(hand.tip_links):
-        f = model.frames[model.getFrameId(tree.link_names[li])]
-        M = f.placement * pin.SE3(np.eye(3), hand.tip_offsets[k])
-        tip_frames.append(model.addFrame(pin.Frame(f"tip{k}", f.parentJoint, f.parentFrame, M, pin.FrameType.OP_FRAME)))
+    model, tip_frames = tree.pin_model_with_points(hand.tip_links, hand.tip_offsets)
     data = model.createData()
     q = tree.pin_q(x)
     pin.framesForwardKinematics(model, data, q)

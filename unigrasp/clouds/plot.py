@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from unigrasp.viz import save_figure
+
 #: Drawn length of a normal, as a fraction of the cloud's longest side.
 NORMAL_FRAC = 0.08
 #: At most this many normals are drawn per cloud (a random, seeded subset) so the arrows stay readable.
@@ -52,9 +54,4 @@ def plot_clouds(
         ax.view_init(elev=25, azim=-60)
         ax.set_title(title, fontsize=9)
         ax.tick_params(labelsize=6)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=60)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out, dpi=60)

@@ -11,6 +11,7 @@ import numpy as np
 
 from unigrasp.grasp.response import Grasp
 from unigrasp.hands.hand import Hand
+from unigrasp.viz import pyplot, save_figure, set_axes_equal
 
 NORMAL_LENGTH = 0.02
 
@@ -19,11 +20,7 @@ def render_grasps(hand: Hand, points: np.ndarray, normals: np.ndarray, grasps: l
                   title: str = "", max_panels: int = 4) -> Path:
     """PNG with up to ``max_panels`` grasps, each from two sides: cloud (grey), contacts (red) with their
     surface normals, the hand's surface at the IK pose (blue), its approach direction (green)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     shown: list[Grasp | None] = list(grasps[:max_panels]) or [None]
     fig = plt.figure(figsize=(4.5 * len(shown), 9))
     hand_pts, owner = hand.surface_samples
@@ -46,18 +43,7 @@ def render_grasps(hand: Hand, points: np.ndarray, normals: np.ndarray, grasps: l
                     ax.text(*p, f" {f.name}", fontsize=7, color="darkred")
                 everything.append(world)
                 ax.set_title(f"#{c + 1}: Q={g.quality:.3g}, IK {g.ik_error_m * 1e3:.2f} mm", fontsize=9)
-            allp = np.vstack(everything)
-            lo, hi = allp.min(0), allp.max(0)
-            mid, r = (lo + hi) / 2, (hi - lo).max() / 2 + 1e-3
-            ax.set_xlim(mid[0] - r, mid[0] + r)
-            ax.set_ylim(mid[1] - r, mid[1] + r)
-            ax.set_zlim(mid[2] - r, mid[2] + r)
-            ax.set_box_aspect((1, 1, 1))
+            set_axes_equal(ax, np.vstack(everything))
             ax.view_init(elev=elev, azim=azim)
     fig.suptitle(title or f"{hand.name}: {len(grasps)} grasp(s)", fontsize=11)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=70)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)

@@ -266,6 +266,17 @@ class KinematicTree:
         return np.moveaxis(p, -1, 0), np.moveaxis(Rl, -1, 0), J, Ra, pa
 
     # ---------------------------------------------------------------- pinocchio bridge
+    def pin_model_with_points(self, links: np.ndarray, offsets: np.ndarray) -> tuple[pin.Model, list[int]]:
+        """A copy of ``pin_model`` with an operational frame at each point (k,) link + (k, 3) offset, and
+        the frame ids: pinocchio's own view of our tip points (tests and benchmarks compare with it)."""
+        model = self.pin_model.copy()
+        ids = []
+        for k, li in enumerate(links):
+            f = model.frames[model.getFrameId(self.link_names[int(li)])]
+            M = f.placement * pin.SE3(np.eye(3), np.asarray(offsets[k], dtype=float))
+            ids.append(model.addFrame(pin.Frame(f"point{k}", f.parentJoint, f.parentFrame, M, pin.FrameType.OP_FRAME)))
+        return model, ids
+
     def pin_q(self, x: np.ndarray) -> np.ndarray:
         """(d,) independent values -> pinocchio configuration of ``pin_model`` (continuous as cos/sin)."""
         q = self.full_q(np.atleast_2d(x))[0]

@@ -11,18 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from unigrasp.hands.hand import Hand
+from unigrasp.viz import pyplot, save_figure, set_axes_equal
 
 #: Drawn length of a contact normal, metres.
 NORMAL_LENGTH = 0.03
-
-
-def _set_equal(ax: object, pts: np.ndarray) -> None:
-    lo, hi = pts.min(0), pts.max(0)
-    c, r = (lo + hi) / 2, (hi - lo).max() / 2 + 1e-3
-    ax.set_xlim(c[0] - r, c[0] + r)  # type: ignore[attr-defined]
-    ax.set_ylim(c[1] - r, c[1] + r)  # type: ignore[attr-defined]
-    ax.set_zlim(c[2] - r, c[2] + r)  # type: ignore[attr-defined]
-    ax.set_box_aspect((1, 1, 1))  # type: ignore[attr-defined]
 
 
 def render_hand(
@@ -32,11 +24,7 @@ def render_hand(
 
     Points are coloured by link; each tip's contact point is a red dot and its pad normal a red arrow.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     if configs is None:
         C = hand.configurations()
         configs = np.stack([C[0], hand.lower, hand.upper])
@@ -62,16 +50,11 @@ def render_hand(
             for k, f in enumerate(hand.fingers):
                 ax.text(*tips[c, k], f" {f.name}", fontsize=7, color="darkred")
             focus = clouds[c] if row == 0 else world[near_tips]
-            _set_equal(ax, np.vstack([focus, tips[c]]))
+            set_axes_equal(ax, np.vstack([focus, tips[c]]))
             ax.view_init(elev=elev, azim=azim)
             ax.set_title(f"{titles[c]}" + (" (fingertips)" if row else ""), fontsize=10)
             ax.set_xlabel("x")
             ax.set_ylabel("y")
             ax.set_zlabel("z")
     fig.suptitle(f"{hand.name} — {hand.n_fingers} fingers, {hand.dof} DoF; red: tip contact frames", fontsize=11)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=70)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)
