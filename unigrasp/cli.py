@@ -15,6 +15,18 @@ app.add_typer(hands_app, name="hands")
 grasp_app = typer.Typer(help="Plan and draw grasps (the analytic baseline until the network lands).",
                         no_args_is_help=True)
 app.add_typer(grasp_app, name="grasp")
+try:  # training depends on unigrasp, never the reverse: the dataset commands join only when they are importable
+    from training.data.cli import app as dataset_app
+except ImportError as _e:
+    _why = str(_e)
+    dataset_app = typer.Typer(help="Generate the grasp dataset (needs the training package and extras).")
+
+    @dataset_app.callback(invoke_without_command=True)
+    def _dataset_missing() -> None:
+        typer.echo(f"error: the dataset commands are unavailable ({_why}); "
+                   "install the training extras: pip install 'unigrasp[data,dist]'", err=True)
+        raise typer.Exit(2)
+app.add_typer(dataset_app, name="dataset")
 
 
 def _load(source: str, fingers: str | None = None, root_link: str | None = None):  # type: ignore[no-untyped-def]

@@ -9,7 +9,7 @@ import pytest
 from unigrasp.hands.catalog import catalog, load_catalog_hand
 from unigrasp.hands.hand import Hand
 from unigrasp.hands.loader import load_hand
-from unigrasp.hands.procedural import generate_grippers
+from unigrasp.hands.procedural import generate_gripper, generate_grippers
 
 CATALOG = list(catalog())
 
@@ -58,7 +58,7 @@ def test_catalog_hand_matches_pinocchio(name: str) -> None:
 
 @pytest.mark.parametrize("i", range(0, 2000, 97))
 def test_procedural_gripper_matches_pinocchio(i: int) -> None:
-    name, urdf = list(generate_grippers(i + 1))[i]
+    name, urdf = generate_gripper(i)  # item i of generate_grippers(2000)
     _check_against_pinocchio(load_hand(urdf.encode(), filename=f"{name}.urdf"))
 
 
