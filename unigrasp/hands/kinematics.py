@@ -128,6 +128,16 @@ class KinematicTree:
         return [np.flatnonzero(depth == d) for d in range(int(depth.max()) + 1)] if self.n else []
 
     @cached_property
+    def _level_plan(self) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+        """Per level: its joints, their (padded) parents, and whether all hang on the root."""
+        return [(lvl, self._parent_padded[lvl], bool(np.all(self._parent_padded[lvl] == self.n)))
+                for lvl in self._levels]
+
+    @cached_property
+    def _revolute(self) -> np.ndarray:
+        return (~self.prismatic).astype(float)
+
+    @cached_property
     def _parent_padded(self) -> np.ndarray:
         """Parents with the root (-1) mapped to the padding slot n, which holds the identity."""
         return np.where(self.parent < 0, self.n, self.parent)
@@ -169,20 +179,22 @@ class KinematicTree:
         R[self.n] = np.eye(3)[..., None]
         p[self.n] = 0.0
         M, Rma = self._motion_tables
-        for lvl in self._levels:
-            ql = qT[lvl]  # (L, B)
-            rev = ~self.prismatic[lvl]
-            th = ql * rev[:, None]
-            coef = np.stack([np.ones_like(th), np.sin(th), 1.0 - np.cos(th)], axis=1)  # (L, 3, B)
-            Rl = np.einsum("lkn,lkb->lnb", M[lvl], coef).reshape(len(lvl), 3, 3, B)
-            pl = self.placement[lvl, :3, 3, None] + (ql * ~rev[:, None])[:, None, :] * Rma[lvl, :, None]
-            par = self._parent_padded[lvl]
-            if np.all(par == self.n):
-                R[lvl], p[lvl] = Rl, pl
+        # Every joint's local motion at once (they do not depend on the parents), then the tree, level by
+        # level: Rm Rq(th) = [1, sin th, 1 - cos th] . M (Rodrigues), travel along Rm axis for prismatic.
+        th = qT * self._revolute[:, None]
+        coef = np.empty((self.n, 3, B))
+        coef[:, 0] = 1.0
+        coef[:, 1] = np.sin(th)
+        coef[:, 2] = 1.0 - np.cos(th)
+        Rl = np.einsum("nkm,nkb->nmb", M, coef).reshape(self.n, 3, 3, B)
+        pl = self.placement[:, :3, 3, None] + (qT * self.prismatic[:, None])[:, None, :] * Rma[:, :, None]
+        for lvl, par, is_root in self._level_plan:
+            if is_root:
+                R[lvl], p[lvl] = Rl[lvl], pl[lvl]
                 continue
             Rp = R[par]
-            R[lvl] = np.einsum("likb,lkjb->lijb", Rp, Rl)
-            p[lvl] = p[par] + np.einsum("likb,lkb->lib", Rp, pl)
+            R[lvl] = np.einsum("likb,lkjb->lijb", Rp, Rl[lvl])
+            p[lvl] = p[par] + np.einsum("likb,lkb->lib", Rp, pl[lvl])
         return R, p
 
     def _link_poses_T(self, joints: tuple[np.ndarray, np.ndarray], idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -213,7 +225,14 @@ class KinematicTree:
         return np.moveaxis(R, -1, 0), np.moveaxis(p, -1, 0)
 
     def _ancestor_table(self, links: np.ndarray) -> np.ndarray:
-        """(k, D) indices of the joints moving each link, padded with n (the identity slot)."""
+        """(k, D) indices of the joints moving each link, padded with n (the identity slot); cached."""
+        key = tuple(int(i) for i in links)
+        cache: dict[tuple[int, ...], np.ndarray] = self.__dict__.setdefault("_anc_cache", {})
+        if key not in cache:
+            cache[key] = self._ancestor_rows(links)
+        return cache[key]
+
+    def _ancestor_rows(self, links: np.ndarray) -> np.ndarray:
         rows = [np.flatnonzero(self.ancestors(int(j))) for j in self.link_joint[links]]
         D = max([len(r) for r in rows] + [1])
         table = np.full((len(rows), D), self.n, dtype=int)
