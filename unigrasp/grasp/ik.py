@@ -41,6 +41,8 @@ STALL_ITERATIONS = 6
 RETRY_SEEDS = 3
 #: Retry rounds; round r uses r * RETRY_SEEDS new seeds, on the candidates still unsolved.
 RETRY_ROUNDS = 2
+#: Weight (metres) of the normals in the two-finger seed axes: decides them for contacts closer than ~1 cm.
+NORMAL_AXIS_M = 0.01
 #: Rotations about the contact axis tried for two-finger seeds.
 TWO_FINGER_ROLLS = 4
 
@@ -114,23 +116,30 @@ def _perpendicular(v: np.ndarray, a: np.ndarray, fallback: np.ndarray) -> np.nda
 
 
 def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TWO_FINGER_ROLLS,
-               prefer: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+               prefer: np.ndarray | None = None, normals: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """Root poses that put the hand's tips (at x0) over the assigned contacts (B, k, 3).
 
     Returns R (B, S, 3, 3), t (B, S, 3): S = 1 for 3+ fingers (Kabsch), S = ``rolls`` for 2 fingers,
     rolled about the contact axis; the first roll points the hand's approach as close to ``prefer``
-    (B, 3) as the axis allows.
+    (B, 3) as the axis allows. With the contacts' outward ``normals`` (B, k, 3), the two-finger axes
+    lean on the pad and surface normals too (NORMAL_AXIS_M), which decides them when the contacts, or
+    the tips, are almost on top of each other.
     """
-    tips, _ = hand.tip_frames(x0)
+    tips, tip_n = hand.tip_frames(x0)
     tips = np.broadcast_to(tips[0], contacts.shape)
     _B, k, _ = contacts.shape
     if k >= 3:
         R = _kabsch(tips, contacts)[:, None]
     else:
         # Match the tip axis to the contact axis, then roll about it.
-        a_h = tips[:, 1] - tips[:, 0]
-        a_h /= np.linalg.norm(a_h, axis=1, keepdims=True)
+        # Pad 0's normal points at finger 1 and pad 1's at finger 0; a surface normal points out of the
+        # object, so -m0 and m1 both point from contact 0 towards contact 1.
+        a_h = tips[:, 1] - tips[:, 0] + NORMAL_AXIS_M * (tip_n[0, 0] - tip_n[0, 1])
+        a_h /= np.maximum(np.linalg.norm(a_h, axis=1, keepdims=True), 1e-12)
         a_c = contacts[:, 1] - contacts[:, 0]
+        if normals is not None:
+            a_c = a_c + NORMAL_AXIS_M * (normals[:, 1] - normals[:, 0])
         a_c /= np.maximum(np.linalg.norm(a_c, axis=1, keepdims=True), 1e-12)
         u_h, _ = _orthonormal(a_h)
         u_h = _perpendicular(np.broadcast_to(hand.approach, a_h.shape), a_h, u_h)
@@ -278,7 +287,7 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     Rs, ts = [], []
     for j in range(Jn):
         pref = None if prefer is None else np.repeat(prefer, A, axis=0)
-        R0, t0 = seed_poses(hand, ca.reshape(B * A, k, 3), seeds[j][None], rolls, pref)
+        R0, t0 = seed_poses(hand, ca.reshape(B * A, k, 3), seeds[j][None], rolls, pref, ma.reshape(B * A, k, 3))
         Rs.append(R0)
         ts.append(t0)
     R = np.stack(Rs, axis=1)  # (B*A, J, S, 3, 3)
