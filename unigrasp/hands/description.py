@@ -119,7 +119,7 @@ def quat_wxyz_matrix(q: np.ndarray) -> np.ndarray:
     )
 
 
-def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     """(4, 4) rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
     a = axis / np.linalg.norm(axis)
     K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
@@ -350,7 +350,7 @@ def parse_mjcf(bundle: Bundle) -> Description:
             # URDF joint value equals MuJoCo's qpos.
             ref = float(m.qpos0[m.jnt_qposadr[j]])
             axis = np.asarray(m.jnt_axis[j], dtype=float)
-            T = T @ homogeneous(np.eye(3), c) @ (_axis_rotation(axis, -ref) if jt == _MJ_HINGE else
+            T = T @ homogeneous(np.eye(3), c) @ (axis_rotation(axis, -ref) if jt == _MJ_HINGE else
                                                  homogeneous(np.eye(3), -ref * axis))
             limited = bool(m.jnt_limited[j]) if hasattr(m, "jnt_limited") else True
             rng = (float(m.jnt_range[j][0]), float(m.jnt_range[j][1]))

@@ -14,7 +14,6 @@ pinocchio's mimic model where pinocchio accepts the file.
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +26,14 @@ from lxml import etree
 from unigrasp.constants import MAX_FINGERS
 from unigrasp.errors import HandFormatError
 from unigrasp.hands.bundle import Bundle, BundleLimits, open_bundle
-from unigrasp.hands.description import Description, homogeneous, matrix_rpy, parse_description, rpy_matrix
+from unigrasp.hands.description import (
+    Description,
+    axis_rotation,
+    homogeneous,
+    matrix_rpy,
+    parse_description,
+    rpy_matrix,
+)
 from unigrasp.hands.hand import Finger, Hand, JointInfo
 from unigrasp.hands.kinematics import KinematicTree, compile_tree
 
@@ -58,6 +64,7 @@ class HandOptions:
 
 # ------------------------------------------------------------------------- URDF tree edits
 def _joint_motion(j: etree._Element, value: float) -> np.ndarray:
+    """(4, 4) motion of a URDF joint element at ``value`` (rotation about, or travel along, its axis)."""
     axis_el = j.find("axis")
     axis = np.array([float(v) for v in axis_el.get("xyz", "1 0 0").split()]) if axis_el is not None else (
         np.array([1.0, 0.0, 0.0])
@@ -65,9 +72,7 @@ def _joint_motion(j: etree._Element, value: float) -> np.ndarray:
     axis = axis / np.linalg.norm(axis)
     if j.get("type") == "prismatic":
         return homogeneous(np.eye(3), axis * value)
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    R = np.eye(3) + math.sin(value) * K + (1 - math.cos(value)) * K @ K
-    return homogeneous(R, np.zeros(3))
+    return axis_rotation(axis, value)
 
 
 def _set_origin(j: etree._Element, T: np.ndarray) -> None:
