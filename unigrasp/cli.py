@@ -15,18 +15,30 @@ app.add_typer(hands_app, name="hands")
 grasp_app = typer.Typer(help="Plan and draw grasps (the analytic baseline until the network lands).",
                         no_args_is_help=True)
 app.add_typer(grasp_app, name="grasp")
-try:  # training depends on unigrasp, never the reverse: the dataset commands join only when they are importable
-    from training.data.cli import app as dataset_app
-except ImportError as _e:
-    _why = str(_e)
-    dataset_app = typer.Typer(help="Generate the grasp dataset (needs the training package and extras).")
 
-    @dataset_app.callback(invoke_without_command=True)
-    def _dataset_missing() -> None:
-        typer.echo(f"error: the dataset commands are unavailable ({_why}); "
-                   "install the training extras: pip install 'unigrasp[data,dist]'", err=True)
-        raise typer.Exit(2)
-app.add_typer(dataset_app, name="dataset")
+
+def _plugins() -> None:
+    """Sub-commands of the other layers (``unigrasp dataset`` from ``training``...), found through the
+    ``unigrasp.cli`` entry points of pyproject.toml: ``unigrasp`` never imports those layers by name
+    (dependencies point one way). A plugin whose extras are missing says how to install them."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="unigrasp.cli"):
+        try:
+            sub = ep.load()
+        except ImportError as e:
+            why = str(e)
+            sub = typer.Typer(help=f"unavailable here: {why}")
+
+            @sub.callback(invoke_without_command=True)
+            def _missing(why: str = why) -> None:
+                typer.echo(f"error: these commands are unavailable ({why}); install the extras: "
+                           "pip install 'unigrasp[data,dist]'", err=True)
+                raise typer.Exit(2)
+        app.add_typer(sub, name=ep.name)
+
+
+_plugins()
 
 
 def _load(source: str, fingers: str | None = None, root_link: str | None = None):  # type: ignore[no-untyped-def]

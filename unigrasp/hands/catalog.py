@@ -505,7 +505,12 @@ def _entries() -> list[CatalogEntry]:
                         finger_names=("left", "right"),
                         # the motor and its two hinges are pybullet's drive linkage, not part of the jaw
                         drop_links=("motor",),
-                        couplings={"gripper_right_hinge_joint": ("gripper_left_hinge_joint", 1.0, 0.0)}),
+                        couplings={"gripper_right_hinge_joint": ("gripper_left_hinge_joint", 1.0, 0.0)},
+                        # the fingers are 15 cm bars (z -33..117 mm); the default rule puts the contact at
+                        # their middle, 7.5 cm above their ends, so every table-top grasp hit the table.
+                        # Grasp with the last 2 cm, as the real jaws do.
+                        contact_frames={f: ContactFrameSpec((0.0, 0.01, 0.105), (0.0, 1.0, 0.0))
+                                        for f in ("finger_left", "finger_right")}),
             1, "gripper/wsg50_one_motor_gripper_new_free_base.sdf", _wsg50_bundle),
         CatalogEntry(
             "pr2-gripper", 2, "example-robot-data", "PR2 right gripper cut out of the robot at its palm",

@@ -1,0 +1,185 @@
+"""The tiny config end to end: through Ray (local), resumed after an interruption, re-checked by the oracle."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from training.data.build import build, plan
+from training.data.card import write_card
+from training.data.config import load_config
+from training.data.generate import SOURCE_ORACLE, SOURCE_RELAXED, TABLE, instance_key, pair_key
+from training.data.hands import load_dataset_hand
+from training.data.shards import read_shard, shard_problem
+from unigrasp.constants import CONTACT_TOL_M, N_POINTS
+from unigrasp.grasp.oracle import Cloud, validate
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = ROOT / "configs" / "dataset"
+
+
+def _tiny(out: Path, **kw: object):
+    return dataclasses.replace(load_config(CONFIGS / "tiny.yaml"), out=str(out), **kw)
+
+
+@pytest.fixture(scope="module")
+def ray_built(tmp_path_factory):
+    pytest.importorskip("ray")
+    cfg = _tiny(tmp_path_factory.mktemp("ray") / "tiny", workers=2)
+    report = build(cfg, progress=False)
+    return cfg, report
+
+
+def _arrays(root: Path) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    for p in sorted(root.rglob("*.h5")):
+        with h5py.File(p) as f:
+            f.visititems(lambda n, o, p=p: out.__setitem__(f"{p.relative_to(root)}:{n}", o[()])
+                         if isinstance(o, h5py.Dataset) else None)
+    return out
+
+
+def test_configs_load_with_the_issue_hand_sets():
+    for name in ("tiny", "cpu", "full"):
+        cfg = load_config(CONFIGS / f"{name}.yaml")
+        assert cfg.name == name and not set(cfg.train_hands) & set(cfg.held_out_hands)
+    for name in ("cpu", "full"):
+        cfg = load_config(CONFIGS / f"{name}.yaml")
+        assert set(cfg.train_hands) == {"allegro-3f", "panda-hand", "wsg-50", "pr2-gripper", "robotiq-2f-140",
+                                        "robotiq-3f", "jaco-3f"}
+        assert set(cfg.held_out_hands) == {"robotiq-2f-85", "sawyer-gripper", "kinova-2f", "shadow-3f"}
+        assert cfg.procedural_count >= 200
+    cfg = load_config(CONFIGS / "tiny.yaml", {"checks_per_pair": "7", "address": "ray://h:1", "workers": "null"})
+    assert (cfg.checks_per_pair, cfg.address, cfg.workers) == (7, "ray://h:1", None)
+    with pytest.raises(ValueError, match="unknown config field"):
+        load_config(CONFIGS / "tiny.yaml", {"nope": "1"})
+    with pytest.raises(ValueError, match="held out"):
+        dataclasses.replace(cfg, held_out_hands=["panda-hand"])
+
+
+def test_plan_holds_held_out_hands_to_test_objects():
+    instances, pairs = plan(load_config(CONFIGS / "cpu.yaml"))
+    held = set(load_config(CONFIGS / "cpu.yaml").held_out_hands)
+    assert {p.split for p in pairs if held & set(p.hands)} == {"test"}
+    assert not {i.object_id for i in instances if i.split == "train"} & {i.object_id for i in instances
+                                                                        if i.split == "test"}
+    procedural = {h for p in pairs for h in p.hands if h.startswith("proc")}
+    assert len(procedural) == 200  # every procedural gripper is used
+
+
+def test_tiny_through_ray(ray_built):
+    cfg, report = ray_built
+    assert report.workers.startswith("ray local") and not report.failed and not report.stopped_early
+    assert report.computed == report.units == 9
+    instances, pairs = plan(cfg)
+    for u in instances:
+        assert shard_problem(Path(u.path), "instance", instance_key(cfg), {"instance_id": u.instance_id}) is None
+    for p in pairs:
+        assert shard_problem(Path(p.path), "pair", pair_key(cfg)) is None
+    again = build(cfg, progress=False)  # nothing is recomputed
+    assert again.computed == 0 and again.done_before == 9
+    _, card = write_card(Path(cfg.out))
+    t = card["totals"]
+    assert t["pairs"] == 11 and t["n_valid_checked"] > 0 and t["positives"] >= t["n_valid_checked"]
+    assert card["size_bytes"] > 0 and card["wall_s"] > 0
+    print(f"\ntiny card: {t['pairs']} pairs, {t['positives']} positives, audit agreement "
+          f"{100 * card['agreement']:.1f} % of {t['audit']}")
+
+
+def test_interrupted_serial_build_resumes_to_the_same_arrays(ray_built, tmp_path):
+    cfg_ray, _ = ray_built
+    cfg = _tiny(tmp_path / "tiny", workers=0)
+    first = build(cfg, limit=4, progress=False)  # the "crash": stopped after 4 of 9 units
+    assert first.stopped_early and first.computed == 4
+    instances, pairs = plan(cfg)
+    done = [Path(u.path) for u in [*instances, *pairs] if Path(u.path).is_file()]
+    assert len(done) == 4
+    # damage: a shard cut in half, a temp file of a write that never finished, a shard of an older schema
+    data = done[0].read_bytes()
+    done[0].write_bytes(data[: len(data) // 2])
+    (done[1].parent / f".{done[1].name}.tmp-999-deadbeef").write_bytes(b"partial")
+    with h5py.File(done[2], "a") as f:
+        f.attrs["schema_version"] = 0
+    second = build(cfg, progress=False)
+    assert not second.failed and second.computed == 5 + 2 and second.done_before == 2
+    assert set(second.redone) == {str(done[0]), str(done[2])}
+    assert not list(Path(cfg.out).rglob("*.tmp-*"))
+    a, b = _arrays(Path(cfg_ray.out)), _arrays(Path(cfg.out))
+    assert a.keys() == b.keys() and len(a) > 50
+    for key in a:  # serial (resumed) == Ray (uninterrupted), array for array, bit for bit
+        assert a[key].dtype == b[key].dtype and a[key].tobytes() == b[key].tobytes(), key
+
+
+def _pair_shards(cfg):
+    root = Path(cfg.out)
+    for p in sorted((root / "pairs").rglob("*.h5")):
+        pair = read_shard(p)
+        inst = read_shard(root / "instances" / pair["split"] / f"{pair['instance_id']}.h5")
+        yield inst, pair
+
+
+def test_every_stored_valid_set_passes_the_oracle_again(ray_built):
+    cfg, _ = ray_built
+    n = 0
+    for inst, pair in _pair_shards(cfg):
+        cloud = Cloud(inst["points"], inst["normals"])
+        for name in pair["hands"]:
+            h, hand = pair[name], load_dataset_hand(name)
+            v = h["valid"]
+            assert len(inst["points"]) == N_POINTS and h["label"].shape == (len(inst["fc"][f"k{h['k']}"]["sets"]),)
+            np.testing.assert_array_equal(inst["fc"][f"k{h['k']}"]["sets"][v["rows"]], v["sets"])
+            assert (h["label"][v["rows"]] == 1).all() and (h["source"][v["rows"]] == SOURCE_ORACLE).all()
+            if not len(v["sets"]):
+                continue
+            verdict = validate(hand, cloud, v["sets"], support_plane=TABLE, seed=h["oracle_seed"])
+            assert verdict.valid.all(), (inst["instance_id"], name)
+            # the stored IK solution itself puts finger i within 5 mm of contact assignment[i]
+            p, _ = hand.tip_frames(v["x"])
+            tips = np.einsum("bij,bkj->bki", v["R"], p) + v["t"][:, None]
+            contacts = cloud.points[np.take_along_axis(v["sets"], v["assignment"], axis=1)]
+            assert np.linalg.norm(tips - contacts, axis=-1).max() <= CONTACT_TOL_M + 1e-9
+            n += len(v["sets"])
+    assert n > 10
+
+
+def test_relaxed_labels_agree_with_the_oracle(ray_built):
+    """Re-check a sample of never-checked candidates (beyond the build's own audit) and report the agreement."""
+    cfg, _ = ray_built
+    rng = np.random.default_rng(7)
+    agree = total = 0
+    for inst, pair in _pair_shards(cfg):
+        cloud = Cloud(inst["points"], inst["normals"])
+        for name in pair["hands"]:
+            h = pair[name]
+            rows = np.setdiff1d(np.flatnonzero(h["source"] == SOURCE_RELAXED), h["audit"]["rows"])
+            if not len(rows):
+                continue
+            rows = np.sort(rng.choice(rows, min(6, len(rows)), replace=False))
+            sets = inst["fc"][f"k{h['k']}"]["sets"][rows]
+            v = validate(load_dataset_hand(name), cloud, sets, support_plane=TABLE, seed=1)
+            agree += int((v.valid == h["label"][rows].astype(bool)).sum())
+            total += len(rows)
+    print(f"\nrelaxation vs oracle on {total} unchecked candidates: {100 * agree / total:.1f} % agree")
+    assert total >= 40 and agree / total >= 0.7
+
+
+def test_cli_card_and_render(ray_built, tmp_path):
+    from typer.testing import CliRunner
+
+    from unigrasp.cli import app
+
+    cfg, _ = ray_built
+    runner = CliRunner()
+    res = runner.invoke(app, ["dataset", "card", cfg.out, "-o", str(tmp_path / "card.md")])
+    assert res.exit_code == 0, res.output
+    text = (tmp_path / "card.md").read_text()
+    assert "agreement with the oracle" in text and "| train | panda-hand |" in text
+    res = runner.invoke(app, ["dataset", "render", cfg.out, "--sample", "1", "-o", str(tmp_path / "png")])
+    assert res.exit_code == 0, res.output
+    assert [p.suffix for p in (tmp_path / "png").iterdir()] == [".png"]
+    res = runner.invoke(app, ["dataset", "build", "-c", str(CONFIGS / "tiny.yaml"), "--set", "bogus=1"])
+    assert res.exit_code == 2 and "unknown config field" in res.output

@@ -1,0 +1,59 @@
+"""Shard schema, atomic writes, and the checks that find corrupt, partial and stale shards."""
+
+from __future__ import annotations
+
+import h5py
+import numpy as np
+
+from training.data.shards import SCHEMA_VERSION, read_shard, shard_problem, stale_temporaries, write_shard
+
+
+def _tree():
+    return {"name": "x@1", "n": 3, "hands": ["a", "b"], "points": np.arange(3000, dtype=np.float32).reshape(-1, 3),
+            "g": {"rows": np.array([1, 2], np.int32), "mu": 0.5}}
+
+
+def test_roundtrip_gives_numpy_arrays(tmp_path):
+    p = write_shard(tmp_path / "s.h5", "instance", "k1", _tree())
+    t = read_shard(p)
+    assert t["schema_version"] == SCHEMA_VERSION and t["kind"] == "instance" and t["complete"] is True
+    assert t["hands"] == ["a", "b"] and t["n"] == 3 and t["g"]["mu"] == 0.5
+    assert isinstance(t["points"], np.ndarray) and t["points"].dtype == np.float32
+    np.testing.assert_array_equal(t["points"], _tree()["points"])
+    with h5py.File(p) as f:  # no pickled / object data anywhere
+        f.visititems(lambda _n, o: None if not isinstance(o, h5py.Dataset) else (
+            None if o.dtype.kind in "fiub" else (_ for _ in ()).throw(AssertionError(o.dtype))))
+    assert stale_temporaries(tmp_path) == []
+
+
+def test_problems_are_found(tmp_path):
+    p = write_shard(tmp_path / "s.h5", "pair", "k1", _tree())
+    assert shard_problem(p, "pair", "k1", {"name": "x@1"}) is None
+    assert shard_problem(tmp_path / "nope.h5", "pair", "k1") == "missing"
+    assert shard_problem(p, "instance", "k1").startswith("kind")
+    assert shard_problem(p, "pair", "k2") == "made with another configuration"
+    assert shard_problem(p, "pair", "k1", {"name": "y@1"}).startswith("name")
+    with h5py.File(p, "a") as f:
+        f.attrs["schema_version"] = SCHEMA_VERSION + 1
+    assert shard_problem(p, "pair", "k1").startswith("schema version")
+    p2 = write_shard(tmp_path / "t.h5", "pair", "k1", _tree())
+    with h5py.File(p2, "a") as f:
+        f.attrs["complete"] = False
+    assert shard_problem(p2, "pair", "k1") == "incomplete"
+    p3 = write_shard(tmp_path / "u.h5", "pair", "k1", _tree())
+    data = p3.read_bytes()
+    p3.write_bytes(data[: len(data) // 2])  # truncated, as by a full disk or a killed copy
+    assert shard_problem(p3, "pair", "k1").startswith("unreadable")
+    p3.write_bytes(b"\0" * 100)
+    assert shard_problem(p3, "pair", "k1").startswith("unreadable")
+
+
+def test_a_failed_write_leaves_nothing(tmp_path):
+    bad = {"x": object()}
+    try:
+        write_shard(tmp_path / "s.h5", "pair", "k", bad)
+    except TypeError:
+        pass
+    else:
+        raise AssertionError("an object must not be stored")
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,205 @@
+"""The dataset card: counts, positives per hand and stage, time, relaxation rate, label agreement, size.
+
+Reads shard attributes and array shapes only (cheap), plus the small audit arrays.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from training.data.build import MANIFEST
+from training.data.shards import _h5py
+
+_COUNTS = ("n_candidates", "n_filter_pass", "n_checked", "n_valid_checked", "n_stored", "n_relaxed",
+           "n_relaxed_positive")
+
+
+def _hand_kind(name: str, k: int) -> str:
+    return f"procedural {k}-finger" if name.startswith("proc") else name
+
+
+def collect(root: Path) -> dict[str, Any]:
+    """Everything the card shows, as plain numbers (also written as card.json)."""
+    h5py = _h5py()
+    root = Path(root)
+    inst: dict[str, Any] = defaultdict(float)
+    per: dict[tuple[str, str], dict[str, Any]] = {}
+    agree = {"pos": [0, 0], "neg": [0, 0]}  # stratum -> [agreeing, audited]
+    for p in sorted((root / "instances").rglob("*.h5")):
+        with h5py.File(p, "r") as f:
+            inst[f"{f.attrs['split']}_instances"] += 1
+            if "skipped" in f.attrs:
+                inst["skipped"] += 1
+                continue
+            inst["seconds"] += float(f.attrs["seconds"])
+            inst["fc_pairs"] += f["fc/k2/sets"].shape[0]
+            inst["fc_triplets"] += f["fc/k3/sets"].shape[0]
+    for p in sorted((root / "pairs").rglob("*.h5")):
+        with h5py.File(p, "r") as f:
+            split = str(f.attrs["split"])
+            for name in (h for h in f if isinstance(f[h], h5py.Group)):
+                g = f[name]
+                k = int(g.attrs["k"])
+                row = per.setdefault((split, _hand_kind(name, k)), {
+                    "split": split, "hand": _hand_kind(name, k), "k": k, "hands": set(), "pairs": 0, "seconds": 0.0,
+                    "stage1": 0, "stage2": 0, "stage3": 0, "positives": 0, "audit": 0, "audit_agree": 0,
+                    **{c: 0 for c in _COUNTS}})
+                row["hands"].add(name)
+                row["pairs"] += 1
+                row["seconds"] += float(g.attrs["seconds"])
+                for c in _COUNTS:
+                    row[c] += int(g.attrs[c])
+                label = g["label"][()]
+                row["positives"] += int(label.sum())
+                row["stage1"] += int(g["stage1_points"][()].sum())
+                row["stage2"] += g["stage2_pairs"].shape[0]
+                row["stage3"] += g["stage3_triplets"].shape[0] if "stage3_triplets" in g else 0
+                rows, oracle = g["audit/rows"][()], g["audit/oracle"][()].astype(bool)
+                if len(rows):
+                    relaxed = label[rows].astype(bool)
+                    row["audit"] += len(rows)
+                    row["audit_agree"] += int((relaxed == oracle).sum())
+                    for s, m in (("pos", relaxed), ("neg", ~relaxed)):
+                        agree[s][0] += int((relaxed[m] == oracle[m]).sum())
+                        agree[s][1] += int(m.sum())
+    manifest = json.loads((root / MANIFEST).read_text()) if (root / MANIFEST).is_file() else {"runs": []}
+    size = sum(p.stat().st_size for p in root.rglob("*.h5"))
+    hands = [{**r, "hands": len(r["hands"])} for r in per.values()]
+    tot = {c: sum(r[c] for r in hands) for c in (*_COUNTS, "positives", "audit", "audit_agree", "pairs", "seconds")}
+    wall = sum(r["wall_s"] for r in manifest["runs"])
+    return {
+        "config": manifest.get("config", {}), "runs": manifest["runs"], "wall_s": wall,
+        "cpu_s": inst["seconds"] + tot["seconds"], "instances": dict(inst), "hands": hands, "totals": tot,
+        "size_bytes": size, "files": sum(1 for _ in root.rglob("*.h5")),
+        "sets_checked_per_s": (tot["n_checked"] + tot["audit"]) / wall if wall else float("nan"),
+        "sets_labelled_per_s": tot["n_candidates"] / wall if wall else float("nan"),
+        "relaxation_share_of_labels": tot["n_relaxed"] / max(tot["n_candidates"], 1),
+        "relaxation_share_of_positives": tot["n_relaxed_positive"] / max(tot["positives"], 1),
+        "agreement": tot["audit_agree"] / max(tot["audit"], 1),
+        "agreement_relaxed_positive": agree["pos"][0] / max(agree["pos"][1], 1),
+        "agreement_relaxed_negative": agree["neg"][0] / max(agree["neg"][1], 1),
+        "audited": {"relaxed_positive": agree["pos"][1], "relaxed_negative": agree["neg"][1]},
+    }
+
+
+def _pct(a: float, b: float) -> str:
+    return f"{100 * a / b:.1f} %" if b else "-"
+
+
+def _mean(r: dict[str, Any], key: str) -> str:
+    return f"{r[key] / max(r['pairs'], 1):.1f}"
+
+
+def _table(header: list[str], rows: list[list[Any]], right_from: int = 1) -> str:
+    align = ["---" if i < right_from else "---:" for i in range(len(header))]
+    return "\n".join("| " + " | ".join(map(str, r)) + " |" for r in [header, align, *rows])
+
+
+def card_markdown(c: dict[str, Any]) -> str:
+    """The card as markdown."""
+    cfg, t, i = c["config"], c["totals"], c["instances"]
+    name = cfg.get("name", "?")
+    size = [
+        ["object instances (train / test)", f"{i.get('train_instances', 0):.0f} / {i.get('test_instances', 0):.0f} "
+                                            f"({i.get('skipped', 0):.0f} skipped as defective)"],
+        ["scales (indices into OBJECT_SCALES_M)", cfg.get("scales")],
+        ["force-closure candidate sets (pairs / triplets)",
+         f"{i.get('fc_pairs', 0):.0f} / {i.get('fc_triplets', 0):.0f}"],
+        ["(instance, hand) pairs", t["pairs"]],
+        ["candidate sets labelled", t["n_candidates"]],
+        ["sets checked by the oracle (labels + audit)", f"{t['n_checked']} + {t['audit']}"],
+        ["valid sets found by the oracle / stored with IK solutions", f"{t['n_valid_checked']} / {t['n_stored']}"],
+        ["positive labels (oracle + relaxation)",
+         f"{t['positives']} ({t['n_valid_checked']} + {t['n_relaxed_positive']})"],
+        ["wall time (sum of runs)", f"{c['wall_s']:.0f} s ({c['wall_s'] / 60:.1f} min)"],
+        ["CPU time in units", f"{c['cpu_s']:.0f} s"],
+        ["oracle throughput", f"{c['sets_checked_per_s']:.1f} sets checked / s (wall)"],
+        ["labelling throughput", f"{c['sets_labelled_per_s']:.0f} candidate sets labelled / s (wall)"],
+        ["size on disk", f"{c['size_bytes'] / 2**20:.1f} MiB in {c['files']} HDF5 files"],
+    ]
+    relax = [
+        ["labels decided by the relaxation",
+         f"{t['n_relaxed']} of {t['n_candidates']} ({100 * c['relaxation_share_of_labels']:.1f} %)"],
+        ["positive labels decided by the relaxation",
+         f"{t['n_relaxed_positive']} of {t['positives']} ({100 * c['relaxation_share_of_positives']:.1f} %)"],
+        ["agreement with the oracle, all audited sets", f"{100 * c['agreement']:.1f} % of {t['audit']}"],
+        ["relaxation positive: oracle says valid (precision)",
+         f"{100 * c['agreement_relaxed_positive']:.1f} % of {c['audited']['relaxed_positive']}"],
+        ["relaxation negative: oracle says invalid",
+         f"{100 * c['agreement_relaxed_negative']:.1f} % of {c['audited']['relaxed_negative']}"],
+    ]
+    hands = [
+        [r["split"], r["hand"], r["hands"], r["k"], r["pairs"], r["n_candidates"],
+         _pct(r["n_filter_pass"], r["n_candidates"]), r["n_checked"], _pct(r["n_valid_checked"], r["n_checked"]),
+         r["n_stored"], r["positives"], r["n_relaxed_positive"], _mean(r, "stage1"), _mean(r, "stage2"),
+         _mean(r, "stage3") if r["k"] == 3 else "-", f"{r['pairs'] and r['seconds'] / r['pairs']:.2f}"]
+        for r in sorted(c["hands"], key=lambda r: (r["split"], r["hand"].startswith("procedural"), r["hand"]))]
+    runs = [[r["finished"], f"{r['wall_s']:.0f}", r["workers"], r["computed"], r["done_before"], r["failed"],
+             "yes" if r["stopped_early"] else "no"] for r in c["runs"]]
+    return f"""# Dataset card: `{name}`
+
+Generated by `unigrasp dataset build --config configs/dataset/{name}.yaml`; this card by
+`unigrasp dataset card {cfg.get('out', 'DIR')}`. Labels come from the validity oracle
+(`unigrasp.grasp.oracle.validate`: force closure AND IK AND collision free, table at z = 0); see
+DESIGN.md section 6 and `training/data/shards.py` for the schema.
+
+## Size and time
+
+{_table(["what", "value"], size, 2)}
+
+## The 5 mm relaxation and label agreement
+
+Per (instance, hand) the oracle checks a sample of `checks_per_pair` = {cfg.get('checks_per_pair')} of the
+force-closure sets that pass the tip-distance filter; every other passing set is labelled by the
+relaxation (positive iff a stored valid set lies within 5 mm of it point by point). The audit re-checks
+`audit_per_pair` = {cfg.get('audit_per_pair')} relaxation-labelled sets per pair with the oracle (half drawn
+among the relaxation's positives, so the strata are reported separately; audited sets keep their
+relaxation label).
+
+{_table(["what", "value"], relax, 2)}
+
+Relaxation negatives are the weak labels (a set far from every *stored* valid set may still be valid);
+`<hand>/source` in each shard tells oracle labels (1) from relaxation labels (2), so training can
+weight or drop them.
+
+## Positives per hand and stage
+
+Stage 1: points in some positive set; stage 2: pairs (first, second contact) contained in a positive
+set; stage 3: positive triplets; all means per (instance, hand). Procedural grippers are pooled by
+finger count.
+
+{_table(["split", "hand", "hands", "k", "pairs", "candidates", "pass filter", "checked", "valid (checked)",
+         "stored", "positives", "of which relaxed", "stage 1", "stage 2", "stage 3", "s / pair"], hands, 2)}
+
+## Runs
+
+{_table(["finished (UTC)", "wall s", "workers", "units computed", "already done", "failed", "stopped early"],
+        runs, 1)}
+"""
+
+
+def throughput_table(c: dict[str, Any]) -> str:
+    """The one-row table of docs/RESULTS.md: how fast this machine built the dataset."""
+    cfg, t = c["config"], c["totals"]
+    row = [cfg.get("name", "?"), c["runs"][-1]["workers"] if c["runs"] else "-", t["pairs"], t["n_candidates"],
+           t["n_checked"] + t["audit"], f"{c['wall_s'] / 60:.1f}", f"{c['sets_checked_per_s']:.1f}",
+           f"{c['sets_labelled_per_s']:.0f}", f"{100 * c['relaxation_share_of_labels']:.1f} %",
+           f"{100 * c['agreement']:.1f} %", f"{c['size_bytes'] / 2**20:.0f} MiB"]
+    return _table(["config", "workers", "(instance, hand) pairs", "sets labelled", "oracle checks", "wall min",
+                   "checks / s", "labels / s", "labels by relaxation", "relaxation agrees with oracle", "disk"],
+                  [row], 2)
+
+
+def write_card(root: Path, out: Path | None = None) -> tuple[Path, dict[str, Any]]:
+    """Write ``card.md`` (or ``out``) and ``card.json`` beside the shards; returns the markdown path and numbers."""
+    c = collect(root)
+    out = Path(out) if out is not None else Path(root) / "card.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(card_markdown(c))
+    (Path(root) / "card.json").write_text(json.dumps(c, indent=1, default=lambda o: float(np.asarray(o))) + "\n")
+    return out, c

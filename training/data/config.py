@@ -1,0 +1,109 @@
+"""The dataset configuration: one dataclass, loaded from YAML; CLI flags override single fields.
+
+The hand lists live in the YAML files (``configs/dataset/{tiny,cpu,full}.yaml``), not here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from unigrasp.constants import CONTACT_TOL_M, OBJECT_SCALES_M
+
+
+@dataclass
+class DatasetConfig:
+    """Everything that decides what a build computes (and so which shards are reusable).
+
+    Sizes: ``train_objects`` / ``test_objects`` evenly spaced ids of each side of the committed split
+    (None = all) x ``scales`` (indices into OBJECT_SCALES_M) instances; every train instance gets every
+    ``train_hands`` hand plus ``procedural_per_instance`` of the ``procedural_count`` procedural grippers
+    (rotating, so each gripper sees about the same number of instances; None = all of them); every test
+    instance gets ``held_out_hands`` (and ``train_hands`` when ``test_with_train_hands``).
+    Per (instance, hand) the oracle checks ``checks_per_pair`` candidates that pass the tip-distance
+    filter, keeps at most ``valid_cap`` valid sets (spread out), and audits ``audit_per_pair`` unchecked
+    ones to measure how well the 5 mm relaxation agrees with the oracle.
+    """
+
+    name: str
+    out: str
+    seed: int = 0
+    train_objects: int | None = None
+    test_objects: int | None = None
+    scales: list[int] = field(default_factory=lambda: list(range(len(OBJECT_SCALES_M))))
+    train_hands: list[str] = field(default_factory=list)
+    held_out_hands: list[str] = field(default_factory=list)
+    procedural_count: int = 0
+    procedural_stream: int = 0
+    procedural_per_instance: int | None = None
+    test_with_train_hands: bool = True
+    max_pairs: int = 20_000
+    max_triplets: int = 20_000
+    checks_per_pair: int = 128
+    valid_cap: int = 128
+    audit_per_pair: int = 16
+    hands_per_unit: int = 4
+    range_samples: int = 2000
+    range_margin_m: float = 2 * CONTACT_TOL_M
+    relax_tol_m: float = CONTACT_TOL_M
+    oracle_batch: int = 256
+    workers: int | None = None
+    address: str | None = None
+
+    def __post_init__(self) -> None:
+        if not self.name or not self.out:
+            raise ValueError("a dataset config needs a name and an out folder")
+        bad = [s for s in self.scales if not 0 <= s < len(OBJECT_SCALES_M)]
+        if bad or not self.scales:
+            raise ValueError(f"scales must be indices in 0..{len(OBJECT_SCALES_M) - 1}, got {self.scales}")
+        for f in ("checks_per_pair", "valid_cap", "hands_per_unit", "max_pairs", "max_triplets", "oracle_batch",
+                  "range_samples"):
+            if getattr(self, f) < 1:
+                raise ValueError(f"{f} must be positive, got {getattr(self, f)}")
+        if self.audit_per_pair < 0 or self.procedural_count < 0:
+            raise ValueError("audit_per_pair and procedural_count must be >= 0")
+        if self.workers is not None and self.workers < 0:
+            raise ValueError(f"workers must be >= 0 (0 = serial, no Ray), got {self.workers}")
+        dup = set(self.train_hands) & set(self.held_out_hands)
+        if dup:
+            raise ValueError(f"hands both trained on and held out: {sorted(dup)}")
+
+    def identity(self) -> dict[str, Any]:
+        """The fields that decide shard contents (not where or how fast they are computed)."""
+        d = dataclasses.asdict(self)
+        for f in ("name", "out", "workers", "address"):
+            d.pop(f)
+        return d
+
+
+def _coerce(cfg_field: dataclasses.Field[Any], text: str) -> Any:
+    """A CLI ``key=value`` string as the field's type (YAML parsing: 12, 0.5, null, [1, 2], true)."""
+    value = yaml.safe_load(text)
+    if value is None:
+        return None
+    kind = str(cfg_field.type)
+    if kind.startswith("float"):
+        return float(value)
+    if kind.startswith("str"):
+        return str(value)
+    return value
+
+
+def load_config(path: str | Path, overrides: dict[str, str] | None = None) -> DatasetConfig:
+    """The config in a YAML file, with ``overrides`` (field name -> value text) applied on top."""
+    data = yaml.safe_load(Path(path).read_text()) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a dataset config is a YAML mapping")
+    fields = {f.name: f for f in dataclasses.fields(DatasetConfig)}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ValueError(f"{path}: unknown config fields {unknown}; known: {sorted(fields)}")
+    for key, text in (overrides or {}).items():
+        if key not in fields:
+            raise ValueError(f"unknown config field {key!r}; known: {sorted(fields)}")
+        data[key] = _coerce(fields[key], text)
+    return DatasetConfig(**data)

@@ -1,0 +1,217 @@
+"""The work of one unit: an object instance's hand-independent data, or one instance x a group of hands.
+
+Every number here is a pure function of the config and the unit (seeds come from a stable hash of the
+config seed and the names), so a unit recomputed after a crash writes the same arrays.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+import zlib
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from training.data.config import DatasetConfig
+from training.data.hands import load_dataset_hand, tip_distance_filter, tip_distance_ranges
+from training.data.labels import relaxed_match, spread_sample, stage_labels
+from training.data.shards import SCHEMA_VERSION, Tree, read_shard, shard_problem, write_shard
+from unigrasp.constants import N_POINTS, OBJECT_SCALES_M, OBJECT_SEED
+from unigrasp.grasp.oracle import Cloud, validate
+
+#: The table every object rests on: normal . x = offset (z = 0), the oracle's support plane.
+TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+#: Label sources (pair shards, ``<hand>/source``).
+SOURCE_FILTER, SOURCE_ORACLE, SOURCE_RELAXED = 0, 1, 2
+
+_INSTANCE_FIELDS = ("seed", "max_pairs", "max_triplets")
+_PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pair", "range_samples",
+                "range_margin_m", "relax_tol_m", "oracle_batch")
+
+
+def stable_seed(*parts: object) -> int:
+    """A 32-bit seed from names and numbers, the same in every process (unlike ``hash``)."""
+    return zlib.crc32("/".join(map(str, parts)).encode())
+
+
+def _key(cfg: DatasetConfig, fields: tuple[str, ...]) -> str:
+    ident = {"schema": SCHEMA_VERSION, "L": N_POINTS, **{f: getattr(cfg, f) for f in fields}}
+    return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def instance_key(cfg: DatasetConfig) -> str:
+    return _key(cfg, _INSTANCE_FIELDS)
+
+
+def pair_key(cfg: DatasetConfig) -> str:
+    return _key(cfg, _PAIR_FIELDS)
+
+
+@dataclass(frozen=True)
+class InstanceUnit:
+    split: str
+    object_id: str
+    scale_index: int
+    path: str
+
+    @property
+    def instance_id(self) -> str:
+        return f"{self.object_id}@{self.scale_index}"
+
+
+@dataclass(frozen=True)
+class PairUnit:
+    split: str
+    instance_id: str
+    group: str
+    hands: tuple[str, ...]
+    path: str
+    instance_path: str
+
+
+# ---------------------------------------------------------------- instances
+
+
+def instance_tree(cfg: DatasetConfig, unit: InstanceUnit) -> Tree:
+    """Cloud, normals, partial view and force-closure candidate sets of one instance (see shards.py)."""
+    from unigrasp.clouds.normals import estimate_normals
+    from unigrasp.clouds.objects.instances import object_instance
+    from unigrasp.clouds.objects.pose import ObjectDefectError
+    from unigrasp.clouds.render import single_view_cloud
+    from unigrasp.grasp.force_closure import force_closure, mu_for
+    from unigrasp.grasp.heuristics import enumerate_candidates
+
+    t0 = time.perf_counter()
+    head: Tree = {"instance_id": unit.instance_id, "object_id": unit.object_id, "scale_index": unit.scale_index,
+                  "scale_m": OBJECT_SCALES_M[unit.scale_index], "split": unit.split}
+    try:
+        inst = object_instance(unit.object_id, unit.scale_index)
+        rc = inst.cloud(seed=OBJECT_SEED)
+    except ObjectDefectError as e:
+        return {**head, "skipped": str(e), "seconds": time.perf_counter() - t0}
+    # Everything downstream sees the float32 values that are stored, so re-checking a shard reproduces it.
+    points = rc.points.astype(np.float32)
+    normals = Cloud(points, rc.normals).normals.astype(np.float32)
+    cloud = Cloud(points, normals)
+    view = stable_seed(cfg.seed, unit.instance_id, "view")
+    sv = single_view_cloud(inst.mesh, azimuth_deg=float(view % 360), seed=view)
+    tree: Tree = {
+        **head,
+        "points": points, "normals": normals, "normals_est": estimate_normals(points).astype(np.float32),
+        "partial": {"points": sv.points.astype(np.float32), "normals": sv.normals.astype(np.float32),
+                    "normals_est": estimate_normals(sv.points).astype(np.float32)},
+        "fc": {},
+    }
+    for k, cap in ((2, cfg.max_pairs), (3, cfg.max_triplets)):
+        seed = stable_seed(cfg.seed, unit.instance_id, k)
+        sets = enumerate_candidates(cloud.points, cloud.normals, k, cap, seed=seed)
+        ok, q = force_closure(cloud.points[sets], cloud.normals[sets], centroid=cloud.centroid, radius=cloud.radius)
+        tree["fc"][f"k{k}"] = {"sets": sets[ok].astype(np.int32), "quality": q[ok].astype(np.float32),
+                               "mu": mu_for(k), "n_heuristic": len(sets)}
+    tree["seconds"] = time.perf_counter() - t0
+    return tree
+
+
+def run_instance(cfg: DatasetConfig, unit: InstanceUnit) -> dict[str, Any]:
+    """Compute and write one instance shard unless a finished one is there. Returns a summary."""
+    key = instance_key(cfg)
+    if shard_problem(Path(unit.path), "instance", key, {"instance_id": unit.instance_id}) is None:
+        return {"unit": unit.path, "done_before": True}
+    tree = instance_tree(cfg, unit)
+    write_shard(Path(unit.path), "instance", key, tree)
+    return {"unit": unit.path, "done_before": False, "seconds": tree["seconds"], "skipped": "skipped" in tree}
+
+
+# ---------------------------------------------------------------- (instance, hand)
+
+
+@lru_cache(maxsize=64)
+def _ranges(name: str, n: int, margin: float) -> np.ndarray:
+    return tip_distance_ranges(load_dataset_hand(name), n=n, margin=margin)
+
+
+def _check(hand: Any, cloud: Cloud, sets: np.ndarray, batch: int, seed: int
+           ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Oracle verdicts (B,) of sets (B, k) in batches, and IK solutions (R, t, x, assignment, residual), (B, ...)."""
+    B, d, k = len(sets), hand.dof, hand.n_fingers
+    valid = np.zeros(B, dtype=bool)
+    sol = {"R": np.zeros((B, 3, 3)), "t": np.zeros((B, 3)), "x": np.zeros((B, d)),
+           "assignment": np.zeros((B, k), np.int32), "residual": np.full(B, np.inf)}
+    for s in range(0, B, batch):
+        v = validate(hand, cloud, sets[s:s + batch], support_plane=TABLE, seed=seed)
+        valid[s:s + batch] = v.valid
+        if v.ik is not None:
+            rows = s + v.ik_index
+            for name in sol:
+                sol[name][rows] = getattr(v.ik, name)
+    return valid, sol
+
+
+def hand_tree(cfg: DatasetConfig, inst: Tree, name: str) -> Tree:
+    """Labels of one (instance, hand): filter, oracle on a sample, spread valid sets, relaxation, audit."""
+    t0 = time.perf_counter()
+    hand = load_dataset_hand(name)
+    k = hand.n_fingers
+    ranges = _ranges(name, cfg.range_samples, cfg.range_margin_m)
+    cloud = Cloud(inst["points"], inst["normals"])
+    sets = np.asarray(inst["fc"][f"k{k}"]["sets"], dtype=np.int64)
+    P = cloud.points[sets]
+    passing = np.flatnonzero(tip_distance_filter(ranges, P)) if len(sets) else np.zeros(0, np.int64)
+    seed = stable_seed(cfg.seed, inst["instance_id"], name)
+    rng = np.random.default_rng(seed)
+    check = np.sort(rng.choice(passing, min(cfg.checks_per_pair, len(passing)), replace=False))
+    valid, sol = _check(hand, cloud, sets[check], cfg.oracle_batch, seed)
+    valid_rows = check[valid]
+    keep = spread_sample(P[valid_rows], cfg.valid_cap)
+    stored = valid_rows[keep]
+    label = np.zeros(len(sets), np.uint8)
+    source = np.full(len(sets), SOURCE_FILTER, np.uint8)
+    label[check], source[check] = valid, SOURCE_ORACLE
+    unchecked = np.setdiff1d(passing, check)
+    relaxed = relaxed_match(P[unchecked], P[stored], cfg.relax_tol_m)
+    label[unchecked], source[unchecked] = relaxed, SOURCE_RELAXED
+    # Audit: re-check unchecked sets with the oracle, half of them among the relaxation's positives.
+    pos, neg = unchecked[relaxed], unchecked[~relaxed]
+    n_pos = min(len(pos), cfg.audit_per_pair // 2)
+    n_neg = min(len(neg), cfg.audit_per_pair - n_pos)
+    audit = np.sort(np.concatenate([rng.choice(pos, n_pos, replace=False), rng.choice(neg, n_neg, replace=False)]))
+    audit_ok, _ = _check(hand, cloud, sets[audit], cfg.oracle_batch, stable_seed(seed, "audit"))
+    return {
+        "k": k, "dof": hand.dof, "oracle_seed": seed,
+        "n_candidates": len(sets), "n_filter_pass": len(passing), "n_checked": len(check),
+        "n_valid_checked": int(valid.sum()), "n_stored": len(stored), "n_relaxed": len(unchecked),
+        "n_relaxed_positive": int(relaxed.sum()),
+        "label": label, "source": source, "ranges": ranges,
+        "valid": {"rows": stored.astype(np.int32), "sets": sets[stored].astype(np.int32),
+                  **{n: v[valid][keep] for n, v in sol.items()}},
+        **stage_labels(sets[label == 1].reshape(-1, k), len(cloud.points)),
+        "audit": {"rows": audit.astype(np.int32), "oracle": audit_ok.astype(np.uint8)},
+        "seconds": time.perf_counter() - t0,
+    }
+
+
+def run_pairs(cfg: DatasetConfig, unit: PairUnit) -> dict[str, Any]:
+    """Compute and write one pair shard (an instance x a group of hands) unless a finished one is there."""
+    key = pair_key(cfg)
+    expect = {"instance_id": unit.instance_id, "hands": list(unit.hands)}
+    if shard_problem(Path(unit.path), "pair", key, expect) is None:
+        return {"unit": unit.path, "done_before": True}
+    t0 = time.perf_counter()
+    inst = read_shard(Path(unit.instance_path))
+    tree: Tree = {"instance_id": unit.instance_id, "hands": list(unit.hands), "split": unit.split}
+    n_checked = 0
+    if "skipped" in inst:
+        tree["skipped"] = inst["skipped"]
+    else:
+        for name in unit.hands:
+            tree[name] = hand_tree(cfg, inst, name)
+            n_checked += tree[name]["n_checked"]
+    tree["seconds"] = time.perf_counter() - t0
+    write_shard(Path(unit.path), "pair", key, tree)
+    return {"unit": unit.path, "done_before": False, "seconds": tree["seconds"], "n_checked": n_checked}
