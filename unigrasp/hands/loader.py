@@ -214,25 +214,38 @@ def _link_depths(urdf: str) -> dict[str, int]:
 
 
 #: A tip face counts as "facing the grasp centre" when its normal is within this angle of the
-#: direction to the centre.
-FACING_DEG = 30.0
+#: direction to the centre; the second angle is tried when no such face is clear of the finger.
+FACING_DEG, WIDE_FACING_DEG = 30.0, 60.0
+#: A pad face is "clear" when no other link of its finger within PAD_CLEAR_RADIUS_M sticks out past its
+#: plane by more than PAD_CLEAR_TOL_M (else pressing the pad on a surface pushes that link into it).
+PAD_CLEAR_RADIUS_M, PAD_CLEAR_TOL_M = 0.03, 0.002
 
 
-def _nearest_facing_point(mesh: trimesh.Trimesh, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _nearest_facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """Point of ``mesh`` nearest ``centre`` among the faces that face it, and that face's normal.
 
     The plain nearest point often lands on an edge of a pad (the normal then points diagonally); the
-    faces whose outward normal looks at the centre are the pad. Falls back to the nearest point of the
-    whole mesh, normal towards the centre, when no face qualifies. centre : (3,) in the mesh frame.
+    faces whose outward normal looks at the centre are the pad. ``finger`` (V, 3): vertices of the
+    finger's other links; faces whose plane they cross nearby are skipped (FACING_DEG, then
+    WIDE_FACING_DEG), then the plain facing rule, then the nearest point of the whole mesh, normal
+    towards the centre. All in the mesh frame; centre : (3,).
     """
     to_c = centre - mesh.triangles_center
     dist = np.linalg.norm(to_c, axis=1)
     cos = np.einsum("fi,fi->f", mesh.face_normals, to_c) / np.maximum(dist, 1e-12)
-    facing = np.flatnonzero(cos > np.cos(np.deg2rad(FACING_DEG)))
-    if len(facing):
-        sub: trimesh.Trimesh = mesh.submesh([facing], append=True)  # type: ignore[assignment]
-        closest, _, tri = trimesh.proximity.closest_point(sub, centre[None])
-        return closest[0], sub.face_normals[tri[0]]
+    clear = np.ones(len(cos), dtype=bool)
+    if finger is not None and len(finger):
+        d = finger[None] - mesh.triangles_center[:, None]  # (F, V, 3)
+        out = np.einsum("fvi,fi->fv", d, mesh.face_normals)
+        near = np.linalg.norm(d, axis=2) < PAD_CLEAR_RADIUS_M
+        clear = ~np.any(near & (out > PAD_CLEAR_TOL_M), axis=1)
+    for deg, need_clear in ((FACING_DEG, True), (WIDE_FACING_DEG, True), (FACING_DEG, False)):
+        facing = np.flatnonzero((cos > np.cos(np.deg2rad(deg))) & (clear | (not need_clear)))
+        if len(facing):
+            sub: trimesh.Trimesh = mesh.submesh([facing], append=True)  # type: ignore[assignment]
+            closest, _, tri = trimesh.proximity.closest_point(sub, centre[None])
+            return closest[0], sub.face_normals[tri[0]]
     closest, _, tri = trimesh.proximity.closest_point(mesh, centre[None])
     n = centre - closest[0]
     if np.linalg.norm(n) < 1e-9:  # the centre lies on the tip: use the face normal there
@@ -244,17 +257,23 @@ def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimes
                            x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """DESIGN section 3 default: at the central configuration x0, the point of each tip's surface nearest
     the grasp centre (mean of the tips' surface centroids), normal towards it -- taken among the faces
-    that face the centre (the pad), see :func:`_nearest_facing_point`. Returns (k, 3) offsets and
-    normals in the tip link frames."""
+    that face the centre and that the finger's other links do not cross (the pad), see
+    :func:`_nearest_facing_point`. Returns (k, 3) offsets and normals in the tip link frames."""
     idx = np.array([tree.link_index(t) for t in tips])
-    R, p = tree.link_poses(x0[None], idx)
-    R, p = R[0], p[0]
+    Ra, pa = tree.link_poses(x0[None])
+    Ra, pa = Ra[0], pa[0]
+    R, p = Ra[idx], pa[idx]
     centroids = np.stack([R[k] @ meshes[t].triangles_center.mean(0) + p[k] if not meshes[t].is_watertight
                           else R[k] @ meshes[t].center_mass + p[k] for k, t in enumerate(tips)])
     centre = centroids.mean(0)
     offsets, normals = [], []
     for k, t in enumerate(tips):
-        point, normal = _nearest_facing_point(meshes[t], R[k].T @ (centre - p[k]))
+        chain = tree.ancestors(int(tree.link_joint[idx[k]]))
+        others = [n for n in meshes if n != t and tree.link_joint[tree.link_index(n)] >= 0
+                  and chain[tree.link_joint[tree.link_index(n)]]]
+        world = [meshes[n].vertices @ Ra[tree.link_index(n)].T + pa[tree.link_index(n)] for n in others]
+        finger = (np.vstack(world) - p[k]) @ R[k] if world else None  # into the tip frame
+        point, normal = _nearest_facing_point(meshes[t], R[k].T @ (centre - p[k]), finger)
         offsets.append(point)
         normals.append(normal / np.linalg.norm(normal))
     return np.array(offsets), np.array(normals)
