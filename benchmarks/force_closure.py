@@ -12,13 +12,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linprog
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import time_call, write_json, write_section
 
 from unigrasp.constants import MU_MULTI_FINGERS, MU_TWO_FINGERS
-from unigrasp.grasp.force_closure import antipodal, contact_wrenches, qhull_quality, wrench_quality
+from unigrasp.grasp.force_closure import antipodal, contact_wrenches, lp_inside, qhull_quality, wrench_quality
 from unigrasp.grasp.heuristics import enumerate_candidates
 
 TARGET_PAIRS_PER_S = 2e6  # DESIGN section 9
@@ -37,16 +36,6 @@ def random_grasps(rng: np.random.Generator, B: int, k: int) -> tuple[np.ndarray,
     n = unit(v / axes + rng.uniform(0, 0.6, size=(B, 1, 1)) * rng.normal(size=v.shape))
     c = p.mean(axis=1)
     return p, n, c, np.linalg.norm(p - c[:, None], axis=-1).max(axis=1)
-
-
-def lp_inside(w: np.ndarray) -> bool:
-    """Independent decision: w spans R^6 and max s.u s.t. w u <= 0, s.u <= 1 (s = -sum w) is 0."""
-    if np.linalg.matrix_rank(w, tol=1e-9) < 6:
-        return False
-    s = -w.sum(axis=0)
-    res = linprog(-s, A_ub=np.vstack([w, s]), b_ub=np.r_[np.zeros(len(w)), 1.0], bounds=[(None, None)] * 6,
-                  method="highs")
-    return bool(res.status == 0 and -res.fun < 0.5)
 
 
 def main() -> None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 from unigrasp.constants import FC_QUALITY_MIN, MU_MULTI_FINGERS, MU_TWO_FINGERS
 from unigrasp.grasp.force_closure import (
@@ -12,6 +11,7 @@ from unigrasp.grasp.force_closure import (
     antipodal_quality,
     contact_wrenches,
     force_closure,
+    lp_inside,
     mu_for,
     qhull_quality,
     wrench_quality,
@@ -42,19 +42,6 @@ def _near_antipodal(rng: np.random.Generator, B: int) -> tuple[np.ndarray, np.nd
     return R_OBJ * v, _unit(v + 0.1 * rng.normal(size=v.shape))
 
 
-def _lp_inside(w: np.ndarray) -> bool:
-    """Independent test: the origin is strictly inside conv(w) iff w spans R^6 and no u != 0 has w u <= 0.
-
-    With s = -sum(w), any such u has s . u > 0, so: max s . u subject to w u <= 0, s . u <= 1 is 1 iff one exists.
-    """
-    if np.linalg.matrix_rank(w, tol=1e-9) < 6:
-        return False
-    s = -w.sum(axis=0)
-    res = linprog(-s, A_ub=np.vstack([w, s]), b_ub=np.r_[np.zeros(len(w)), 1.0], bounds=[(None, None)] * 6,
-                  method="highs")
-    return bool(res.status == 0 and -res.fun < 0.5)
-
-
 def _frame(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     c = p.mean(axis=1)
     return c, np.linalg.norm(p - c[:, None], axis=-1).max(axis=1)
@@ -70,16 +57,16 @@ def _near_boundary(rng: np.random.Generator, B: int, k: int) -> tuple[list[np.nd
     for i in range(len(p)):  # reference side: one LP per bisection step
         if len(cases) >= 4 * B:  # B base cases, 4 perturbations each
             break
-        if _lp_inside(W_lo[i]) or not _lp_inside(W_hi[i]):
+        if lp_inside(W_lo[i]) or not lp_inside(W_hi[i]):
             continue
         lo, hi = 0.05, 3.0
         for _ in range(16):
             mid = 0.5 * (lo + hi)
-            inside = _lp_inside(contact_wrenches(p[i:i + 1], n[i:i + 1], mid, c[i], rad[i])[0])
+            inside = lp_inside(contact_wrenches(p[i:i + 1], n[i:i + 1], mid, c[i], rad[i])[0])
             lo, hi = (lo, mid) if inside else (mid, hi)
         for f in (1 - 1e-2, 1 - 1e-3, 1 + 1e-3, 1 + 1e-2):
             cases.append(contact_wrenches(p[i:i + 1], n[i:i + 1], hi * f, c[i], rad[i])[0])
-    return cases, [_lp_inside(w) for w in cases]
+    return cases, [lp_inside(w) for w in cases]
 
 
 def test_mu_for() -> None:
@@ -99,13 +86,13 @@ def test_agreement_with_lp() -> None:
         c, rad = _frame(p)
         W = contact_wrenches(p, n, MU_MULTI_FINGERS, c, rad)
         ours = wrench_quality(p, n, MU_MULTI_FINGERS, c, rad) > 0
-        ref = np.array([_lp_inside(w) for w in W])
+        ref = np.array([lp_inside(w) for w in W])
         assert 0.2 < ref.mean() < 0.9  # both classes well represented
         agree, total = agree + int((ours == ref).sum()), total + B
     p, n = _near_antipodal(rng, 1000)
     c, rad = _frame(p)
     ours = wrench_quality(p, n, MU_MULTI_FINGERS, c, rad) > 0
-    ref = np.array([_lp_inside(w) for w in contact_wrenches(p, n, MU_MULTI_FINGERS, c, rad)])
+    ref = np.array([lp_inside(w) for w in contact_wrenches(p, n, MU_MULTI_FINGERS, c, rad)])
     agree, total = agree + int((ours == ref).sum()), total + len(ref)
     for k in (3, 4):
         cases, labels = _near_boundary(rng, 100, k)

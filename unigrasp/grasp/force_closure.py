@@ -405,3 +405,18 @@ def force_closure(p: np.ndarray, n: np.ndarray, mu: float | None = None, centroi
         return antipodal(p, n, mu), antipodal_quality(p, n, mu)
     q = wrench_quality(p, n, mu, centroid, radius)
     return q > FC_QUALITY_MIN, q
+
+
+def lp_inside(w: np.ndarray) -> bool:
+    """Reference decision by linear programming (scipy), one candidate: is the origin strictly inside the
+    convex hull of the wrenches w : (m, 6)? True iff w spans R^6 and no u != 0 has w u <= 0; with
+    s = -sum(w), any such u has s . u > 0, so: max s . u subject to w u <= 0, s . u <= 1 is 1 iff one
+    exists. Slow; the tests and the benchmark check the batched decision against it."""
+    from scipy.optimize import linprog
+
+    if np.linalg.matrix_rank(w, tol=1e-9) < 6:
+        return False
+    s = -w.sum(axis=0)
+    res = linprog(-s, A_ub=np.vstack([w, s]), b_ub=np.r_[np.zeros(len(w)), 1.0], bounds=[(None, None)] * 6,
+                  method="highs")
+    return bool(res.status == 0 and -res.fun < 0.5)
