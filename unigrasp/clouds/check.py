@@ -109,3 +109,19 @@ def _check_finite(a: np.ndarray, what: str) -> None:
         raise CloudFormatError(
             f"{bad.size} {what}s are not finite (NaN or inf), the first is {what} {int(bad[0])}; remove them"
         )
+
+
+def columns_to_cloud(cols: dict[str, np.ndarray], normal_names: tuple[str, str, str]
+                     ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Named columns (x, y, z and maybe the three normal fields) -> points (N, 3), normals (N, 3) or None."""
+    points = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
+    normals = np.stack([cols[c] for c in normal_names], axis=1) if all(c in cols for c in normal_names) else None
+    return points, normals
+
+
+def encode_table(head: bytes, table: np.ndarray, binary: bool) -> bytes:
+    """A text header followed by the rows of table (N, C) as little-endian doubles or as exact ASCII."""
+    if binary:
+        return head + np.ascontiguousarray(table, dtype="<f8").tobytes()
+    rows = "\n".join(" ".join(repr(float(v)) for v in row) for row in table)
+    return head + (rows + "\n").encode("ascii")

@@ -10,7 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from unigrasp.clouds.check import MAX_HEADER_BYTES, MAX_HEADER_LINES, check_count, decode_ascii, parse_rows
+from unigrasp.clouds.check import (
+    MAX_HEADER_BYTES,
+    MAX_HEADER_LINES,
+    check_count,
+    columns_to_cloud,
+    decode_ascii,
+    encode_table,
+    parse_rows,
+)
 from unigrasp.errors import CloudFormatError
 
 _NORMALS = ("normal_x", "normal_y", "normal_z")
@@ -65,9 +73,7 @@ def parse_pcd(data: bytes, max_points: int) -> tuple[np.ndarray, np.ndarray | No
         raise CloudFormatError("PCD DATA binary_compressed is not supported; save it as binary or ascii")
     else:
         raise CloudFormatError(f"PCD header: DATA must be ascii or binary, got {mode!r}")
-    points = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
-    normals = np.stack([cols[c] for c in _NORMALS], axis=1) if all(has) else None
-    return points, normals
+    return columns_to_cloud(cols, _NORMALS)
 
 
 def format_pcd(points: np.ndarray, normals: np.ndarray | None, binary: bool = True) -> bytes:
@@ -88,11 +94,7 @@ def format_pcd(points: np.ndarray, normals: np.ndarray | None, binary: bool = Tr
         f"POINTS {len(points)}",
         f"DATA {'binary' if binary else 'ascii'}",
     ]
-    head = ("\n".join(header) + "\n").encode("ascii")
-    if binary:
-        return head + np.ascontiguousarray(table, dtype="<f8").tobytes()
-    rows = "\n".join(" ".join(repr(float(v)) for v in row) for row in table)
-    return head + (rows + "\n").encode("ascii")
+    return encode_table(("\n".join(header) + "\n").encode("ascii"), table, binary)
 
 
 def _split_header(data: bytes) -> tuple[dict[str, list[str]], bytes]:

@@ -9,7 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from unigrasp.clouds.check import MAX_HEADER_BYTES, MAX_HEADER_LINES, check_count, decode_ascii, parse_rows
+from unigrasp.clouds.check import (
+    MAX_HEADER_BYTES,
+    MAX_HEADER_LINES,
+    check_count,
+    columns_to_cloud,
+    decode_ascii,
+    encode_table,
+    parse_rows,
+)
 from unigrasp.errors import CloudFormatError
 
 #: PLY scalar type names -> numpy type codes (both the classic and the sized names).
@@ -78,9 +86,7 @@ def parse_ply(data: bytes, max_points: int) -> tuple[np.ndarray, np.ndarray | No
             raise CloudFormatError(f"binary PLY is truncated: {need} bytes of data expected, {len(body)} found")
         rec = np.frombuffer(body, dtype=dtype, count=vertex.count, offset=offset)
         cols = {name: rec[name].astype(np.float64) for name in names}
-    points = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
-    normals = np.stack([cols[c] for c in _NORMALS], axis=1) if all(has) else None
-    return points, normals
+    return columns_to_cloud(cols, _NORMALS)
 
 
 def format_ply(points: np.ndarray, normals: np.ndarray | None, binary: bool = True) -> bytes:
@@ -95,11 +101,7 @@ def format_ply(points: np.ndarray, normals: np.ndarray | None, binary: bool = Tr
         *[f"property double {n}" for n in names],
         "end_header",
     ]
-    head = ("\n".join(header) + "\n").encode("ascii")
-    if binary:
-        return head + np.ascontiguousarray(table, dtype="<f8").tobytes()
-    rows = "\n".join(" ".join(repr(float(v)) for v in row) for row in table)
-    return head + (rows + "\n").encode("ascii")
+    return encode_table(("\n".join(header) + "\n").encode("ascii"), table, binary)
 
 
 def _parse_header(text: str) -> tuple[str, list[_Element]]:
