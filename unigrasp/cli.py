@@ -199,7 +199,8 @@ def grasp_plan(
 
     h, points, normals, result = _plan(hand, cloud, top_k, support_plane, timeout, seed)
     body = response_json(h, h.name, points, normals, result.grasps, result.candidates_evaluated, result.timing_ms,
-                         {"name": "unigrasp-baseline", "version": __import__("unigrasp").__version__})
+                         {"name": "unigrasp-baseline", "version": __import__("unigrasp").__version__},
+                         stats=result.stats.as_dict())
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(body, indent=2) + "\n")
     typer.echo(f"{len(result.grasps)} grasp(s), {result.candidates_evaluated} candidates checked, "

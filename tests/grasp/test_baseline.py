@@ -59,7 +59,8 @@ def test_plan_cli_writes_the_api_response_form(tmp_path: Path, box_cloud: tuple[
                                  "--support-plane", "0,0,1,0", "-o", str(out)])
     assert r.exit_code == 0, r.output
     body = json.loads(out.read_text())
-    assert set(body) == {"hand_id", "model", "grasps", "candidates_evaluated", "timing_ms"}
+    assert set(body) == {"hand_id", "model", "grasps", "candidates_evaluated", "stats", "timing_ms"}
+    assert body["stats"]["collision_free"] >= 2 and body["stats"]["force_closure"] >= body["stats"]["ik_solved"]
     hand = load_catalog_hand("panda-hand")
     assert len(body["grasps"]) == 2
     for rank, g in enumerate(body["grasps"], start=1):

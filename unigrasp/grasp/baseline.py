@@ -15,28 +15,39 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from unigrasp.clouds.normals import estimate_normals
-from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.heuristics import enumerate_candidates
-from unigrasp.grasp.oracle import Cloud, validate
+from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.response import Grasp
+from unigrasp.grasp.verify import BATCH, VerifyStats, closure_of, verify_ranked
 from unigrasp.hands.hand import Hand
 
 #: The paper's time budget per object.
 TIMEOUT_S = 10.0
-#: Candidates handed to the oracle per batch, and candidate sets enumerated per cloud.
-BATCH = 64
+#: Candidate sets enumerated per cloud.
 MAX_CANDIDATES = 20_000
 
 
 @dataclass
 class PlanResult:
-    """Grasps best first, how many candidates the oracle checked, and where the time went (ms)."""
+    """Grasps best first, how many candidates the oracle checked, the stage counts, and the time (ms)."""
 
     grasps: list[Grasp]
     candidates_evaluated: int
     candidates_in_closure: int
     timed_out: bool
     timing_ms: dict[str, float] = field(default_factory=dict)
+    stats: VerifyStats = field(default_factory=VerifyStats)
+
+
+@dataclass
+class Ranking:
+    """Contact sets best first. sets : (K, k) cloud indices; scores : (K,); fc, quality : (K,) force closure."""
+
+    sets: np.ndarray
+    scores: np.ndarray
+    fc: np.ndarray
+    quality: np.ndarray
+    enumerated: int
 
 
 def _draw_sets(L: int, k: int, n: int, seed: int) -> np.ndarray:
@@ -45,6 +56,19 @@ def _draw_sets(L: int, k: int, n: int, seed: int) -> np.ndarray:
     sets = np.sort(rng.integers(0, L, size=(n * 2, k)), axis=1)
     sets = np.unique(sets[(np.diff(sets, axis=1) > 0).all(axis=1)], axis=0)
     return sets[rng.permutation(len(sets))[:n]]
+
+
+def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES) -> Ranking:
+    """The baseline's ranking: sets that pass the heuristics and are in force closure, by quality, best first.
+
+    ``enumerated`` counts the sets that passed the heuristics (API ``stats.candidates``).
+    """
+    k = hand.n_fingers
+    sets = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed)
+            if k <= 3 else _draw_sets(len(cloud.points), k, max_candidates, seed))
+    fc, quality = closure_of(cloud, sets)
+    order = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
+    return Ranking(sets[order], quality[order], fc[order], quality[order], len(sets))
 
 
 def plan_baseline(
@@ -65,37 +89,13 @@ def plan_baseline(
     nrm = estimate_normals(pts) if normals is None else np.asarray(normals, dtype=float)
     cloud = Cloud(pts, nrm)
     t_pre = time.perf_counter()
-    k = hand.n_fingers
-    sets = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed)
-            if k <= 3 else _draw_sets(len(pts), k, max_candidates, seed))
-    if len(sets):
-        fc, quality = force_closure(cloud.points[sets], cloud.normals[sets], centroid=cloud.centroid,
-                                    radius=cloud.radius)
-    else:
-        fc, quality = np.zeros(0, dtype=bool), np.zeros(0)
-    order = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
+    ranking = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates)
     t_cand = time.perf_counter()
-    grasps: list[Grasp] = []
-    evaluated = 0
-    timed_out = False
-    for start in range(0, len(order), batch):
-        if time.perf_counter() - t0 > timeout_s:
-            timed_out = True
-            break
-        chunk = order[start:start + batch]
-        verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start)
-        evaluated += len(chunk)
-        for b in np.flatnonzero(verdict.valid):
-            sol = verdict.solution(int(b))
-            assert sol is not None
-            R, t, x, assign, residual = sol
-            grasps.append(Grasp(indices=sets[chunk[b]][assign], R=R, t=t, x=x, quality=float(quality[chunk[b]]),
-                                score=float(quality[chunk[b]]), ik_error_m=residual))
-            if len(grasps) >= top_k:
-                break
-        if len(grasps) >= top_k:
-            break
+    done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k, deadline=t0 + timeout_s,
+                         support_plane=support_plane, seed=seed, batch=batch,
+                         closure=(ranking.fc, ranking.quality))
+    done.stats.candidates = ranking.enumerated
     t_end = time.perf_counter()
     timing = {"preprocess": (t_pre - t0) * 1e3, "candidates": (t_cand - t_pre) * 1e3, "ik": (t_end - t_cand) * 1e3,
               "total": (t_end - t0) * 1e3}
-    return PlanResult(grasps, evaluated, int(fc.sum()), timed_out, timing)
+    return PlanResult(done.grasps, done.evaluated, len(ranking.sets), done.stats.timed_out, timing, done.stats)

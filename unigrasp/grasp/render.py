@@ -29,7 +29,7 @@ def render_grasps(hand: Hand, points: np.ndarray, normals: np.ndarray, grasps: l
             ax = fig.add_subplot(2, len(shown), row * len(shown) + c + 1, projection="3d")
             ax.scatter(*points[::2].T, s=1, c="0.55", alpha=0.5, depthshade=False)
             everything = [points]
-            if g is not None:
+            if g is not None and g.R is not None and g.t is not None and g.x is not None:
                 Rl, pl = hand.link_poses(g.x)
                 local = np.einsum("sij,sj->si", Rl[0, owner], hand_pts) + pl[0, owner]
                 world = local @ g.R.T + g.t
@@ -42,7 +42,7 @@ def render_grasps(hand: Hand, points: np.ndarray, normals: np.ndarray, grasps: l
                 for f, p in zip(hand.fingers, cp, strict=True):
                     ax.text(*p, f" {f.name}", fontsize=7, color="darkred")
                 everything.append(world)
-                ax.set_title(f"#{c + 1}: Q={g.quality:.3g}, IK {g.ik_error_m * 1e3:.2f} mm", fontsize=9)
+                ax.set_title(f"#{c + 1}: Q={g.quality:.3g}, IK {(g.ik_error_m or 0.0) * 1e3:.2f} mm", fontsize=9)
             set_axes_equal(ax, np.vstack(everything))
             ax.view_init(elev=elev, azim=azim)
     fig.suptitle(title or f"{hand.name}: {len(grasps)} grasp(s)", fontsize=11)

@@ -16,19 +16,19 @@ from unigrasp.hands.hand import Hand
 
 @dataclass
 class Grasp:
-    """One IK-verified grasp.
+    """One grasp: IK-verified, or (``R is None``) a ranked contact set returned without IK.
 
     indices : (k,) cloud indices of the contacts, in finger order (finger i touches indices[i]);
-    R : (3, 3), t : (3,) hand root pose; x : (d,) independent joint values.
+    R : (3, 3), t : (3,) hand root pose; x : (d,) independent joint values; ik_error_m : the IK residual.
     """
 
     indices: np.ndarray
-    R: np.ndarray
-    t: np.ndarray
-    x: np.ndarray
+    R: np.ndarray | None
+    t: np.ndarray | None
+    x: np.ndarray | None
     quality: float
     score: float
-    ik_error_m: float
+    ik_error_m: float | None
 
 
 def grasp_json(hand: Hand, points: np.ndarray, normals: np.ndarray, g: Grasp, rank: int) -> dict[str, Any]:
@@ -38,29 +38,31 @@ def grasp_json(hand: Hand, points: np.ndarray, normals: np.ndarray, g: Grasp, ra
          "normal": [float(v) for v in normals[i]]}
         for f, i in zip(hand.fingers, g.indices, strict=True)
     ]
-    quat = Rotation.from_matrix(g.R).as_quat()  # scalar last: [x, y, z, w]
-    return {
-        "rank": rank,
-        "score": float(g.score),
-        "quality": float(g.quality),
-        "contacts": contacts,
-        "hand_pose": {"position": [float(v) for v in g.t], "orientation": [float(v) for v in quat]},
-        "joint_positions": hand.joint_positions(g.x),
-        "approach": [float(v) for v in g.R @ hand.approach],
-        "ik_error_mm": float(g.ik_error_m * 1e3),
-    }
+    out: dict[str, Any] = {"rank": rank, "score": float(g.score), "quality": float(g.quality), "contacts": contacts,
+                           "hand_pose": None, "joint_positions": None, "approach": None, "ik_error_mm": None}
+    if g.R is not None and g.t is not None and g.x is not None:
+        quat = Rotation.from_matrix(g.R).as_quat()  # scalar last: [x, y, z, w]
+        out["hand_pose"] = {"position": [float(v) for v in g.t], "orientation": [float(v) for v in quat]}
+        out["joint_positions"] = hand.joint_positions(g.x)
+        out["approach"] = [float(v) for v in g.R @ hand.approach]
+        out["ik_error_mm"] = None if g.ik_error_m is None else float(g.ik_error_m * 1e3)
+    return out
 
 
 def response_json(hand: Hand, hand_id: str, points: np.ndarray, normals: np.ndarray, grasps: list[Grasp],
-                  candidates_evaluated: int, timing_ms: dict[str, float], model: dict[str, str]) -> dict[str, Any]:
-    """The whole ``POST /v1/hands/{id}/grasps`` response body."""
-    return {
+                  candidates_evaluated: int, timing_ms: dict[str, float], model: dict[str, str],
+                  stats: dict[str, int | bool] | None = None) -> dict[str, Any]:
+    """The whole ``POST /v1/hands/{id}/grasps`` response body (``stats`` as API.md, when known)."""
+    body: dict[str, Any] = {
         "hand_id": hand_id,
         "model": model,
         "grasps": [grasp_json(hand, points, normals, g, r + 1) for r, g in enumerate(grasps)],
         "candidates_evaluated": int(candidates_evaluated),
-        "timing_ms": {k: round(float(v), 3) for k, v in timing_ms.items()},
     }
+    if stats is not None:
+        body["stats"] = stats
+    body["timing_ms"] = {k: round(float(v), 3) for k, v in timing_ms.items()}
+    return body
 
 
 def pose_from_json(pose: dict[str, list[float]]) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,118 @@
+"""Verify ranked contact sets in rank order with the validity oracle, until enough are valid or time is up.
+
+Every grasp path is "rank contact sets, then verify them in rank order": the ranker is the analytic
+baseline (:mod:`unigrasp.grasp.baseline`) or the network (:mod:`unigrasp.inference`), the verifier is
+this module. Force closure is decided for the whole ranked list at once (it is cheap and vectorised);
+IK and collision (:func:`unigrasp.grasp.oracle.validate`) run on the sets in force closure, a batch at
+a time, best ranked first. The counts of what each stage let through are returned as
+:class:`VerifyStats`, so a caller that gets no grasps can say why.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from unigrasp.grasp.force_closure import force_closure
+from unigrasp.grasp.oracle import Cloud, validate
+from unigrasp.grasp.response import Grasp
+from unigrasp.hands.hand import Hand
+
+#: Candidates handed to the oracle per batch (IK cost is mostly per iteration, not per candidate).
+BATCH = 64
+
+
+@dataclass
+class VerifyStats:
+    """What each stage let through (API.md ``stats``).
+
+    candidates : ranked sets; force_closure : of them, in force closure; ik_solved, collision_free :
+    of the sets the oracle reached before stopping; timed_out : the time budget ran out first.
+    """
+
+    candidates: int = 0
+    force_closure: int = 0
+    ik_solved: int = 0
+    collision_free: int = 0
+    timed_out: bool = False
+
+    def as_dict(self) -> dict[str, int | bool]:
+        return asdict(self)
+
+
+@dataclass
+class Verified:
+    """Valid grasps in rank order, how many sets the oracle checked, the stage counts, the time (ms)."""
+
+    grasps: list[Grasp]
+    evaluated: int
+    stats: VerifyStats
+    ms: float = 0.0
+    order: list[int] = field(default_factory=list)
+
+
+def closure_of(cloud: Cloud, sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Force closure and quality of (K, k) index sets on the cloud -> fc : (K,) bool, quality : (K,)."""
+    if not len(sets):
+        return np.zeros(0, dtype=bool), np.zeros(0)
+    return force_closure(cloud.points[sets], cloud.normals[sets], centroid=cloud.centroid, radius=cloud.radius)
+
+
+def verify_ranked(
+    hand: Hand,
+    cloud: Cloud,
+    sets: np.ndarray,
+    scores: np.ndarray,
+    *,
+    top_k: int,
+    deadline: float,
+    support_plane: tuple[np.ndarray, float] | None = None,
+    seed: int = 0,
+    batch: int = BATCH,
+    closure: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Verified:
+    """Check ranked sets best first until ``top_k`` are valid or ``time.perf_counter()`` passes ``deadline``.
+
+    sets : (K, k) cloud indices in rank order (finger order is free: IK tries the assignments);
+    scores : (K,) the ranker's scores; closure : (fc, quality) for the sets if the ranker already has them.
+    Each returned :class:`Grasp` has its contacts in finger order (``indices[i]`` is touched by finger i).
+    """
+    t0 = time.perf_counter()
+    sets = np.asarray(sets, dtype=int).reshape(-1, hand.n_fingers)
+    fc, quality = closure if closure is not None else closure_of(cloud, sets)
+    stats = VerifyStats(candidates=len(sets), force_closure=int(np.count_nonzero(fc)))
+    todo = np.flatnonzero(fc)  # rank order is kept: flatnonzero is ascending
+    grasps: list[Grasp] = []
+    order: list[int] = []
+    evaluated = 0
+    for start in range(0, len(todo), batch):
+        if time.perf_counter() > deadline:
+            stats.timed_out = True
+            break
+        chunk = todo[start:start + batch]
+        verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start)
+        evaluated += len(chunk)
+        stats.ik_solved += int(np.count_nonzero(verdict.ik_success))
+        stats.collision_free += int(np.count_nonzero(verdict.valid))
+        for b in np.flatnonzero(verdict.valid):
+            sol = verdict.solution(int(b))
+            assert sol is not None  # valid implies an IK solution
+            R, t, x, assign, residual = sol
+            c = int(chunk[b])
+            grasps.append(Grasp(indices=sets[c][assign], R=R, t=t, x=x, quality=float(quality[c]),
+                                score=float(scores[c]), ik_error_m=residual))
+            order.append(c)
+            if len(grasps) >= top_k:
+                break
+        if len(grasps) >= top_k:
+            break
+    return Verified(grasps, evaluated, stats, (time.perf_counter() - t0) * 1e3, order)
+
+
+def unverified(sets: np.ndarray, scores: np.ndarray, quality: np.ndarray, top_k: int) -> list[Grasp]:
+    """The first ``top_k`` ranked sets as grasps without IK (API ``ik: false``: no pose, no joints)."""
+    n = min(top_k, len(sets))
+    return [Grasp(indices=np.asarray(sets[i], dtype=int), R=None, t=None, x=None, quality=float(quality[i]),
+                  score=float(scores[i]), ik_error_m=None) for i in range(n)]
