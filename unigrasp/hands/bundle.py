@@ -20,7 +20,7 @@ import tarfile
 import tempfile
 import zipfile
 import zlib
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -71,35 +71,6 @@ class BundleLimits:
     max_ratio: float = 100.0
     max_mesh_faces: int = 500_000
     max_mesh_vertices: int = 500_000
-
-    @classmethod
-    def from_env(cls, env: Mapping[str, str] | None = None) -> BundleLimits:
-        """Limits from ``UNIGRASP_MAX_UPLOAD_MB``, ``UNIGRASP_MAX_ARCHIVE_FILES``,
-        ``UNIGRASP_MAX_UNPACKED_MB``, ``UNIGRASP_MAX_MESH_FACES`` (and the undocumented
-        ``UNIGRASP_MAX_MESH_VERTICES``); unset variables keep their defaults."""
-        env = os.environ if env is None else env
-        d = cls()
-
-        def number(name: str, default: float) -> float:
-            raw = env.get(name, "").strip()
-            if not raw:
-                return default
-            try:
-                value = float(raw)
-            except ValueError:
-                raise ValueError(f"{name}={raw!r} is not a number") from None
-            if not value > 0:
-                raise ValueError(f"{name}={raw!r} must be positive")
-            return value
-
-        return cls(
-            max_upload_bytes=int(number("UNIGRASP_MAX_UPLOAD_MB", d.max_upload_bytes / MiB) * MiB),
-            max_files=int(number("UNIGRASP_MAX_ARCHIVE_FILES", d.max_files)),
-            max_unpacked_bytes=int(number("UNIGRASP_MAX_UNPACKED_MB", d.max_unpacked_bytes / MiB) * MiB),
-            max_ratio=d.max_ratio,
-            max_mesh_faces=int(number("UNIGRASP_MAX_MESH_FACES", d.max_mesh_faces)),
-            max_mesh_vertices=int(number("UNIGRASP_MAX_MESH_VERTICES", d.max_mesh_vertices)),
-        )
 
 
 class Reference(NamedTuple):
@@ -720,7 +691,7 @@ def open_bundle(
     Raises :class:`BundleLimitError` (413) for sizes and counts, :class:`UnsafeBundleError` for hostile
     content, :class:`UnsupportedFormatError` (415) for unknown types, :class:`HandFormatError` otherwise.
     """
-    limits = limits if limits is not None else BundleLimits.from_env()
+    limits = limits if limits is not None else BundleLimits()
     if isinstance(source, bytes | bytearray | memoryview):
         return _open_bytes(bytes(source), filename or "", limits, workdir)
     path = Path(source)
