@@ -149,6 +149,22 @@ def hands_generate(
     typer.echo(f"wrote {count} grippers to {out}")
 
 
+@hands_app.command("export")
+def hands_export(
+    source: Annotated[str, typer.Argument(help="a URDF/MJCF file, a .zip/.tar.gz bundle, or a catalog name")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="a .zip file, or a folder, for the URDF bundle")],
+    fingers: Annotated[str | None, typer.Option(help="comma-separated fingertip links, in contact order")] = None,
+    root_link: Annotated[str | None, typer.Option(help="cut the hand out of an arm at this link")] = None,
+) -> None:
+    """Write the URDF the loader built (MJCF compiled, arm cut, couplings as <mimic>) with its meshes as STL,
+    and the API options that reload the same hand (options.json; X.options.json beside X.zip)."""
+    from unigrasp.hands.export import write_export
+
+    hand = _load(source, fingers, root_link)
+    for path in write_export(hand, out):
+        typer.echo(f"{path}  ({path.stat().st_size} bytes)")
+
+
 def _plane(text: str | None):  # type: ignore[no-untyped-def]
     if text is None:
         return None

@@ -54,6 +54,10 @@ class Hand:
         tip_offsets, tip_normals : (k, 3) contact point and unit pad normal in each tip link frame.
         link_meshes : link name -> mesh in the link frame (collision geometry, else visual).
         joints : every movable joint with its limits and mimic coupling.
+        palm_link : the root link (the hand frame).
+        urdf : the URDF tree the loader built (after the cut, drops and locks; for MJCF, MuJoCo's compiled
+            body tree), geometry as in the source; :func:`unigrasp.hands.export.export_hand` writes it out.
+        info : facts for users, e.g. ``info["warnings"]``: list of str, what the loader fixed or ignored.
     """
 
     name: str
@@ -67,6 +71,7 @@ class Hand:
     joints: list[JointInfo]
     palm_link: str = ""
     info: dict[str, object] = field(default_factory=dict)
+    urdf: str = ""
 
     # ---------------------------------------------------------------- sizes
     @property

@@ -62,6 +62,40 @@ class HandOptions:
     lock_joints: Mapping[str, float] = field(default_factory=dict)
 
 
+def options_from_api(obj: Mapping[str, object]) -> HandOptions:
+    """HandOptions from API.md ``options`` JSON: ``{"name", "fingers", "root_link", "contact_frames"}``.
+
+    Raises HandFormatError naming the field that is wrong; unknown keys are refused.
+    """
+    known = {"name", "fingers", "root_link", "contact_frames"}
+    extra = sorted(set(obj) - known)
+    if extra:
+        raise HandFormatError(f"options has unknown keys {extra}; known keys are {sorted(known)}")
+    name, fingers, root_link = obj.get("name"), obj.get("fingers"), obj.get("root_link")
+    if name is not None and not isinstance(name, str):
+        raise HandFormatError("options.name must be a string")
+    if root_link is not None and not isinstance(root_link, str):
+        raise HandFormatError("options.root_link must be a link name")
+    if fingers is not None and (not isinstance(fingers, list | tuple) or not all(isinstance(f, str) for f in fingers)):
+        raise HandFormatError("options.fingers must be a list of tip link names")
+    raw = obj.get("contact_frames") or {}
+    if not isinstance(raw, Mapping):
+        raise HandFormatError("options.contact_frames must map a tip link to {offset, normal}")
+    frames = {}
+    for link, spec in raw.items():
+        try:
+            offset = tuple(float(v) for v in spec["offset"])
+            normal = tuple(float(v) for v in spec["normal"])
+        except (KeyError, TypeError, ValueError):
+            raise HandFormatError(f"options.contact_frames[{link!r}] must be {{offset: [x, y, z], "
+                                  "normal: [x, y, z]}") from None
+        if len(offset) != 3 or len(normal) != 3:
+            raise HandFormatError(f"options.contact_frames[{link!r}]: offset and normal take 3 numbers each")
+        frames[str(link)] = ContactFrameSpec((offset[0], offset[1], offset[2]), (normal[0], normal[1], normal[2]))
+    return HandOptions(name=name, fingers=tuple(fingers) if fingers else None, root_link=root_link,
+                       contact_frames=frames)
+
+
 # ------------------------------------------------------------------------- URDF tree edits
 def _joint_motion(j: etree._Element, value: float) -> np.ndarray:
     """(4, 4) motion of a URDF joint element at ``value`` (rotation about, or travel along, its axis)."""
@@ -383,4 +417,5 @@ def _load(bundle: Bundle, options: HandOptions) -> Hand:
         link_meshes=meshes,
         joints=jinfo,
         palm_link=root_link,
+        urdf=urdf,
     )
