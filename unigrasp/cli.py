@@ -263,5 +263,34 @@ def grasp_render(
     typer.echo(str(render_grasps(h, points, normals, found, out)))
 
 
+@app.command("serve")
+def serve(
+    host: Annotated[str, typer.Option(help="address to listen on")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="port")] = 8000,
+    workers: Annotated[int, typer.Option(help="uvicorn processes (share hands through Redis when > 1)")] = 1,
+    log_level: Annotated[str, typer.Option(help="uvicorn log level")] = "info",
+) -> None:
+    """Start the HTTP service (settings from UNIGRASP_* environment variables; see the README)."""
+    try:
+        import uvicorn
+
+        from service.app import create_app  # noqa: F401 - fail here, with a clear message, if it cannot load
+    except ImportError as e:
+        typer.echo(f"error: the service cannot start ({e}); reinstall: pip install unigrasp", err=True)
+        raise typer.Exit(2) from None
+    uvicorn.run("service.app:create_app", factory=True, host=host, port=port, workers=workers, log_level=log_level,
+                timeout_graceful_shutdown=30)
+
+
+@app.command("openapi")
+def openapi(
+    out: Annotated[Path, typer.Option("-o", "--out", help="file to write")] = Path("openapi.yaml"),
+) -> None:
+    """Write the service's OpenAPI document (YAML), generated from the app."""
+    from service.openapi import write_openapi
+
+    write_openapi(out)
+    typer.echo(str(out))
+
 if __name__ == "__main__":
     app()

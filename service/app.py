@@ -1,0 +1,76 @@
+"""The FastAPI app: settings in, stores and models opened in the lifespan, routes, limits, metrics.
+
+    uvicorn --factory service.app:create_app      (or: unigrasp serve)
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+
+import unigrasp
+from service.config import Settings
+from service.deps import State
+from service.errors import install as install_errors
+from service.limits import DEFAULT_BODY, BodyLimit, WorkLimiter
+from service.metrics import Metrics, MetricsMiddleware
+from service.models import load_models
+from service.registry import HandRegistry
+from service.routes import grasps, hands, ops
+from service.store import open_store
+
+log = logging.getLogger("unigrasp.service")
+
+DESCRIPTION = """Grasps for any robot hand from its URDF or MJCF: register a hand once, send object point
+clouds, get contact points, a hand pose and joint values checked by inverse kinematics. Units are metres
+and radians; points are in the client's frame and every pose returned is in that frame; quaternions are
+[x, y, z, w]. Every error is application/problem+json with a detail that says what to fix."""
+
+
+def _body_cap(settings: Settings) -> Any:
+    def cap(scope: dict[str, Any]) -> int:
+        path: str = scope.get("path", "")
+        if path.rstrip("/") == "/v1/hands":
+            return settings.max_hand_body
+        if path.endswith("/grasps"):
+            return settings.max_grasp_body
+        return DEFAULT_BODY
+
+    return cap
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The app for one deployment (settings from the environment by default)."""
+    settings = settings or Settings()
+    metrics = Metrics()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        store = open_store(settings)
+        models = load_models(settings.models_dir)
+        registry = HandRegistry(store, settings.bundle_limits, settings.data_dir / "uploads", settings.hand_cache,
+                                metrics, models.embedder)
+        limiter = WorkLimiter(settings.max_concurrency, settings.max_queue, settings.retry_after_s)
+        metrics.count_hands(store.count)
+        app.state.unigrasp = State(settings, store, registry, limiter, metrics, models)
+        if not settings.keys:
+            log.warning("UNIGRASP_API_KEYS is not set: the service is open to anyone who can reach it (local use)")
+        log.info("unigrasp %s: store %s, methods %s, %d workers, queue %d", unigrasp.__version__, store.kind,
+                 sorted(models.rankers), settings.max_concurrency, settings.max_queue)
+        try:
+            yield
+        finally:
+            store.close()
+
+    app = FastAPI(title="UniGrasp", version=unigrasp.__version__, description=DESCRIPTION, lifespan=lifespan)
+    install_errors(app)
+    app.include_router(hands.router)
+    app.include_router(grasps.router)
+    app.include_router(ops.router)
+    app.add_middleware(BodyLimit, cap=_body_cap(settings))
+    app.add_middleware(MetricsMiddleware, metrics=metrics)
+    return app

@@ -1,0 +1,80 @@
+"""The service's settings: one object, read from ``UNIGRASP_*`` environment variables, owned by the app.
+
+The domain core reads no environment; everything it needs from here is passed in (bundle limits,
+point limits, the data folder). The variables and their defaults are those of the API's "Limits".
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from unigrasp.constants import MAX_CLOUD_POINTS
+from unigrasp.hands.bundle import BundleLimits
+
+MiB = 1024 * 1024
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on (its affinity mask, not the host's core count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class Settings(BaseSettings):
+    """Every knob of a deployment. Sizes in MB (MiB), times in seconds unless the name says otherwise."""
+
+    model_config = SettingsConfigDict(env_prefix="UNIGRASP_", extra="ignore", frozen=True)
+
+    max_upload_mb: float = Field(50.0, gt=0, description="largest request body of POST /v1/hands")
+    max_archive_files: int = Field(500, gt=0, description="members of an uploaded archive")
+    max_unpacked_mb: float = Field(200.0, gt=0, description="bytes an archive may unpack to")
+    max_mesh_faces: int = Field(500_000, gt=0, description="faces (and vertices) of one mesh")
+    max_points: int = Field(MAX_CLOUD_POINTS, ge=64, le=MAX_CLOUD_POINTS, description="points of one cloud")
+    max_concurrency: int = Field(default_factory=available_cpus, gt=0,
+                                 description="requests doing CPU work at once (default: the CPUs this process may use)")
+    max_queue: int = Field(16, ge=0, description="requests waiting for a worker before 503")
+    hand_cache: int = Field(32, gt=0, description="prepared hands kept in memory (LRU)")
+    data_dir: Path = Field(Path("./unigrasp-data"), description="the SQLite store and temporary upload folders")
+    redis_url: str | None = Field(None, description="share hands through this Redis instead of SQLite")
+    models_dir: Path | None = Field(None, description="folder with manifest.json and the ONNX models")
+    api_keys: str | None = Field(None, description="comma-separated keys; each key is a tenant")
+    default_timeout_ms: int = Field(1000, gt=0, le=60_000, description="timeout_ms when a request has none")
+    retry_after_s: int = Field(1, gt=0, description="Retry-After of a 503")
+
+    @field_validator("redis_url", "api_keys")
+    @classmethod
+    def _blank_is_none(cls, v: str | None) -> str | None:
+        return v if v and v.strip() else None
+
+    @property
+    def keys(self) -> frozenset[str]:
+        """The API keys; empty when the service is open."""
+        return frozenset(k.strip() for k in (self.api_keys or "").split(",") if k.strip())
+
+    @property
+    def bundle_limits(self) -> BundleLimits:
+        return BundleLimits(
+            max_upload_bytes=int(self.max_upload_mb * MiB),
+            max_files=self.max_archive_files,
+            max_unpacked_bytes=int(self.max_unpacked_mb * MiB),
+            max_mesh_faces=self.max_mesh_faces,
+            max_mesh_vertices=self.max_mesh_faces,
+        )
+
+    @property
+    def max_hand_body(self) -> int:
+        """Bytes of a POST /v1/hands body: the upload plus room for the multipart framing and options."""
+        return int(self.max_upload_mb * MiB) + 64 * 1024
+
+    @property
+    def max_grasp_body(self) -> int:
+        """Bytes of a POST grasps body: generous for max_points points with normals, as JSON or a file."""
+        from unigrasp.clouds.check import max_file_bytes
+
+        return max_file_bytes(self.max_points) + 64 * 1024

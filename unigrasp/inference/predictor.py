@@ -1,0 +1,157 @@
+"""The grasp predictor: clean the cloud, rank contact sets, verify them in rank order.
+
+    cloud -> check, units check, FPS to L, normals if absent -> ranker -> verify_ranked (IK filter)
+
+The ranker is the analytic baseline (:class:`BaselineRanker`) until the network is shipped; the
+network's ranker plugs in through the same :class:`Ranker` protocol. Contact indices in the result
+refer to the points as the caller gave them, whatever the cloud was reduced to.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+import unigrasp
+from unigrasp.clouds.check import check_cloud
+from unigrasp.clouds.fps import farthest_point_sample
+from unigrasp.clouds.normals import estimate_normals
+from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
+from unigrasp.errors import ImplausibleCloudError
+from unigrasp.grasp.baseline import Ranking, rank_baseline
+from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.response import Grasp
+from unigrasp.grasp.verify import VerifyStats, closure_of, unverified, verify_ranked
+from unigrasp.inference.hands import PreparedHand
+
+#: A cloud wider than this is not an object in metres (millimetres, almost certainly).
+MAX_SPAN_M = 2.0
+#: A cloud narrower than this is not a graspable object in metres either (kilometres? a single point?).
+MIN_SPAN_M = 0.005
+
+
+class Ranker(Protocol):
+    """Ranks contact sets of one cloud for one hand, best first."""
+
+    name: str
+    version: str
+
+    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking: ...
+
+
+@dataclass
+class BaselineRanker:
+    """The paper's analytic planner as a ranker: heuristics, force closure, sorted by quality."""
+
+    name: str = "unigrasp-baseline"
+    version: str = unigrasp.__version__
+
+    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking:
+        return rank_baseline(prepared.hand, cloud, seed=seed)
+
+
+@dataclass
+class Preprocessed:
+    """The cloud the ranker sees and how it maps back.
+
+    cloud : the (L', 3) points and unit normals used; index : (L',) their indices in the given points;
+    normals : (N, 3) a unit normal per given point: the caller's, or estimated on the reduced cloud
+    (zero at points that were not kept); normals_given : whether the caller sent normals.
+    """
+
+    cloud: Cloud
+    index: np.ndarray
+    normals: np.ndarray
+    normals_given: bool
+
+
+def preprocess(points: object, normals: object | None = None, *, n_points: int = N_POINTS,
+               max_points: int = MAX_CLOUD_POINTS) -> Preprocessed:
+    """Check a cloud from outside, refuse implausible units, reduce it to ``n_points`` by FPS, add normals.
+
+    points : (N, 3) metres; normals : (N, 3) outward or None. Raises CloudFormatError (malformed) or
+    ImplausibleCloudError (well formed but not an object in metres).
+    """
+    P, N = check_cloud(points, normals, max_points=max_points)
+    span = float(np.ptp(P, axis=0).max())
+    if span > MAX_SPAN_M:
+        raise ImplausibleCloudError(
+            f"the cloud spans {span:.3g} units; objects are sent in metres and this one would be "
+            f"{span:.3g} m across (more than {MAX_SPAN_M:g} m): it is almost certainly in millimetres, "
+            "divide the points by 1000")
+    if span < MIN_SPAN_M:
+        raise ImplausibleCloudError(
+            f"the cloud spans only {span:.3g} units; in metres that is smaller than {MIN_SPAN_M * 1e3:g} mm, "
+            "too small to grasp: send points in metres (if they are in another unit, convert them)")
+    index = np.arange(len(P))
+    if len(P) > n_points:
+        index = np.sort(farthest_point_sample(P, n_points))
+    pts = P[index]
+    if N is None:
+        nrm = estimate_normals(pts)
+        full = np.zeros_like(P)
+        full[index] = nrm
+    else:
+        nrm, full = N[index], N
+    return Preprocessed(Cloud(pts, nrm), index, full, N is not None)
+
+
+@dataclass
+class Prediction:
+    """Grasps best first, with contact indices into the caller's points; normals : (N, 3) used per point
+    (estimated ones where the caller sent none, zero where none was computed)."""
+
+    grasps: list[Grasp]
+    evaluated: int
+    stats: VerifyStats
+    normals: np.ndarray
+    timing_ms: dict[str, float] = field(default_factory=dict)
+
+
+def predict(
+    prepared: PreparedHand,
+    points: object,
+    normals: object | None,
+    ranker: Ranker,
+    *,
+    top_k: int = 10,
+    ik: bool = True,
+    timeout_s: float = 1.0,
+    support_plane: tuple[np.ndarray, float] | None = None,
+    seed: int = 0,
+    started: float | None = None,
+    n_points: int = N_POINTS,
+    max_points: int = MAX_CLOUD_POINTS,
+) -> Prediction:
+    """Up to ``top_k`` grasps of one cloud, IK-verified unless ``ik`` is False.
+
+    ``timeout_s`` counts from ``started`` (a ``time.perf_counter()`` value, e.g. when the request
+    arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set.
+    """
+    t0 = time.perf_counter()
+    deadline = (t0 if started is None else started) + timeout_s
+    pre = preprocess(points, normals, n_points=n_points, max_points=max_points)
+    t1 = time.perf_counter()
+    ranking = ranker.rank(prepared, pre.cloud, seed=seed)
+    t2 = time.perf_counter()
+    if ik:
+        done = verify_ranked(prepared.hand, pre.cloud, ranking.sets, ranking.scores, top_k=top_k,
+                             deadline=deadline, support_plane=support_plane, seed=seed,
+                             closure=(ranking.fc, ranking.quality))
+        grasps, evaluated, stats = done.grasps, done.evaluated, done.stats
+    else:
+        fc, quality = (ranking.fc, ranking.quality) if len(ranking.fc) == len(ranking.sets) else closure_of(
+            pre.cloud, ranking.sets)
+        grasps = unverified(ranking.sets, ranking.scores, quality, top_k)
+        evaluated = 0
+        stats = VerifyStats(candidates=len(ranking.sets), force_closure=int(np.count_nonzero(fc)))
+    stats.candidates = max(stats.candidates, ranking.enumerated)
+    t3 = time.perf_counter()
+    for g in grasps:  # back to the caller's indexing
+        g.indices = pre.index[np.asarray(g.indices, dtype=int)]
+    timing = {"preprocess": (t1 - t0) * 1e3, "network": (t2 - t1) * 1e3, "ik": (t3 - t2) * 1e3,
+              "total": (t3 - (t0 if started is None else started)) * 1e3}
+    return Prediction(grasps, evaluated, stats, pre.normals, timing)
