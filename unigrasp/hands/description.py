@@ -23,7 +23,7 @@ import numpy as np
 import trimesh
 from lxml import etree
 
-from unigrasp.errors import HandFormatError
+from unigrasp.errors import HandFormatError, UnsupportedFormatError
 
 if TYPE_CHECKING:
     from unigrasp.hands.bundle import Bundle
@@ -195,8 +195,11 @@ def parse_urdf(bundle: Bundle) -> Description:
         raise HandFormatError("the URDF has no <link>")
     geometry: dict[str, list[Geometry]] = {}
     for name, el in links.items():
+        # The loader uses collision geometry, else visual: visual meshes (often the high-poly ones) are
+        # read only for links without collision geometry.
         geoms = [_urdf_geometry(c, name, bundle, True) for c in el.findall("collision")]
-        geoms += [_urdf_geometry(v, name, bundle, False) for v in el.findall("visual")]
+        if not geoms:
+            geoms = [_urdf_geometry(v, name, bundle, False) for v in el.findall("visual")]
         geometry[name] = [g for g in geoms if g is not None]
     joints = root.findall("joint")
     names = {j.get("name") for j in joints}
@@ -314,7 +317,12 @@ def _flatten_mjcf(bundle: Bundle) -> tuple[str, dict[str, bytes]]:
 
 def parse_mjcf(bundle: Bundle) -> Description:
     """Compile an MJCF with MuJoCo (files from the bundle only) and express it as URDF + geometry."""
-    import mujoco
+    try:
+        import mujoco
+    except ImportError:
+        raise UnsupportedFormatError(
+            "MJCF hands are compiled by MuJoCo, which this installation lacks: pip install 'unigrasp[mjcf]' "
+            "(or send the hand as URDF)") from None
 
     text, assets = _flatten_mjcf(bundle)
     try:

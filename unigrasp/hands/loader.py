@@ -23,6 +23,7 @@ import pinocchio as pin
 import trimesh
 from lxml import etree
 
+from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.constants import MAX_FINGERS
 from unigrasp.errors import HandFormatError
 from unigrasp.hands.bundle import Bundle, BundleLimits, open_bundle
@@ -36,6 +37,7 @@ from unigrasp.hands.description import (
 )
 from unigrasp.hands.hand import Finger, Hand, JointInfo
 from unigrasp.hands.kinematics import KinematicTree, compile_tree
+from unigrasp.hands.meshes import nearest_surface_point, simplify
 
 log = logging.getLogger(__name__)
 
@@ -253,30 +255,83 @@ FACING_DEG, WIDE_FACING_DEG = 30.0, 60.0
 #: A pad face is "clear" when no other link of its finger within PAD_CLEAR_RADIUS_M sticks out past its
 #: plane by more than PAD_CLEAR_TOL_M (else pressing the pad on a surface pushes that link into it).
 PAD_CLEAR_RADIUS_M, PAD_CLEAR_TOL_M = 0.03, 0.002
+#: Registration cost is bounded by these, whatever the mesh sizes (issue 8): a pad is looked for on at
+#: most PAD_MAX_FACES faces of its tip (a larger tip mesh is quadric-decimated to that many first) and
+#: tested against at most PAD_MAX_FINGER_POINTS vertices of the finger's other links (farthest-point
+#: samples, which keep the protruding corners first). Every catalog hand is under both.
+PAD_MAX_FACES, PAD_MAX_FINGER_POINTS = 4096, 2048
+#: The clear test runs on blocks of faces x points of at most this many pairs (8 bytes each, a few arrays).
+PAD_BLOCK_PAIRS = 1 << 21
 
 
-def _nearest_facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray | None = None
-                          ) -> tuple[np.ndarray, np.ndarray]:
+def _clear_faces(centres: np.ndarray, normals: np.ndarray, finger: np.ndarray) -> np.ndarray:
+    """(F,) bool: no finger point within PAD_CLEAR_RADIUS_M of a face centre lies more than
+    PAD_CLEAR_TOL_M outside its plane. centres, normals : (F, 3); finger : (V, 3). Memory is
+    O(PAD_BLOCK_PAIRS): the (F, V) distances and heights are built block by block with matrix products."""
+    clear = np.ones(len(centres), dtype=bool)
+    v2 = np.einsum("vi,vi->v", finger, finger)
+    step = max(1, PAD_BLOCK_PAIRS // max(len(finger), 1))
+    for a in range(0, len(centres), step):
+        c, n = centres[a:a + step], normals[a:a + step]
+        out = n @ finger.T - np.einsum("fi,fi->f", n, c)[:, None]  # (b, V) height above each face plane
+        near = v2[None] + np.einsum("fi,fi->f", c, c)[:, None] - 2.0 * (c @ finger.T) < PAD_CLEAR_RADIUS_M**2
+        clear[a:a + step] = ~np.any(near & (out > PAD_CLEAR_TOL_M), axis=1)
+    return clear
+
+
+def _finger_points(finger: np.ndarray | None, mesh: trimesh.Trimesh) -> np.ndarray | None:
+    """The finger points that can matter: within PAD_CLEAR_RADIUS_M of the tip's box, at most
+    PAD_MAX_FINGER_POINTS of them (farthest-point samples)."""
+    if finger is None or not len(finger):
+        return None
+    lo, hi = mesh.bounds
+    gap = np.maximum(np.maximum(lo - finger, finger - hi), 0.0)
+    finger = finger[np.einsum("vi,vi->v", gap, gap) < PAD_CLEAR_RADIUS_M**2]
+    if len(finger) > PAD_MAX_FINGER_POINTS:
+        finger = finger[farthest_point_sample(finger, PAD_MAX_FINGER_POINTS)]
+    return finger if len(finger) else None
+
+
+def pad_mesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """The tip mesh the pad is looked for on: itself, or a quadric decimation to PAD_MAX_FACES faces."""
+    if len(mesh.faces) <= PAD_MAX_FACES:
+        return mesh
+    return simplify(mesh, PAD_MAX_FACES)
+
+
+def _nearest_facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray | None = None,
+                          pad: trimesh.Trimesh | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Point of ``mesh`` nearest ``centre`` among the faces that face it, and that face's normal.
 
     The plain nearest point often lands on an edge of a pad (the normal then points diagonally); the
     faces whose outward normal looks at the centre are the pad. ``finger`` (V, 3): vertices of the
     finger's other links; faces whose plane they cross nearby are skipped (FACING_DEG, then
     WIDE_FACING_DEG), then the plain facing rule, then the nearest point of the whole mesh, normal
-    towards the centre. All in the mesh frame; centre : (3,).
+    towards the centre. All in the mesh frame; centre : (3,). Cost is bounded: the search runs on
+    ``pad`` (default :func:`pad_mesh`), and a point found on a decimated pad mesh is moved onto the
+    nearest point of ``mesh``, its normal kept.
     """
+    pad = pad_mesh(mesh) if pad is None else pad
+    point, normal = _facing_point(pad, centre, _finger_points(finger, pad))
+    if pad is not mesh:
+        point = nearest_surface_point(mesh, point)[0]
+    return point, normal
+
+
+def _facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray | None
+                  ) -> tuple[np.ndarray, np.ndarray]:
     to_c = centre - mesh.triangles_center
     dist = np.linalg.norm(to_c, axis=1)
     cos = np.einsum("fi,fi->f", mesh.face_normals, to_c) / np.maximum(dist, 1e-12)
     clear = np.ones(len(cos), dtype=bool)
-    if finger is not None and len(finger):
-        d = finger[None] - mesh.triangles_center[:, None]  # (F, V, 3)
-        out = np.einsum("fvi,fi->fv", d, mesh.face_normals)
-        near = np.linalg.norm(d, axis=2) < PAD_CLEAR_RADIUS_M
-        clear = ~np.any(near & (out > PAD_CLEAR_TOL_M), axis=1)
+    if finger is not None:
+        wide = np.flatnonzero(cos > np.cos(np.deg2rad(WIDE_FACING_DEG)))  # the only faces the test decides
+        clear[wide] = _clear_faces(mesh.triangles_center[wide], mesh.face_normals[wide], finger)
     for deg, need_clear in ((FACING_DEG, True), (WIDE_FACING_DEG, True), (FACING_DEG, False)):
         facing = np.flatnonzero((cos > np.cos(np.deg2rad(deg))) & (clear | (not need_clear)))
         if len(facing):
+            # trimesh's query (its r-tree costs O(F log F) on at most PAD_MAX_FACES faces): on an edge
+            # it picks among the faces that share it in its own order, which the catalog's pads keep
             sub: trimesh.Trimesh = mesh.submesh([facing], append=True)  # type: ignore[assignment]
             closest, _, tri = trimesh.proximity.closest_point(sub, centre[None])
             return closest[0], sub.face_normals[tri[0]]
@@ -297,8 +352,9 @@ def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimes
     Ra, pa = tree.link_poses(x0[None])
     Ra, pa = Ra[0], pa[0]
     R, p = Ra[idx], pa[idx]
-    centroids = np.stack([R[k] @ meshes[t].triangles_center.mean(0) + p[k] if not meshes[t].is_watertight
-                          else R[k] @ meshes[t].center_mass + p[k] for k, t in enumerate(tips)])
+    pads = [pad_mesh(meshes[t]) for t in tips]  # bounded size: the raw tip only where it is small
+    centroids = np.stack([R[k] @ pad.triangles_center.mean(0) + p[k] if not pad.is_watertight
+                          else R[k] @ pad.center_mass + p[k] for k, pad in enumerate(pads)])
     centre = centroids.mean(0)
     offsets, normals = [], []
     for k, t in enumerate(tips):
@@ -307,7 +363,7 @@ def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimes
                   and chain[tree.link_joint[tree.link_index(n)]]]
         world = [meshes[n].vertices @ Ra[tree.link_index(n)].T + pa[tree.link_index(n)] for n in others]
         finger = (np.vstack(world) - p[k]) @ R[k] if world else None  # into the tip frame
-        point, normal = _nearest_facing_point(meshes[t], R[k].T @ (centre - p[k]), finger)
+        point, normal = _nearest_facing_point(meshes[t], R[k].T @ (centre - p[k]), finger, pads[k])
         offsets.append(point)
         normals.append(normal / np.linalg.norm(normal))
     return np.array(offsets), np.array(normals)

@@ -188,6 +188,45 @@ def _load_cached(
     return mesh
 
 
+def simplify(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh:
+    """A copy of ``mesh`` with at most about ``max_faces`` faces (quadric decimation), or ``mesh`` itself
+    when it has no more. Used where an analysis must not grow with the raw mesh (pads, issue 8)."""
+    if len(mesh.faces) <= max_faces:
+        return mesh
+    try:
+        out = mesh.simplify_quadric_decimation(face_count=max_faces)
+    except ImportError as e:  # fast-simplification is a dependency; say so if it is missing
+        raise ImportError(f"mesh simplification needs the fast-simplification package ({e})") from None
+    if not len(out.faces):
+        raise MeshLimitError(f"a mesh of {len(mesh.faces)} faces could not be simplified")
+    return out
+
+
+def nearest_surface_point(mesh: trimesh.Trimesh, point: np.ndarray) -> tuple[np.ndarray, int]:
+    """The point of ``mesh`` nearest ``point`` : (3,) and the index of its face, in O(faces) time and memory.
+
+    Same answer as ``trimesh.proximity.closest_point`` without building its r-tree (which costs more than
+    the query for one point). Where several faces share the nearest point (an edge or a vertex), the face
+    whose normal looks most towards ``point`` wins, as in trimesh.
+    """
+    p = np.asarray(point, dtype=float)
+    # Only faces whose box is no farther than the nearest vertex can hold the nearest point.
+    v = mesh.vertices
+    bound = float(np.min(np.einsum("vi,vi->v", v - p, v - p)))
+    tri_all = mesh.triangles
+    gap = np.maximum(np.maximum(tri_all.min(axis=1) - p, p - tri_all.max(axis=1)), 0.0)
+    cand = np.flatnonzero(np.einsum("fi,fi->f", gap, gap) <= bound * (1 + 1e-9) + 1e-18)
+    tri = tri_all[cand]
+    close = trimesh.triangles.closest_point(tri, np.broadcast_to(p, (len(tri), 3)).copy())
+    d2 = np.einsum("fi,fi->f", close - p, close - p)
+    best = int(np.argmin(d2))
+    tied = np.flatnonzero(d2 - d2[best] < trimesh.tol.merge)
+    if len(tied) > 1 and d2[best] > trimesh.tol.merge:
+        dots = np.einsum("fi,fi->f", mesh.face_normals[cand[tied]], p - close[tied])
+        best = int(tied[np.argmax(dots)])
+    return close[best], int(cand[best])
+
+
 def clear_cache() -> None:
     """Forget every cached mesh (tests, or after deleting bundles)."""
     _load_cached.cache_clear()
