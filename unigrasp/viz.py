@@ -10,7 +10,10 @@ import numpy as np
 
 def pyplot() -> Any:
     """matplotlib.pyplot on the non-interactive Agg backend (no display needed)."""
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        raise ImportError("pictures need matplotlib: pip install 'unigrasp[viz]'") from None
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -19,7 +19,7 @@ from unigrasp.constants import CONTACT_TOL_M, N_POINTS
 from unigrasp.grasp.oracle import Cloud, validate
 
 ROOT = Path(__file__).resolve().parents[2]
-CONFIGS = ROOT / "configs" / "dataset"
+CONFIGS = ROOT / "training" / "data" / "configs"
 
 
 def _tiny(out: Path, **kw: object):

@@ -16,7 +16,7 @@ app = typer.Typer(help="Generate, describe and draw the grasp dataset (DESIGN.md
 
 @app.command("build")
 def build_cmd(
-    config: Annotated[Path, typer.Option("--config", "-c", help="configs/dataset/{tiny,cpu,full}.yaml")],
+    config: Annotated[Path, typer.Option("--config", "-c", help="tiny, cpu, full (shipped) or a YAML file")],
     address: Annotated[str | None, typer.Option(help="Ray cluster address (default: local, all cores)")] = None,
     workers: Annotated[int | None, typer.Option(help="local Ray CPUs (default all); 0 = serial, no Ray")] = None,
     out: Annotated[Path | None, typer.Option(help="output folder (overrides the config's)")] = None,
@@ -76,7 +76,7 @@ def card_cmd(
             raise typer.Exit(2) from None
         name = c["config"].get("name", "dataset")
         write_section(f"Dataset generation ({name})",
-                      f"unigrasp dataset build --config configs/dataset/{name}.yaml && unigrasp dataset card "
+                      f"unigrasp dataset build --config {name} && unigrasp dataset card "
                       f"{folder} -o {out or path} --results", throughput_table(c))
     typer.echo(f"{c['totals']['pairs']} (instance, hand) pairs, {c['totals']['positives']} positives, "
                f"{c['wall_s']:.0f} s, agreement {100 * c['agreement']:.1f} % -> {path}")

@@ -1,6 +1,7 @@
 """The dataset configuration: one dataclass, loaded from YAML; CLI flags override single fields.
 
-The hand lists live in the YAML files (``configs/dataset/{tiny,cpu,full}.yaml``), not here.
+The hand lists live in the YAML files (``training/data/configs/{tiny,cpu,full}.yaml``, package data, named
+by their stem: ``--config cpu``), not here.
 """
 
 from __future__ import annotations
@@ -93,9 +94,26 @@ def _coerce(cfg_field: dataclasses.Field[Any], text: str) -> Any:
     return value
 
 
+#: The shipped configurations (package data).
+CONFIG_DIR = Path(__file__).with_name("configs")
+
+
+def config_path(name_or_path: str | Path) -> Path:
+    """A shipped config by name (``tiny``, ``cpu``, ``full``) or any YAML file by path."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    shipped = CONFIG_DIR / f"{name_or_path}.yaml"
+    if shipped.is_file():
+        return shipped
+    names = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+    raise ValueError(f"no dataset config {str(name_or_path)!r}: give a YAML file or one of {names}")
+
+
 def load_config(path: str | Path, overrides: dict[str, str] | None = None) -> DatasetConfig:
-    """The config in a YAML file, with ``overrides`` (field name -> value text) applied on top."""
-    data = yaml.safe_load(Path(path).read_text()) or {}
+    """The config in a YAML file (or a shipped one by name), with ``overrides`` (field name -> value text)."""
+    path = config_path(path)
+    data = yaml.safe_load(path.read_text()) or {}
     if not isinstance(data, dict):
         raise ValueError(f"{path}: a dataset config is a YAML mapping")
     fields = {f.name: f for f in dataclasses.fields(DatasetConfig)}

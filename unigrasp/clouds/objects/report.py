@@ -29,7 +29,7 @@ def write_skipped(out: Path = DOCS / "skipped.md") -> tuple[Path, dict[str, str]
     lines = [
         "# Skipped objects",
         "",
-        "Objects that cannot be used, and why. They stay in `configs/splits/objects.json` (the split is by",
+        "Objects that cannot be used, and why. They stay in `unigrasp/clouds/objects/split.json` (the split is by",
         "id) and are skipped when instances are made (`unigrasp.clouds.objects.iter_instances`). The check is",
         "generic (`unigrasp.clouds.objects.pose.mesh_defect`): empty, NaN/inf vertices, bad face indices,",
         "degenerate (flat or zero area), inside out; and (`instances.rest_pose`) too thin: lying in its stable",

@@ -2,7 +2,7 @@
 
 All 5 scales of an object fall on the same side, so no test object is seen at another scale in training.
 The split is drawn once per group (the Bullet objects, then each procedural kind) by a seeded
-permutation, committed as ``configs/splits/objects.json`` and read from that file at run time;
+permutation, committed as ``unigrasp/clouds/objects/split.json`` (package data) and read from that file at run time;
 a test checks that the file is what :func:`make_split` produces. Broken objects stay in the split (it
 depends on ids only) and are skipped when instances are made.
 """
@@ -24,7 +24,7 @@ Split = Literal["train", "test"]
 TEST_FRACTION = 0.2
 
 #: The committed split, at the repository root.
-SPLIT_PATH = Path(__file__).resolve().parents[3] / "configs" / "splits" / "objects.json"
+SPLIT_PATH = Path(__file__).with_name("split.json")  # package data
 
 
 def object_groups() -> dict[str, list[str]]:
