@@ -20,7 +20,7 @@ import tarfile
 import tempfile
 import zipfile
 import zlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
@@ -73,6 +73,10 @@ class BundleLimits:
     max_mesh_vertices: int = 500_000
 
 
+#: Maps a ROS-style package name to its folder (None when unknown).
+PackageResolver = Callable[[str], "Path | None"]
+
+
 class Reference(NamedTuple):
     """One file or folder a description names: its kind (``mesh``, ``include``, ``meshdir``, ...), the
     text as written, and where it resolves inside the bundle (``None`` for a missing optional file)."""
@@ -86,8 +90,9 @@ def _is_within(path: Path, root: Path) -> bool:
     return path == root or path.is_relative_to(root)
 
 
-def _ref_parts(ref: str) -> tuple[bool, list[str]]:
+def _ref_parts(ref: str, folder: bool = False) -> tuple[bool, list[str]]:
     """Split a reference into ``(is_package, parts)``; refuse absolute paths, URIs, drives and NULs.
+    A ``folder`` reference may name the base folder itself (MJCF ``meshdir="./"``: no parts).
 
     ``package://pkg/a/b.stl`` gives ``(True, ["pkg", "a", "b.stl"])``; ``meshes\\a.stl`` gives
     ``(False, ["meshes", "a.stl"])``. ``..`` is kept for relative paths (confined later) and refused in
@@ -121,7 +126,7 @@ def _ref_parts(ref: str) -> tuple[bool, list[str]]:
             f"Reference {ref!r} is an absolute path; use a path relative to the description or package://."
         )
     parts = [p for p in rest.split("/") if p not in ("", ".")]
-    if not parts:
+    if not parts and not (folder and rest.strip()):
         raise HandFormatError(f"Reference {ref!r} names no file.")
     if is_package and ".." in parts:
         raise UnsafeBundleError(f"Reference {ref!r} uses '..' inside a package path; remove it.")
@@ -144,6 +149,10 @@ class Bundle:
     filename: str
     limits: BundleLimits = field(default_factory=BundleLimits)
     owned_dir: Path | None = field(default=None, repr=False)
+    #: package name -> its folder, for ``package://`` references not found in the bundle. Given by the
+    #: CLI only (``--package-path``, installed packages); uploads to the service never have one, so they
+    #: stay confined to their bundle.
+    package_resolver: PackageResolver | None = field(default=None, repr=False)
     _names: dict[str, list[Path]] | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -178,8 +187,9 @@ class Bundle:
         return p
 
     def resolve_dir(self, ref: str, base: Path | None = None) -> Path:
-        """A folder reference (MJCF ``meshdir``, ...) confined to ``root``; the folder need not exist."""
-        is_package, parts = _ref_parts(ref)
+        """A folder reference (MJCF ``meshdir``, ...) confined to ``root``; the folder need not exist.
+        ``./`` (or ``.``) is ``base`` itself."""
+        is_package, parts = _ref_parts(ref, folder=True)
         start = (
             self.root if is_package else self.confine(base if base is not None else self.description.parent)
         )
@@ -208,6 +218,10 @@ class Bundle:
             found = self._existing(candidate, ref)
             if found is not None:
                 return found
+        if is_package and self.package_resolver is not None and len(parts) > 1:
+            found = self._in_package(parts, ref)
+            if found is not None:
+                return found
         if is_package or len(parts) == 1:
             found = self._by_name(parts[-1], ref)
             if found is not None:
@@ -216,6 +230,21 @@ class Bundle:
             f"The description references {ref!r}, which is not in the bundle; the bundle must contain it "
             "(upload a .zip or .tar.gz holding the description and its meshes)."
         )
+
+    def _in_package(self, parts: list[str], ref: str) -> Path | None:
+        """``package://pkg/rel`` in the folder the package resolver gives for ``pkg``, confined to it."""
+        assert self.package_resolver is not None
+        folder = self.package_resolver(parts[0])
+        if folder is None:
+            return None
+        folder = Path(folder).resolve()
+        path = folder.joinpath(*parts[1:])
+        if not path.is_file():
+            return None
+        real = path.resolve()
+        if not _is_within(real, folder):
+            raise UnsafeBundleError(f"Reference {ref!r} is a symlink leading outside package {parts[0]!r}.")
+        return real
 
     def _existing(self, candidate: Path, ref: str) -> Path | None:
         """``candidate`` (inside root) as an existing regular file, matching names case-insensitively."""
@@ -681,8 +710,12 @@ def open_bundle(
     *,
     limits: BundleLimits | None = None,
     workdir: Path | None = None,
+    package_resolver: PackageResolver | None = None,
 ) -> Bundle:
     """Open an upload: a .urdf/.xml description, a .zip, a .tar.gz/.tgz or a .tar, as a path or bytes.
+
+    A description path may be relative to the working directory. ``package_resolver`` (the CLI's, never
+    the service's) finds ``package://pkg/...`` references that the bundle does not hold.
 
     ``filename`` names the type of raw bytes (and overrides a path's name). The size is checked before
     anything is read. Archives (and descriptions given as bytes) go into a new folder under ``workdir``
@@ -694,7 +727,7 @@ def open_bundle(
     limits = limits if limits is not None else BundleLimits()
     if isinstance(source, bytes | bytearray | memoryview):
         return _open_bytes(bytes(source), filename or "", limits, workdir)
-    path = Path(source)
+    path = Path(os.path.abspath(source))  # relative to the working directory, symlinks kept
     try:
         st = path.stat()
     except OSError:
@@ -706,11 +739,14 @@ def open_bundle(
         kind = _kind_of(filename or path.name, fh.read(8))
         if kind != "xml":
             fh.seek(0)
-            return _open_archive(fh, kind, st.st_size, filename or path.name, limits, workdir)
-    # A description on disk: its folder is the bundle; nothing is copied.
+            return _open_archive(fh, kind, st.st_size, filename or path.name, limits, workdir,
+                                 package_resolver)
+    # A description on disk: its folder is the bundle; nothing is copied. The description is named
+    # relative to that folder (a relative or symlinked folder must not be applied twice).
     text = check_xml(path.read_bytes(), what=_what(path.name))
     fmt = detect_format(parse_xml(text, what=_what(path.name)), what=_what(path.name))
-    bundle = Bundle(path.parent, path, text, fmt, filename or path.name, limits)
+    bundle = Bundle(path.parent, Path(path.name), text, fmt, filename or path.name, limits,
+                    package_resolver=package_resolver)
     bundle.references()
     return bundle
 
@@ -750,7 +786,8 @@ def _open_bytes(data: bytes, name: str, limits: BundleLimits, workdir: Path | No
 
 
 def _open_archive(
-    fh: IO[bytes], kind: str, size: int, name: str, limits: BundleLimits, workdir: Path | None
+    fh: IO[bytes], kind: str, size: int, name: str, limits: BundleLimits, workdir: Path | None,
+    package_resolver: PackageResolver | None = None,
 ) -> Bundle:
     """Unpack an archive stream into a new folder, find its description, check every reference."""
     dest = _new_dest(workdir)
@@ -763,7 +800,8 @@ def _open_archive(
         desc = _find_description(dest)
         text = check_xml(desc.read_bytes(), what=_what(desc.name))
         fmt = detect_format(parse_xml(text, what=_what(desc.name)), what=_what(desc.name))
-        bundle = Bundle(dest, desc, text, fmt, name or desc.name, limits, owned_dir=dest)
+        bundle = Bundle(dest, desc, text, fmt, name or desc.name, limits, owned_dir=dest,
+                        package_resolver=package_resolver)
         bundle.references()
         return bundle
     except BaseException:
