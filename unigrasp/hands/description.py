@@ -81,6 +81,33 @@ class Description:
     #: MJCF bodies with joints become a chain of URDF links; body -> the chain's first link, so that
     #: dropping a body drops its joints too.
     chain_top: dict[str, str] = field(default_factory=dict)
+    #: What the parser fixed or ignored, for the user (``Hand.info["warnings"]``).
+    warnings: list[str] = field(default_factory=list)
+
+
+#: A joint name's prefix ends with one of these (``robot0:``, ``left_``, ``arm/``).
+_PREFIX_ENDS = "_:/.-"
+
+
+def resolve_joint_name(name: str, names: set[str] | list[str], what: str) -> tuple[str | None, str | None]:
+    """A joint named in a mimic tag, as a joint of the file: ``(joint, warning)``.
+
+    Vendor files prefix their joints (``robotiq_finger_joint``) and leave mimic tags unprefixed
+    (``finger_joint``). A missing name is read as the one joint whose name ends with it after a prefix
+    separator (``_:/.-``), with a warning; with several such joints it is refused, naming them; with
+    none it is ignored, with a warning (``joint`` is None).
+    """
+    if name in names:
+        return name, None
+    matches = sorted(n for n in names if len(n) > len(name) and n.endswith(name)
+                     and n[-len(name) - 1] in _PREFIX_ENDS)
+    if len(matches) == 1:
+        return matches[0], f"{what} names joint {name!r}, which does not exist; read as {matches[0]!r}"
+    if matches:
+        raise HandFormatError(f"{what} names joint {name!r}, which does not exist, and {len(matches)} joints end "
+                              f"with that name ({', '.join(matches)}): name one of them in the file or in "
+                              "options.couplings")
+    return None, f"{what} names joint {name!r}, which does not exist: the coupling is ignored"
 
 
 # ------------------------------------------------------------------------- small maths
@@ -209,20 +236,23 @@ def parse_urdf(bundle: Bundle) -> Description:
         raise HandFormatError(f"the URDF must have exactly one root link, found {roots}")
     couplings: dict[str, tuple[str, float, float]] = {}
     types: dict[str, str] = {}
+    warnings: list[str] = []
     for j in joints:
         jname = j.get("name")
         types[jname] = j.get("type", "")
         m = j.find("mimic")
         if m is None or types[jname] == "fixed":
             continue
-        leader = m.get("joint")
-        if leader not in names:
-            log.warning("joint %s mimics %r, which does not exist: mimic ignored", jname, leader)
+        leader, warning = resolve_joint_name(m.get("joint") or "", names, f"the mimic tag of joint {jname}")
+        if warning:
+            log.warning("%s", warning)
+            warnings.append(warning)
+        if leader is None:
             continue
         mult = _floats(m.get("multiplier"), 1, 1.0, f"joint {jname} mimic multiplier")[0]
         off = _floats(m.get("offset"), 1, 0.0, f"joint {jname} mimic offset")[0]
         couplings[jname] = (leader, float(mult), float(off))
-    return Description(bundle.text, "urdf", roots[0], geometry, couplings, types)
+    return Description(bundle.text, "urdf", roots[0], geometry, couplings, types, warnings=warnings)
 
 
 # ------------------------------------------------------------------------- MJCF
@@ -410,18 +440,20 @@ def parse_mjcf(bundle: Bundle) -> Description:
         geometry.setdefault("world", [])
 
     couplings: dict[str, tuple[str, float, float]] = {}
+    warnings: list[str] = []
     for k in range(m.neq):
         if int(m.eq_type[k]) != _MJ_EQ_JOINT or not m.eq_active0[k] or m.eq_obj2id[k] < 0:
             continue
         follower, leader = m.joint(int(m.eq_obj1id[k])).name, m.joint(int(m.eq_obj2id[k])).name
         c0, c1 = float(m.eq_data[k][0]), float(m.eq_data[k][1])
         if np.any(np.abs(m.eq_data[k][2:5]) > 1e-12):
-            log.warning("equality %s -> %s is nonlinear; only its linear part is kept", follower, leader)
+            warnings.append(f"joint equality {follower} -> {leader} is nonlinear; only its linear part is kept")
+            log.warning("%s", warnings[-1])
         # MuJoCo: y - y0 = c0 + c1 (x - x0), with y0, x0 the joints' qpos0.
         y0 = float(m.qpos0[m.jnt_qposadr[int(m.eq_obj1id[k])]])
         x0 = float(m.qpos0[m.jnt_qposadr[int(m.eq_obj2id[k])]])
         couplings[follower] = (leader, c1, c0 + y0 - c1 * x0)
-    return Description("".join(parts), "mjcf", root_link, geometry, couplings, types, chain_top)
+    return Description("".join(parts), "mjcf", root_link, geometry, couplings, types, chain_top, warnings)
 
 
 def parse_description(bundle: Bundle) -> Description:

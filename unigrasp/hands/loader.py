@@ -173,14 +173,17 @@ def edit_tree(
 Coupling = tuple[str, float, float]
 
 
-def _resolve_couplings(raw: dict[str, Coupling], movable: set[str]) -> dict[str, Coupling]:
-    """Drop couplings to missing joints, and flatten chains f -> l -> m into f -> m."""
+def _resolve_couplings(raw: dict[str, Coupling], movable: set[str], warnings: list[str]) -> dict[str, Coupling]:
+    """Drop couplings to joints that the cut, drops or locks removed (appending a warning), and flatten
+    chains f -> l -> m into f -> m."""
     out = {}
     for f, (leader, m, o) in raw.items():
         if f not in movable:
             continue
         if leader not in movable:
-            log.warning("coupling %s -> %s dropped: %s is not a movable joint of this hand", f, leader, leader)
+            warnings.append(f"coupling {f} -> {leader} dropped: {leader} is not a movable joint of this hand "
+                            f"(cut, dropped or locked); {f} moves on its own")
+            log.warning("%s", warnings[-1])
             continue
         seen = {f}
         while leader in raw and raw[leader][0] in movable:
@@ -415,7 +418,8 @@ def _load(bundle: Bundle, options: HandOptions) -> Hand:
         if f not in movable or c[0] not in movable:
             raise HandFormatError(f"coupling {f} -> {c[0]} names a joint that is not movable in this hand")
         raw[f] = (str(c[0]), float(c[1]), float(c[2]))
-    couplings = _resolve_couplings(raw, movable)
+    warnings = list(desc.warnings)
+    couplings = _resolve_couplings(raw, movable, warnings)
     tree = compile_tree(model, root_link, couplings)
     meshes = _link_meshes(desc, keep)
     if not meshes:
@@ -474,4 +478,5 @@ def _load(bundle: Bundle, options: HandOptions) -> Hand:
         joints=jinfo,
         palm_link=root_link,
         urdf=urdf,
+        info={"warnings": warnings},
     )
