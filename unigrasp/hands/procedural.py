@@ -550,12 +550,23 @@ def generate_gripper(seed: int, stream: int = 0) -> tuple[str, str]:
     return name, to_urdf(sample_spec(seed, stream), name)
 
 
-def generate_grippers(count: int, seed: int = 0) -> Iterator[tuple[str, str]]:
+def generate_grippers(count: int, seed: int = 0, *, linkage_share: float = 0.0) -> Iterator[tuple[str, str]]:
     """(name, URDF text) of grippers 0 .. count - 1 of the stream ``seed``.
 
     Gripper i is seeded by ``SeedSequence(entropy=seed, spawn_key=(i,))``: it does not depend on count.
+    With ``linkage_share`` > 0, gripper i is instead a 4-bar linkage gripper
+    (:mod:`unigrasp.hands.linkage`) when a draw seeded by ``(seed, i, 2)`` falls below the share; at the
+    default 0 the grippers are the historical ones, byte for byte.
     """
     if count < 0:
         raise ValueError(f"count must be non-negative, got {count}")
+    if not 0.0 <= linkage_share <= 1.0:
+        raise ValueError(f"linkage_share must be in [0, 1], got {linkage_share}")
     for i in range(count):
-        yield generate_gripper(i, seed)
+        if linkage_share > 0.0 and np.random.default_rng(
+                np.random.SeedSequence(entropy=seed, spawn_key=(i, 2))).random() < linkage_share:
+            from unigrasp.hands.linkage import generate_linkage_gripper
+
+            yield generate_linkage_gripper(i, seed)
+        else:
+            yield generate_gripper(i, seed)
