@@ -13,9 +13,13 @@ step. A problem succeeds when every tip is within CONTACT_TOL_M of its contact a
 within NORMAL_TOL_DEG of the inward surface normal.
 
 Seeds align the hand's canonical grasp frame (its tips at the central configuration) with the contacts:
-Kabsch on the assigned points for 3+ fingers; for 2 fingers the contact axis is matched and the free
-rotation about it is sampled. Every problem of the batch runs the same number of iterations; problems
-that have converged are frozen (their step is zero) so the batch stays one array.
+Kabsch on the assigned points and pad normals for 3+ fingers (the assignment tried first is the one
+that fits best, normals included); for 2 fingers the contact axis is matched and the free rotation
+about it is sampled.
+
+The LM itself runs compiled (:mod:`unigrasp.grasp.ik_kernel`, numba), problem by problem; the plain
+numpy version over the whole batch, :func:`lm_reference`, is kept as its reference (``backend=
+"reference"``) and both give the same solutions to rounding (tests/grasp/test_ik_kernel.py).
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
+from unigrasp.grasp.ik_kernel import as_tuple, kabsch_centred, kernel_data, lm_kernel
 from unigrasp.hands.hand import Hand
 
 #: Weight of the normal residual: metres of position error per unit of normal-vector error.
@@ -40,9 +45,13 @@ STALL_ITERATIONS = 6
 #: Extra random joint seeds tried, in a second round, for the candidates the central seed did not solve.
 RETRY_SEEDS = 3
 #: Retry rounds; round r uses r * RETRY_SEEDS new seeds, on the candidates still unsolved.
+#: With 3+ fingers they try only the RETRY_ASSIGNMENTS best-ranked finger-to-contact assignments.
 RETRY_ROUNDS = 2
+RETRY_ASSIGNMENTS = 2
 #: Weight (metres) of the normals in the two-finger seed axes: decides them for contacts closer than ~1 cm.
 NORMAL_AXIS_M = 0.01
+#: Length (metres) at which pad and surface normals count in the fit that ranks finger-to-contact assignments.
+RANK_NORMAL_M = 0.05
 #: Rotations about the contact axis tried for two-finger seeds.
 TWO_FINGER_ROLLS = 4
 
@@ -87,12 +96,14 @@ def _exp_so3(w: np.ndarray) -> np.ndarray:
 
 def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     """Rotations R (B, 3, 3) minimising |R src_c - dst_c| over centred point sets (B, k, 3)."""
-    H = np.einsum("bki,bkj->bij", src - src.mean(1, keepdims=True), dst - dst.mean(1, keepdims=True))
-    U, _, Vt = np.linalg.svd(H)
-    d = np.sign(np.linalg.det(np.einsum("bij,bjk->bik", U, Vt)))
-    D = np.zeros_like(H)
-    D[:, 0, 0], D[:, 1, 1], D[:, 2, 2] = 1.0, 1.0, d
-    return np.einsum("bji,bjk,bkl->bil", Vt, D, np.swapaxes(U, 1, 2))
+    return _kabsch_centred(src - src.mean(1, keepdims=True), dst - dst.mean(1, keepdims=True))
+
+
+def _kabsch_centred(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Rotations R (B, 3, 3) minimising |R src - dst| over vector sets (B, k, 3), taken as they are."""
+    shape = np.broadcast_shapes(src.shape, dst.shape)
+    return kabsch_centred(np.ascontiguousarray(np.broadcast_to(src, shape), dtype=float),
+                          np.ascontiguousarray(np.broadcast_to(dst, shape), dtype=float))
 
 
 def _orthonormal(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -118,7 +129,8 @@ def _perpendicular(v: np.ndarray, a: np.ndarray, fallback: np.ndarray) -> np.nda
 def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TWO_FINGER_ROLLS,
                prefer: np.ndarray | None = None, normals: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
-    """Root poses that put the hand's tips (at x0) over the assigned contacts (B, k, 3).
+    """Root poses that put the hand's tips (at x0 (1, d), or (B, d) one per set) over the assigned contacts
+    (B, k, 3).
 
     Returns R (B, S, 3, 3), t (B, S, 3): S = 1 for 3+ fingers (Kabsch), S = ``rolls`` for 2 fingers,
     rolled about the contact axis; the first roll points the hand's approach as close to ``prefer``
@@ -127,15 +139,23 @@ def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TW
     the tips, are almost on top of each other.
     """
     tips, tip_n = hand.tip_frames(x0)
-    tips = np.broadcast_to(tips[0], contacts.shape)
+    tips = np.broadcast_to(tips, contacts.shape)
+    tip_n = np.broadcast_to(tip_n, contacts.shape)
     _B, k, _ = contacts.shape
     if k >= 3:
-        R = _kabsch(tips, contacts)[:, None]
+        # Kabsch on the points and, given the contacts' normals, on the pad normals against them (as points
+        # RANK_NORMAL_M away): a seed whose pads already face the surfaces needs fewer LM steps.
+        if normals is None:
+            R = _kabsch(tips, contacts)[:, None]
+        else:
+            src = np.concatenate([tips - tips.mean(1, keepdims=True), RANK_NORMAL_M * tip_n], axis=1)
+            dst = np.concatenate([contacts - contacts.mean(1, keepdims=True), -RANK_NORMAL_M * normals], axis=1)
+            R = _kabsch_centred(src, dst)[:, None]
     else:
         # Match the tip axis to the contact axis, then roll about it.
         # Pad 0's normal points at finger 1 and pad 1's at finger 0; a surface normal points out of the
         # object, so -m0 and m1 both point from contact 0 towards contact 1.
-        a_h = tips[:, 1] - tips[:, 0] + NORMAL_AXIS_M * (tip_n[0, 0] - tip_n[0, 1])
+        a_h = tips[:, 1] - tips[:, 0] + NORMAL_AXIS_M * (tip_n[:, 0] - tip_n[:, 1])
         a_h /= np.maximum(np.linalg.norm(a_h, axis=1, keepdims=True), 1e-12)
         a_c = contacts[:, 1] - contacts[:, 0]
         if normals is not None:
@@ -194,10 +214,11 @@ def _errors(pw: np.ndarray, nw: np.ndarray, c: np.ndarray, m: np.ndarray) -> tup
     return pos, np.degrees(np.arccos(cos))
 
 
-def _lm(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, m: np.ndarray,
-        iterations: int, group: np.ndarray | None = None
-        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Levenberg-Marquardt on N flat problems; returns R, t, x, pos_err (N, k), ang_err (N, k).
+def lm_reference(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, m: np.ndarray,
+                 iterations: int, group: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Levenberg-Marquardt on N flat problems, in plain numpy over the batch (the reference of the compiled
+    kernel, :func:`lm_compiled`); returns R, t, x, pos_err (N, k), ang_err (N, k).
 
     Only unconverged problems are evaluated each iteration (the batch shrinks as problems converge);
     problems sharing a ``group`` id (the same candidate under other assignments or seeds) stop as
@@ -254,24 +275,68 @@ def _lm(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, 
     return R, t, x, pos, ang
 
 
-def rank_assignments(hand: Hand, c: np.ndarray) -> np.ndarray:
+def lm_compiled(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, m: np.ndarray,
+                iterations: int, group: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`lm_reference`'s algorithm, compiled (:mod:`unigrasp.grasp.ik_kernel`); same arguments and
+    returns. ``group`` ids must be sorted (each group's problems contiguous)."""
+    N = len(x)
+    R = np.ascontiguousarray(R, dtype=float).copy()
+    t = np.ascontiguousarray(t, dtype=float).copy()
+    x = np.ascontiguousarray(x, dtype=float).copy()
+    c = np.ascontiguousarray(c, dtype=float)
+    m = np.ascontiguousarray(m, dtype=float)
+    if group is None:
+        starts = np.arange(N + 1, dtype=np.int64)
+    else:
+        group = np.asarray(group)
+        if N and np.any(np.diff(group) < 0):
+            raise ValueError("group ids must be sorted")
+        starts = np.flatnonzero(np.r_[True, group[1:] != group[:-1], True]).astype(np.int64) if N else (
+            np.zeros(1, dtype=np.int64))
+    k = c.shape[1]
+    pos = np.empty((N, k))
+    cosang = np.empty((N, k))
+    iters = np.empty(N, dtype=np.int64)
+    params = np.array([W_N, DAMP0, DAMP_UP, DAMP_DOWN, DONE_POS * CONTACT_TOL_M,
+                       np.cos(np.radians(DONE_ANG * NORMAL_TOL_DEG)), STALL_ITERATIONS], dtype=float)
+    kd = kernel_data(hand)
+    lm_kernel(R, t, x, c, m, starts, int(iterations), np.asarray(hand.lower, dtype=float),
+              np.asarray(hand.upper, dtype=float), params, as_tuple(kd), pos, cosang, iters)
+    return R, t, x, pos, np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))
+
+
+#: The LM solvers solve_ik can use: the compiled kernel (default) and its numpy reference.
+LM_BACKENDS = {"compiled": lm_compiled, "reference": lm_reference}
+
+
+def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None) -> np.ndarray:
     """(B, A) indices into :func:`assignments`, best rigid fit first: the RMS distance between the hand's
-    tips at the central configuration, aligned by Kabsch, and the contacts (B, k, 3) under each."""
+    tips at the central configuration, aligned by Kabsch, and the contacts (B, k, 3) under each. With the
+    contacts' outward normals ``m`` (B, k, 3), the pad normals are fitted against -m too, as points
+    RANK_NORMAL_M away (most hands' tip polygons alone do not tell their cyclic shifts apart)."""
     assign = assignments(c.shape[1])
     B, A, k = len(c), len(assign), c.shape[1]
-    tips, _ = hand.tip_frames(hand.central)
+    tips, tip_n = hand.tip_frames(hand.central)
     ca = c[:, assign].reshape(B * A, k, 3)
-    src = np.broadcast_to(tips[0], ca.shape)
-    R = _kabsch(src, ca)
-    fit = np.einsum("bij,bkj->bki", R, src - src.mean(1, keepdims=True)) - (ca - ca.mean(1, keepdims=True))
+    src = np.broadcast_to(tips[0] - tips[0].mean(0), ca.shape)
+    dst = ca - ca.mean(1, keepdims=True)
+    if m is not None:
+        ma = m[:, assign].reshape(B * A, k, 3)
+        src = np.concatenate([src, np.broadcast_to(RANK_NORMAL_M * tip_n[0], ca.shape)], axis=1)
+        dst = np.concatenate([dst, -RANK_NORMAL_M * ma], axis=1)
+    R = _kabsch_centred(src, dst)
+    fit = np.einsum("bij,bkj->bki", R, src) - dst
     rms = np.sqrt((fit**2).sum(-1).mean(-1)).reshape(B, A)
     return np.argsort(rms, axis=1, kind="stable")
 
 
 def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, iterations: int, rolls: int,
-                 prefer: np.ndarray | None = None, assign: np.ndarray | None = None) -> IKResult:
+                 prefer: np.ndarray | None = None, assign: np.ndarray | None = None,
+                 backend: str = "compiled") -> IKResult:
     """Every (assignment, seed, roll) problem of every candidate, solved in one batch; best per candidate.
 
+    seeds : (J, d) joint seeds for every candidate, or (B, J, d) per candidate.
     assign : (B, A, k) the finger-to-contact assignments to try per candidate (default: all cyclic ones).
     Best: a successful problem over a failed one; among successes the one whose approach direction
     is closest to ``prefer`` (B, 3) when given, else the lowest residual; among failures the lowest
@@ -280,25 +345,26 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     d = hand.dof
     if assign is None:
         assign = np.broadcast_to(assignments(k), (B, len(assignments(k)), k))
-    A, Jn = assign.shape[1], len(seeds)
+    A, Jn = assign.shape[1], seeds.shape[-2]
+    per_set = seeds.ndim == 3
     # Problems: candidate b, assignment a, seed j, roll s -> flattened N = B * A * J * S.
     ca = np.take_along_axis(c[:, None], assign[..., None], axis=2)  # (B, A, k, 3): contact of finger i
     ma = np.take_along_axis(m[:, None], assign[..., None], axis=2)
-    Rs, ts = [], []
-    for j in range(Jn):
-        pref = None if prefer is None else np.repeat(prefer, A, axis=0)
-        R0, t0 = seed_poses(hand, ca.reshape(B * A, k, 3), seeds[j][None], rolls, pref, ma.reshape(B * A, k, 3))
-        Rs.append(R0)
-        ts.append(t0)
-    R = np.stack(Rs, axis=1)  # (B*A, J, S, 3, 3)
-    t = np.stack(ts, axis=1)
+    # Seed poses of every (candidate, assignment, seed) in one call.
+    x0 = (np.repeat(seeds, A, axis=0).reshape(B * A * Jn, d) if per_set else np.tile(seeds, (B * A, 1)))
+    pref = None if prefer is None else np.repeat(prefer, A * Jn, axis=0)
+    R0, t0 = seed_poses(hand, np.repeat(ca.reshape(B * A, k, 3), Jn, axis=0), x0, rolls, pref,
+                        np.repeat(ma.reshape(B * A, k, 3), Jn, axis=0))
+    R = R0.reshape(B * A, Jn, *R0.shape[1:])  # (B*A, J, S, 3, 3)
+    t = t0.reshape(B * A, Jn, *t0.shape[1:])
     S = R.shape[2]
     N = B * A * Jn * S
-    x = np.broadcast_to(seeds[None, None, :, None, :], (B, A, Jn, S, d)).reshape(N, d).copy()
+    xs = seeds[:, None, :, None, :] if per_set else seeds[None, None, :, None, :]
+    x = np.broadcast_to(xs, (B, A, Jn, S, d)).reshape(N, d).copy()
     cN = np.broadcast_to(ca[:, :, None, None], (B, A, Jn, S, k, 3)).reshape(N, k, 3)
     mN = np.broadcast_to(ma[:, :, None, None], (B, A, Jn, S, k, 3)).reshape(N, k, 3)
     group = np.repeat(np.arange(B), A * Jn * S)
-    R, t, x, pos, ang = _lm(hand, R.reshape(N, 3, 3), t.reshape(N, 3), x, cN, mN, iterations, group)
+    R, t, x, pos, ang = LM_BACKENDS[backend](hand, R.reshape(N, 3, 3), t.reshape(N, 3), x, cN, mN, iterations, group)
     ok: np.ndarray = np.all(pos < CONTACT_TOL_M, axis=1) & np.all(ang < NORMAL_TOL_DEG, axis=1)
     # Best problem per candidate: successful first, then the lowest worst-tip error.
     score = pos.max(1) + np.where(ok, 0.0, 1e3)
@@ -327,6 +393,7 @@ def solve_ik(
     rolls: int = TWO_FINGER_ROLLS,
     seed: int = 0,
     prefer: np.ndarray | None = None,
+    backend: str = "compiled",
 ) -> IKResult:
     """IK for B candidate contact sets at once.
 
@@ -336,7 +403,10 @@ def solve_ik(
     ``retry_seeds`` random joint seeds (seeded by ``seed``). The best per candidate is returned: among
     its successful solutions the one whose approach direction (``hand.approach`` in the world) is
     closest to ``prefer`` (3,) or (B, 3) -- e.g. down onto a table -- else the lowest residual.
+    backend : "compiled" (the numba kernel) or "reference" (the same LM in plain numpy), see LM_BACKENDS.
     """
+    if backend not in LM_BACKENDS:
+        raise ValueError(f"backend must be one of {sorted(LM_BACKENDS)}, got {backend!r}")
     c = np.asarray(points, dtype=float)
     m = np.asarray(normals, dtype=float)
     if c.ndim != 3 or c.shape != m.shape or c.shape[1] != hand.n_fingers or c.shape[2] != 3:
@@ -347,23 +417,25 @@ def solve_ik(
     k = c.shape[1]
     if k >= 3 and B:
         # Round 0: only the assignment that fits the hand's tip layout best; the others for what it misses.
-        order = rank_assignments(hand, c)
+        order = rank_assignments(hand, c, m)
         all_assign = assignments(k)
-        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, all_assign[order[:, :1]])
+        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, all_assign[order[:, :1]], backend)
         fail = np.flatnonzero(~res.success)
         if len(fail):
             again = _solve_stage(hand, c[fail], m[fail], seeds, iterations, rolls,
-                                 None if pref is None else pref[fail], all_assign[order[fail, 1:]])
+                                 None if pref is None else pref[fail], all_assign[order[fail, 1:]], backend)
             _merge(res, again, fail)
     else:
-        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref)
+        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, backend=backend)
     rng = np.random.default_rng(seed)
     for round_ in range(RETRY_ROUNDS if hand.dof > 0 and retry_seeds > 0 else 0):
         fail = np.flatnonzero(~res.success)
         if not len(fail):
             break
         more = rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof))
-        again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail])
+        retry_assign = None if k < 3 else all_assign[order[fail, :RETRY_ASSIGNMENTS]]
+        again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail],
+                             retry_assign, backend)
         _merge(res, again, fail)
     return res
 
