@@ -41,23 +41,86 @@ def _plugins() -> None:
 _plugins()
 
 
-def _load(source: str, fingers: str | None = None, root_link: str | None = None):  # type: ignore[no-untyped-def]
-    """A hand from a file path (URDF, MJCF, .zip, .tar.gz) or a catalog name."""
+# The hand options every command that loads a hand takes (hands show/render/export, grasp plan/render).
+FingersOpt = Annotated[str | None, typer.Option(help="comma-separated fingertip links, in contact order")]
+RootLinkOpt = Annotated[str | None, typer.Option(help="cut the hand out of an arm at this link")]
+ContactOpt = Annotated[list[str] | None, typer.Option(
+    "--contact", help="contact frame override LINK=ox,oy,oz,nx,ny,nz (tip link frame, metres); repeatable")]
+OptionsOpt = Annotated[Path | None, typer.Option(
+    "--options", help="API options JSON file (name, fingers, root_link, contact_frames); flags override it")]
+PackagePathOpt = Annotated[list[Path] | None, typer.Option(
+    "--package-path", help="folder searched for package:// references (a ROS workspace, a package); "
+    "repeatable; UNIGRASP_PACKAGE_PATH adds more, installed packages come last")]
+
+
+def _fail(message: str) -> typer.Exit:
+    typer.echo(f"error: {message}", err=True)
+    return typer.Exit(2)
+
+
+def _contact_frames(contact: list[str] | None):  # type: ignore[no-untyped-def]
+    from unigrasp.hands.loader import ContactFrameSpec
+
+    out = {}
+    for item in contact or []:
+        link, _, numbers = item.rpartition("=")
+        try:
+            v = [float(t) for t in numbers.split(",")]
+        except ValueError:
+            v = []
+        if not link or len(v) != 6 or not all(map(math.isfinite, v)):
+            raise _fail(f"--contact {item!r}: expected LINK=ox,oy,oz,nx,ny,nz")
+        out[link] = ContactFrameSpec((v[0], v[1], v[2]), (v[3], v[4], v[5]))
+    return out
+
+
+def _load(source: str, fingers: str | None = None, root_link: str | None = None,  # type: ignore[no-untyped-def]
+          contact: list[str] | None = None, options: Path | None = None, package_path: list[Path] | None = None):
+    """A hand from a file path (URDF, MJCF, .zip, .tar.gz) or a catalog name, with the user's options.
+
+    For a catalog hand the options change its entry's (named fingers drop the entry's finger names).
+    ``package://`` references not in the bundle are looked for in ``--package-path``, then in
+    ``UNIGRASP_PACKAGE_PATH`` (read here, never by the core), then in installed packages.
+    """
+    import dataclasses
+    import os
+
     from unigrasp.errors import UniGraspError
-    from unigrasp.hands.catalog import catalog, load_catalog_hand
-    from unigrasp.hands.loader import HandOptions, load_hand
+    from unigrasp.hands.bundle import open_bundle
+    from unigrasp.hands.catalog import catalog, catalog_bundle, load_catalog_hand
+    from unigrasp.hands.loader import HandOptions, load_hand, options_from_api
+    from unigrasp.hands.packages import package_resolver, split_search_path
 
     try:
+        base = HandOptions()
+        if options is not None:
+            try:
+                base = options_from_api(json.loads(options.read_text()))
+            except (OSError, json.JSONDecodeError) as e:
+                raise _fail(f"--options {options}: {e}") from None
+        frames = {**base.contact_frames, **_contact_frames(contact)}
+        changes: dict[str, object] = {"contact_frames": frames} if frames else {}
+        if fingers or base.fingers:
+            changes["fingers"] = tuple(fingers.split(",")) if fingers else base.fingers
+            changes["finger_names"] = None
+        if root_link or base.root_link:
+            changes["root_link"] = root_link or base.root_link
+        if base.name:
+            changes["name"] = base.name
         if Path(source).exists():
-            opts = HandOptions(fingers=tuple(fingers.split(",")) if fingers else None, root_link=root_link)
-            return load_hand(Path(source), opts)
+            search = list(package_path or []) + split_search_path(os.environ.get("UNIGRASP_PACKAGE_PATH"))
+            with open_bundle(Path(source), package_resolver=package_resolver(search)) as bundle:
+                return load_hand(bundle, dataclasses.replace(base, **changes))  # type: ignore[arg-type]
         if source in catalog():
-            return load_catalog_hand(source)
+            if not changes:
+                return load_catalog_hand(source)
+            entry = catalog()[source]
+            if "contact_frames" in changes:
+                changes["contact_frames"] = {**entry.options.contact_frames, **frames}
+            return load_hand(catalog_bundle(source), dataclasses.replace(entry.options, **changes))  # type: ignore[arg-type]
     except UniGraspError as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2) from None
-    typer.echo(f"error: {source!r} is neither a file nor a catalog hand ({', '.join(catalog())})", err=True)
-    raise typer.Exit(2)
+        raise _fail(str(e)) from None
+    raise _fail(f"{source!r} is neither a file nor a catalog hand ({', '.join(catalog())})")
 
 
 @hands_app.command("list")
@@ -80,12 +143,16 @@ def hands_list() -> None:
 @hands_app.command("show")
 def hands_show(
     source: Annotated[str, typer.Argument(help="a URDF/MJCF file, a .zip/.tar.gz bundle, or a catalog name")],
-    fingers: Annotated[str | None, typer.Option(help="comma-separated fingertip links, in contact order")] = None,
-    root_link: Annotated[str | None, typer.Option(help="cut the hand out of an arm at this link")] = None,
+    fingers: FingersOpt = None,
+    root_link: RootLinkOpt = None,
+    contact: ContactOpt = None,
+    options: OptionsOpt = None,
+    package_path: PackagePathOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="print JSON")] = False,
 ) -> None:
-    """Fingers, joints, tips and configurations of a hand."""
-    hand = _load(source, fingers, root_link)
+    """Fingers, joints, tips, configurations and loader warnings of a hand."""
+    hand = _load(source, fingers, root_link, contact, options, package_path)
+    warnings = list(hand.info.get("warnings", []))
     C = hand.configurations()
     info = {
         "name": hand.name,
@@ -103,6 +170,7 @@ def hands_show(
                     "mimic": None if j.mimic is None else {"joint": j.mimic[0], "multiplier": j.mimic[1],
                                                            "offset": j.mimic[2]}} for j in hand.joints],
         "configurations": len(C),
+        "warnings": warnings,
     }
     if as_json:
         typer.echo(json.dumps(info, indent=2))
@@ -116,19 +184,24 @@ def hands_show(
     for j in hand.joints:
         mimic = f"  mimics {j.mimic[0]} x{j.mimic[1]:g} {j.mimic[2]:+g}" if j.mimic else ""
         typer.echo(f"  joint {j.name:32s} {j.type:10s} [{j.lower:+.4f}, {j.upper:+.4f}]{mimic}")
+    for w in warnings:
+        typer.echo(f"warning: {w}")
 
 
 @hands_app.command("render")
 def hands_render(
     source: Annotated[str, typer.Argument(help="a file, bundle or catalog name")],
     out: Annotated[Path, typer.Option("-o", "--out", help="PNG to write")],
-    fingers: Annotated[str | None, typer.Option(help="comma-separated fingertip links")] = None,
-    root_link: Annotated[str | None, typer.Option(help="cut the hand out of an arm at this link")] = None,
+    fingers: FingersOpt = None,
+    root_link: RootLinkOpt = None,
+    contact: ContactOpt = None,
+    options: OptionsOpt = None,
+    package_path: PackagePathOpt = None,
 ) -> None:
     """PNG of the hand at its central and two boundary configurations with the tip contact frames."""
     from unigrasp.hands.render import render_hand
 
-    hand = _load(source, fingers, root_link)
+    hand = _load(source, fingers, root_link, contact, options, package_path)
     typer.echo(str(render_hand(hand, out)))
 
 
@@ -153,14 +226,17 @@ def hands_generate(
 def hands_export(
     source: Annotated[str, typer.Argument(help="a URDF/MJCF file, a .zip/.tar.gz bundle, or a catalog name")],
     out: Annotated[Path, typer.Option("-o", "--out", help="a .zip file, or a folder, for the URDF bundle")],
-    fingers: Annotated[str | None, typer.Option(help="comma-separated fingertip links, in contact order")] = None,
-    root_link: Annotated[str | None, typer.Option(help="cut the hand out of an arm at this link")] = None,
+    fingers: FingersOpt = None,
+    root_link: RootLinkOpt = None,
+    contact: ContactOpt = None,
+    options: OptionsOpt = None,
+    package_path: PackagePathOpt = None,
 ) -> None:
     """Write the URDF the loader built (MJCF compiled, arm cut, couplings as <mimic>) with its meshes as STL,
     and the API options that reload the same hand (options.json; X.options.json beside X.zip)."""
     from unigrasp.hands.export import write_export
 
-    hand = _load(source, fingers, root_link)
+    hand = _load(source, fingers, root_link, contact, options, package_path)
     for path in write_export(hand, out):
         typer.echo(f"{path}  ({path.stat().st_size} bytes)")
 
@@ -180,12 +256,11 @@ def _plane(text: str | None):  # type: ignore[no-untyped-def]
     return np.array(v[:3]), v[3]
 
 
-def _plan(hand_src: str, cloud: Path, top_k: int, support_plane: str | None, timeout: float, seed: int):  # type: ignore[no-untyped-def]
+def _plan(hand, cloud: Path, top_k: int, support_plane: str | None, timeout: float, seed: int):  # type: ignore[no-untyped-def]
     from unigrasp.clouds.io import read_cloud
     from unigrasp.errors import UniGraspError
     from unigrasp.grasp.baseline import plan_baseline
 
-    hand = _load(hand_src)
     plane = _plane(support_plane)
     try:
         points, normals = read_cloud(cloud)
@@ -209,11 +284,17 @@ def grasp_plan(
     support_plane: Annotated[str | None, typer.Option(help="table the hand stays above: nx,ny,nz,offset")] = None,
     timeout: Annotated[float, typer.Option(help="seconds before giving up (the paper's 10 s)")] = 10.0,
     seed: Annotated[int, typer.Option(help="makes results repeatable")] = 0,
+    fingers: FingersOpt = None,
+    root_link: RootLinkOpt = None,
+    contact: ContactOpt = None,
+    options: OptionsOpt = None,
+    package_path: PackagePathOpt = None,
 ) -> None:
     """Plan grasps with the analytic baseline and write them in the API's response form."""
     from unigrasp.grasp.response import response_json
 
-    h, points, normals, result = _plan(hand, cloud, top_k, support_plane, timeout, seed)
+    loaded = _load(hand, fingers, root_link, contact, options, package_path)
+    h, points, normals, result = _plan(loaded, cloud, top_k, support_plane, timeout, seed)
     body = response_json(h, h.name, points, normals, result.grasps, result.candidates_evaluated, result.timing_ms,
                          {"name": "unigrasp-baseline", "version": __import__("unigrasp").__version__},
                          stats=result.stats.as_dict())
@@ -232,20 +313,26 @@ def grasp_render(
     top_k: Annotated[int, typer.Option(min=1, max=100)] = 4,
     support_plane: Annotated[str | None, typer.Option(help="nx,ny,nz,offset")] = None,
     seed: Annotated[int, typer.Option()] = 0,
+    fingers: FingersOpt = None,
+    root_link: RootLinkOpt = None,
+    contact: ContactOpt = None,
+    options: OptionsOpt = None,
+    package_path: PackagePathOpt = None,
 ) -> None:
-    """PNG of the cloud with the contacts and the hand drawn at its IK pose."""
+    """PNG of the cloud with the contacts and the hand drawn at its IK pose (same hand options as plan)."""
     import numpy as np
 
     from unigrasp.grasp.render import render_grasps
     from unigrasp.grasp.response import Grasp, pose_from_json
 
+    loaded = _load(hand, fingers, root_link, contact, options, package_path)
     if grasps is None:
-        h, points, normals, result = _plan(hand, cloud, top_k, support_plane, 10.0, seed)
+        h, points, normals, result = _plan(loaded, cloud, top_k, support_plane, 10.0, seed)
         found = result.grasps
     else:
         from unigrasp.clouds.io import read_cloud
 
-        h = _load(hand)
+        h = loaded
         points, normals = read_cloud(cloud)
         body = json.loads(grasps.read_text())
         if normals is None:  # draw the contact normals the grasps carry
