@@ -87,7 +87,7 @@ def _all_subsets(L: int, k: int, chunk: int) -> list[np.ndarray]:
 
 
 def enumerate_candidates(points: np.ndarray, normals: np.ndarray, k: int, max_candidates: int = 100_000,
-                         seed: int = 0, chunk: int = 1_000_000, max_draws: int = 50_000_000) -> np.ndarray:
+                         seed: int = 0, chunk: int = 250_000, max_draws: int = 50_000_000) -> np.ndarray:
     """Index sets of a cloud that pass the paper's heuristics, idx : (M, k) int64, rows sorted, M <= max_candidates.
 
     points, normals : (L, 3). k = 2 or 3. When there are at most 2e7 k-subsets they are all checked (in

@@ -105,7 +105,7 @@ def kernel_data(hand: Hand) -> KernelData:
     return data
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, nogil=True)
 def _fk(x, kd_parent, kd_M, kd_pl, kd_travel, kd_prism, kd_leader, kd_mult, kd_offset, Rj, pj):  # type: ignore[no-untyped-def]
     """Joint frames after their motion, (n, 3, 3) and (n, 3), into Rj, pj."""
     n = kd_parent.shape[0]
@@ -139,7 +139,7 @@ def _fk(x, kd_parent, kd_M, kd_pl, kd_travel, kd_prism, kd_leader, kd_mult, kd_o
                 pj[i, a] = acc
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, nogil=True)
 def _tips(R, t, x, c, m, w_n, kd, Rj, pj, P, Pw, Nw, r, pos, cosang):  # type: ignore[no-untyped-def]
     """Forward kinematics and residual at (R, t, x); returns the cost |r|^2.
 
@@ -173,7 +173,7 @@ def _tips(R, t, x, c, m, w_n, kd, Rj, pj, P, Pw, Nw, r, pos, cosang):  # type: i
     return cost
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, nogil=True)
 def _normal_equations(R, w_n, kd, Rj, pj, P, Pw, Nw, r, H, g, Jl, Jv, Jw, gidx):  # type: ignore[no-untyped-def]
     """J^T J into H (D, D) and J^T r into g (D,) from a :func:`_tips` pass; J is the residual's Jacobian
     w.r.t. (dv, dw, dx). Each finger's rows touch only the root twist and the finger's own joints, so
@@ -257,7 +257,7 @@ def _normal_equations(R, w_n, kd, Rj, pj, P, Pw, Nw, r, H, g, Jl, Jv, Jw, gidx):
             H[b, a] = H[a, b]
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, nogil=True)
 def _cholesky_solve(A, b, out, L):  # type: ignore[no-untyped-def]
     """Solve A out = b for symmetric positive definite A (D, D); L (D, D) scratch for the factor."""
     D = A.shape[0]
@@ -284,7 +284,7 @@ def _cholesky_solve(A, b, out, L):  # type: ignore[no-untyped-def]
         out[i] = s * inv[i]
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, nogil=True)
 def _exp_rot(w, out, K):  # type: ignore[no-untyped-def]
     """Rodrigues: rotation vector (3,) -> (3, 3) into out; K (3, 3) scratch."""
     th = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
@@ -300,7 +300,7 @@ def _exp_rot(w, out, K):  # type: ignore[no-untyped-def]
             out[a, b] = (1.0 if a == b else 0.0) + A * K[a, b] + Bc * kk
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, nogil=True)
 def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, cosang, iters):  # type: ignore[no-untyped-def]
     """LM on N problems in place: R (N, 3, 3), t (N, 3), x (N, d); contacts c, outward normals m (N, k, 3).
 
@@ -410,7 +410,7 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
                 break
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _max_eigvec4(N, q):  # type: ignore[no-untyped-def]
     """Unit eigenvector of the largest eigenvalue of a symmetric (4, 4) N (cyclic Jacobi), into q (4,)."""
     A = N.copy()
@@ -447,7 +447,7 @@ def _max_eigvec4(N, q):  # type: ignore[no-untyped-def]
         q[e] = V[e, best]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _horn_matrix(S, N):  # type: ignore[no-untyped-def]
     """Horn's (4, 4) symmetric matrix N of the correlation S = src^T dst (3, 3)."""
     N[0, 0] = S[0, 0] + S[1, 1] + S[2, 2]
@@ -462,7 +462,7 @@ def _horn_matrix(S, N):  # type: ignore[no-untyped-def]
     N[2, 3] = N[3, 2] = S[1, 2] + S[2, 1]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def kabsch_centred(src, dst):  # type: ignore[no-untyped-def]
     """Rotations (B, 3, 3) minimising sum |R src_i - dst_i|^2 over vector sets src, dst (B, n, 3) as given
     (centre them first for point sets). Horn's quaternion method: the best proper rotation, the same as

@@ -42,15 +42,21 @@ class Ranker(Protocol):
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking: ...
 
 
+#: Candidate sets the service's baseline enumerates per cloud: force closure of 20 000 triplets alone takes
+#: about a second on one core, and the best few hundred of 5000 are more than the verifier reaches.
+SERVICE_CANDIDATES = 5000
+
+
 @dataclass
 class BaselineRanker:
     """The paper's analytic planner as a ranker: heuristics, force closure, sorted by quality."""
 
     name: str = "unigrasp-baseline"
     version: str = unigrasp.__version__
+    max_candidates: int = SERVICE_CANDIDATES
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking:
-        return rank_baseline(prepared.hand, cloud, seed=seed)
+        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=self.max_candidates)
 
 
 @dataclass
