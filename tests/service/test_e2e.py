@@ -122,7 +122,7 @@ def test_units_check_and_nan(client: UniGraspClient, uploads: dict[str, Upload],
     r = client.http.post(f"/v1/hands/{h['id']}/grasps", content=b'{"points": ' +
                          str(pts.tolist()).replace("nan", "NaN").encode() + b"}",
                          headers={"content-type": "application/json"})
-    assert r.status_code == 400 and "finite" in r.text or "NaN" in r.text, r.text
+    assert r.status_code == 400 and ("finite" in r.text or "NaN" in r.text), r.text
     r = client.http.post("/v1/hands/h_unknown/grasps", json={"points": objects["box"].points.tolist()})
     assert r.status_code == 404 and "GET /v1/hands" in r.json()["detail"]
     r = client.http.post(f"/v1/hands/{h['id']}/grasps", content=b"points", headers={"content-type": "text/plain"})
