@@ -148,3 +148,28 @@ def test_write_export_to_folder_and_zip(tmp_path: Path) -> None:
     _assert_same(hand, back)
     z, o = write_export(hand, tmp_path / "k.zip")
     assert z.read_bytes()[:4] == b"PK\x03\x04" and o.name == "k.options.json"
+
+
+def test_write_export_to_a_urdf_path(tmp_path: Path) -> None:
+    hand = _catalog_hand("jaco-3f")
+    written = write_export(hand, tmp_path / "jaco.urdf")
+    assert {p.name for p in written} >= {"jaco.urdf", "jaco.options.json"}
+    opts = options_from_api(json.loads((tmp_path / "jaco.options.json").read_text()))
+    _assert_same(hand, load_hand(tmp_path / "jaco.urdf", opts))
+
+
+def test_yourdfpy_forward_kinematics_of_the_export_equals_ours(tmp_path: Path) -> None:
+    """yourdfpy loads the exported folder (meshes included) and, with its own mimic handling, poses every
+    link as we do."""
+    yourdfpy = pytest.importorskip("yourdfpy")
+    hand = _catalog_hand("robotiq-2f-85")
+    write_export(hand, tmp_path / "r85")
+    robot = yourdfpy.URDF.load(str(tmp_path / "r85" / URDF_NAME), build_scene_graph=True, load_meshes=True)
+    assert len(robot.scene.geometry) == len(hand.link_meshes)
+    for x in np.linspace(hand.lower, hand.upper, 4):
+        robot.update_cfg({j: float(v) for j, v in zip(hand.tree.independent, x, strict=True)})
+        R, p = hand.link_poses(x)
+        for link in hand.link_meshes:
+            T = robot.get_transform(link, hand.palm_link)
+            i = hand.tree.link_index(link)
+            assert np.abs(T[:3, :3] - R[0, i]).max() < 1e-9 and np.abs(T[:3, 3] - p[0, i]).max() < 1e-9

@@ -25,7 +25,6 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import importlib.util
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from lxml import etree
 
+from unigrasp.geometry import axis_angle_matrix, matrix_quat_wxyz, matrix_rpy, quat_wxyz_matrix, rpy_matrix
 from unigrasp.hands.bundle import Bundle
 from unigrasp.hands.hand import Hand
 from unigrasp.hands.loader import ContactFrameSpec, HandOptions, load_hand
@@ -87,45 +87,6 @@ def _gym_assets(hand: str) -> Path:
     return _module_dir("gymnasium_robotics", "gymnasium-robotics", hand) / "envs" / "assets"
 
 
-# ------------------------------------------------------------------------- small maths
-def _rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """(3, 3) rotation of ``angle`` about unit ``axis`` (Rodrigues)."""
-    a = axis / np.linalg.norm(axis)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
-def _quat_wxyz(R: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation -> unit quaternion (w, x, y, z)."""
-    w = math.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    x = math.copysign(math.sqrt(max(0.0, 1 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
-    return np.array([w, x, y, z])
-
-
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def _rpy_matrix(r: float, p: float, y: float) -> np.ndarray:
-    """URDF/SDF roll-pitch-yaw, R = Rz(y) Ry(p) Rx(r)."""
-    return _rotation(np.array([0.0, 0, 1]), y) @ _rotation(np.array([0.0, 1, 0]), p) @ _rotation(
-        np.array([1.0, 0, 0]), r)
-
-
-def _matrix_rpy(R: np.ndarray) -> tuple[float, float, float]:
-    sp = -R[2, 0]
-    if abs(sp) < 1.0 - 1e-12:
-        return math.atan2(R[2, 1], R[2, 2]), math.asin(sp), math.atan2(R[1, 0], R[0, 0])
-    return 0.0, math.copysign(math.pi / 2, sp), math.atan2(-R[0, 1], R[1, 1])
-
-
 def _nums(text: str | None, default: str) -> np.ndarray:
     return np.array([float(v) for v in (text or default).split()])
 
@@ -170,10 +131,10 @@ def _fold_refs(root: etree._Element) -> None:
             raise ValueError(f"body {body.get('name')}: can only fold ref into a quat orientation")
         j = joints[0]
         ref, axis, p = float(j.get("ref", "0")), _nums(j.get("axis"), "0 0 1"), _nums(j.get("pos"), "0 0 0")
-        R_body = _quat_matrix(_nums(body.get("quat"), "1 0 0 0"))
+        R_body = quat_wxyz_matrix(_nums(body.get("quat"), "1 0 0 0"))
         t_body = _nums(body.get("pos"), "0 0 0")
-        R = _rotation(axis, -ref)
-        body.set("quat", _fmt(_quat_wxyz(R_body @ R)))
+        R = axis_angle_matrix(axis, -ref)
+        body.set("quat", _fmt(matrix_quat_wxyz(R_body @ R)))
         body.set("pos", _fmt(t_body + R_body @ (p - R @ p)))
         del j.attrib["ref"]
 
@@ -274,12 +235,12 @@ def _pose(el: etree._Element | None) -> np.ndarray:
     p = el.find("pose") if el is not None else None
     if p is not None and (p.text or "").strip():
         v = _nums(p.text, "")
-        T[:3, :3], T[:3, 3] = _rpy_matrix(*v[3:6]), v[:3]
+        T[:3, :3], T[:3, 3] = rpy_matrix(v[3:6]), v[:3]
     return T
 
 
 def _origin(T: np.ndarray) -> str:
-    return f'<origin xyz="{_fmt(T[:3, 3])}" rpy="{_fmt(_matrix_rpy(T[:3, :3]))}"/>'
+    return f'<origin xyz="{_fmt(T[:3, 3])}" rpy="{_fmt(matrix_rpy(T[:3, :3]))}"/>'
 
 
 def _sdf_geometry(g: etree._Element) -> str | None:

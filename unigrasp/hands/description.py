@@ -24,6 +24,7 @@ import trimesh
 from lxml import etree
 
 from unigrasp.errors import HandFormatError, UnsupportedFormatError
+from unigrasp.geometry import axis_angle_matrix, homogeneous, matrix_rpy, quat_wxyz_matrix, rpy_matrix
 
 if TYPE_CHECKING:
     from unigrasp.hands.bundle import Bundle
@@ -110,55 +111,6 @@ def resolve_joint_name(name: str, names: set[str] | list[str], what: str) -> tup
     return None, f"{what} names joint {name!r}, which does not exist: the coupling is ignored"
 
 
-# ------------------------------------------------------------------------- small maths
-def rpy_matrix(rpy: np.ndarray) -> np.ndarray:
-    """URDF roll-pitch-yaw -> (3, 3) rotation, R = Rz(y) Ry(p) Rx(r)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def matrix_rpy(R: np.ndarray) -> tuple[float, float, float]:
-    """(3, 3) rotation -> URDF roll-pitch-yaw (inverse of :func:`rpy_matrix`)."""
-    sp = -R[2, 0]
-    if abs(sp) < 1.0 - 1e-12:
-        return (math.atan2(R[2, 1], R[2, 2]), math.asin(sp), math.atan2(R[1, 0], R[0, 0]))
-    # Gimbal lock: pitch = +-90 deg; put everything in yaw.
-    p = math.copysign(math.pi / 2, sp)
-    return (0.0, p, math.atan2(-R[0, 1], R[1, 1]))
-
-
-def quat_wxyz_matrix(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) -> (3, 3) rotation."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """(4, 4) rotation by ``angle`` about the unit ``axis`` (Rodrigues)."""
-    a = axis / np.linalg.norm(axis)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return homogeneous(np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K, np.zeros(3))
-
-
-def homogeneous(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, p
-    return T
-
-
 def _floats(text: str | None, n: int, default: float, what: str) -> np.ndarray:
     if text is None:
         return np.full(n, default)
@@ -212,8 +164,72 @@ def _urdf_geometry(el: etree._Element, link: str, bundle: Bundle, collision: boo
     raise HandFormatError(f"{what}: unsupported geometry <{tag}>; use box, cylinder, sphere or mesh")
 
 
+def _yourdfpy_geometry(el: etree._Element, link: str, bundle: Bundle, collision: bool) -> Geometry:
+    """A ``<collision>``/``<visual>`` read by yourdfpy's element parser, checked here (finite numbers, the
+    right counts) and its mesh file resolved through the bundle (our confined filename handler) and
+    loaded with the mesh caps. yourdfpy never sees text or files: only this element, which passed the
+    hardened XML gate."""
+    from yourdfpy import URDF
+
+    from unigrasp.hands.meshes import load_mesh
+
+    what = f"link {link!r} {'collision' if collision else 'visual'}"
+    g = el.find("geometry")
+    if g is None or len(g) == 0:
+        raise HandFormatError(f"{what} has no <geometry>")
+    if g[0].tag not in ("box", "cylinder", "sphere", "mesh"):
+        raise HandFormatError(f"{what}: unsupported geometry <{g[0].tag}>; use box, cylinder, sphere or mesh")
+    try:
+        item = URDF._parse_collision(el) if collision else URDF._parse_visual(el)
+    except (ValueError, KeyError, TypeError, IndexError, AttributeError) as e:
+        raise HandFormatError(f"{what}: malformed geometry or origin ({e})") from None
+    T = np.eye(4) if item.origin is None else np.asarray(item.origin, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise HandFormatError(f"{what} origin: expected finite xyz and rpy (3 numbers each)")
+    geom = item.geometry
+
+    def numbers(v: object, n: int, name: str) -> tuple[float, ...]:
+        a = np.atleast_1d(np.asarray(v, dtype=float))
+        if a.size == 1 and n > 1:
+            a = np.full(n, a[0])
+        if a.size != n or not np.all(np.isfinite(a)):
+            raise HandFormatError(f"{what} {name}: expected {n} finite numbers, got {v!r}")
+        return tuple(float(x) for x in a)
+
+    if geom.box is not None:
+        return Geometry("box", T, numbers(geom.box.size, 3, "box size"), None, collision)
+    if geom.cylinder is not None:
+        size = numbers(geom.cylinder.radius, 1, "cylinder radius") + numbers(geom.cylinder.length, 1,
+                                                                           "cylinder length")
+        return Geometry("cylinder", T, size, None, collision)
+    if geom.sphere is not None:
+        return Geometry("sphere", T, numbers(geom.sphere.radius, 1, "sphere radius"), None, collision)
+    assert geom.mesh is not None
+    if not geom.mesh.filename:
+        raise HandFormatError(f"{what} <mesh> has no filename")
+    scale = numbers(1.0 if geom.mesh.scale is None else geom.mesh.scale, 3, "mesh scale")
+    mesh = load_mesh(bundle.resolve(geom.mesh.filename), bundle.limits, scale=scale)
+    return Geometry("mesh", T, (), mesh, collision)
+
+
+def _link_geometry(el: etree._Element, link: str, bundle: Bundle, collision: bool) -> Geometry | None:
+    """One shape: yourdfpy reads the URDF shapes; ``<capsule>`` (not URDF, but written by some
+    exporters, and refused by yourdfpy) is read by our own parser."""
+    g = el.find("geometry")
+    if g is not None and len(g) and g[0].tag == "capsule":
+        return _urdf_geometry(el, link, bundle, collision)
+    return _yourdfpy_geometry(el, link, bundle, collision)
+
+
 def parse_urdf(bundle: Bundle) -> Description:
-    """Read a URDF bundle: links' geometry, mimic couplings, and the root link."""
+    """Read a URDF bundle: links' geometry, mimic couplings, and the root link.
+
+    Shapes and mimic tags are read by yourdfpy's element parsers (DESIGN section 3) on the tree of the
+    hardened XML gate; what yourdfpy does not do is ours: the root link, capsules, checks with messages
+    that name the field, mimic names resolved by suffix, and mesh files resolved inside the bundle.
+    """
+    from yourdfpy import URDF
+
     from unigrasp.hands.xml_safety import parse_xml
 
     root = parse_xml(bundle.text)
@@ -224,9 +240,9 @@ def parse_urdf(bundle: Bundle) -> Description:
     for name, el in links.items():
         # The loader uses collision geometry, else visual: visual meshes (often the high-poly ones) are
         # read only for links without collision geometry.
-        geoms = [_urdf_geometry(c, name, bundle, True) for c in el.findall("collision")]
+        geoms = [_link_geometry(c, name, bundle, True) for c in el.findall("collision")]
         if not geoms:
-            geoms = [_urdf_geometry(v, name, bundle, False) for v in el.findall("visual")]
+            geoms = [_link_geometry(v, name, bundle, False) for v in el.findall("visual")]
         geometry[name] = [g for g in geoms if g is not None]
     joints = root.findall("joint")
     names = {j.get("name") for j in joints}
@@ -243,15 +259,20 @@ def parse_urdf(bundle: Bundle) -> Description:
         m = j.find("mimic")
         if m is None or types[jname] == "fixed":
             continue
-        leader, warning = resolve_joint_name(m.get("joint") or "", names, f"the mimic tag of joint {jname}")
+        try:
+            mimic = URDF._parse_mimic(m)
+            mult, off = float(mimic.multiplier), float(mimic.offset)
+        except (ValueError, TypeError) as e:
+            raise HandFormatError(f"joint {jname} mimic: multiplier and offset must be numbers ({e})") from None
+        if not (np.isfinite(mult) and np.isfinite(off)):
+            raise HandFormatError(f"joint {jname} mimic: multiplier and offset must be finite")
+        leader, warning = resolve_joint_name(mimic.joint or "", names, f"the mimic tag of joint {jname}")
         if warning:
             log.warning("%s", warning)
             warnings.append(warning)
         if leader is None:
             continue
-        mult = _floats(m.get("multiplier"), 1, 1.0, f"joint {jname} mimic multiplier")[0]
-        off = _floats(m.get("offset"), 1, 0.0, f"joint {jname} mimic offset")[0]
-        couplings[jname] = (leader, float(mult), float(off))
+        couplings[jname] = (leader, mult, off)
     return Description(bundle.text, "urdf", roots[0], geometry, couplings, types, warnings=warnings)
 
 
@@ -388,8 +409,8 @@ def parse_mjcf(bundle: Bundle) -> Description:
             # URDF joint value equals MuJoCo's qpos.
             ref = float(m.qpos0[m.jnt_qposadr[j]])
             axis = np.asarray(m.jnt_axis[j], dtype=float)
-            T = T @ homogeneous(np.eye(3), c) @ (axis_rotation(axis, -ref) if jt == _MJ_HINGE else
-                                                 homogeneous(np.eye(3), -ref * axis))
+            T = T @ homogeneous(np.eye(3), c) @ (homogeneous(axis_angle_matrix(axis, -ref), np.zeros(3))
+                                                 if jt == _MJ_HINGE else homogeneous(np.eye(3), -ref * axis))
             limited = bool(m.jnt_limited[j]) if hasattr(m, "jnt_limited") else True
             rng = (float(m.jnt_range[j][0]), float(m.jnt_range[j][1]))
             if jt == _MJ_HINGE:

@@ -143,10 +143,10 @@ def export_zip(hand: Hand) -> bytes:
 
 
 def write_export(hand: Hand, out: Path) -> list[Path]:
-    """Write the bundle to ``out`` (a ``.zip`` file, else a folder) and ``options.json`` beside it.
+    """Write the bundle to ``out`` and the options beside it; returns the paths written.
 
-    A zip ``x.zip`` gets ``x.options.json`` next to it; a folder gets ``options.json`` inside.
-    Returns the paths written.
+    ``x.zip``: the zip, and ``x.options.json`` next to it. ``x.urdf``: that file, ``meshes/`` and
+    ``x.options.json`` in its folder. Anything else is a folder: ``hand.urdf``, ``meshes/``, ``options.json``.
     """
     out = Path(out)
     options = (json.dumps(export_options(hand), indent=2) + "\n").encode()
@@ -156,9 +156,17 @@ def write_export(hand: Hand, out: Path) -> list[Path]:
         opts = out.with_name(out.stem + ".options.json")
         opts.write_bytes(options)
         return [out, opts]
+    files = export_hand(hand)
+    if out.suffix.lower() == ".urdf":
+        folder = out.parent
+        files = {out.name if rel == URDF_NAME else rel: data for rel, data in files.items()}
+        files[out.stem + ".options.json"] = options
+    else:
+        folder = out
+        files[OPTIONS_NAME] = options
     written = []
-    for rel, data in {**export_hand(hand), OPTIONS_NAME: options}.items():
-        path = out / rel
+    for rel, data in files.items():
+        path = folder / rel
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(data)
         written.append(path)

@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from unigrasp.errors import HandFormatError
+from unigrasp.geometry import skew
 
 _AXES = {"X": np.array([1.0, 0.0, 0.0]), "Y": np.array([0.0, 1.0, 0.0]), "Z": np.array([0.0, 0.0, 1.0])}
 
@@ -154,9 +155,7 @@ class KinematicTree:
         Rm Rq(th) = [1, sin th, 1 - cos th] . M (Rodrigues); and Rm axis, the prismatic travel
         direction in the parent frame, (n, 3)."""
         a = self.axis
-        K = np.zeros((self.n, 3, 3))
-        K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -a[:, 2], a[:, 1], -a[:, 0]
-        K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = a[:, 2], -a[:, 1], a[:, 0]
+        K = skew(a)
         Rm = self.placement[:, :3, :3]
         M = np.stack([Rm, Rm @ K, Rm @ K @ K], axis=1).reshape(self.n, 3, 9)
         return M, np.einsum("nij,nj->ni", Rm, a)

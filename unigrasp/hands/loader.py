@@ -27,15 +27,9 @@ from scipy.spatial import cKDTree
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.constants import HAND_SEED, MAX_FINGERS
 from unigrasp.errors import HandFormatError
+from unigrasp.geometry import axis_angle_matrix, homogeneous, matrix_rpy, rpy_matrix
 from unigrasp.hands.bundle import Bundle, BundleLimits, open_bundle
-from unigrasp.hands.description import (
-    Description,
-    axis_rotation,
-    homogeneous,
-    matrix_rpy,
-    parse_description,
-    rpy_matrix,
-)
+from unigrasp.hands.description import Description, parse_description
 from unigrasp.hands.hand import Finger, Hand, JointInfo
 from unigrasp.hands.kinematics import KinematicTree, compile_tree
 from unigrasp.hands.meshes import nearest_surface_point, simplify
@@ -109,7 +103,7 @@ def _joint_motion(j: etree._Element, value: float) -> np.ndarray:
     axis = axis / np.linalg.norm(axis)
     if j.get("type") == "prismatic":
         return homogeneous(np.eye(3), axis * value)
-    return axis_rotation(axis, value)
+    return homogeneous(axis_angle_matrix(axis, value), np.zeros(3))
 
 
 def _set_origin(j: etree._Element, T: np.ndarray) -> None:

@@ -36,6 +36,8 @@ from itertools import combinations
 
 import numpy as np
 
+from unigrasp.geometry import axis_angle_matrix
+
 #: The open span between the pads is drawn in this range (the paper's 10 to 30 cm).
 DIAMETER_RANGE = (0.10, 0.30)
 #: At most this many movable joints per gripper (the paper's 1 to 12).
@@ -259,10 +261,8 @@ def _tip_poses(joints: list[_Joint], q: np.ndarray, n_fingers: int) -> np.ndarra
         a = np.asarray(j.axis, dtype=float)
         if j.kind == "prismatic":
             motion[:, :3, 3] = q[:, k, None] * a
-        else:  # Rodrigues: R = I + sin K + (1 - cos) K^2
-            K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-            th = q[:, k, None, None]
-            motion[:, :3, :3] += np.sin(th) * K + (1.0 - np.cos(th)) * (K @ K)
+        else:
+            motion[:, :3, :3] = axis_angle_matrix(a, q[:, k])
         T[j.child] = T[j.parent] @ origin @ motion
     return np.stack([T[f"finger{i}_tip"] for i in range(n_fingers)], axis=1)
 
