@@ -10,9 +10,12 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
 
+import anyio.to_thread
 from fastapi import FastAPI
+from fastapi.openapi.utils import get_openapi
 
 import unigrasp
+from service import schemas
 from service.config import Settings
 from service.deps import State
 from service.errors import install as install_errors
@@ -22,6 +25,7 @@ from service.models import load_models
 from service.registry import HandRegistry
 from service.routes import grasps, hands, ops
 from service.store import open_store
+from unigrasp.inference.predictor import warm_up
 
 log = logging.getLogger("unigrasp.service")
 
@@ -56,6 +60,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                                 metrics, models.embedder)
         limiter = WorkLimiter(settings.max_concurrency, settings.max_queue, settings.retry_after_s)
         metrics.count_hands(store.count)
+        if settings.warm_up:  # compiles (or loads from cache) the IK kernels before the first request
+            seconds = await anyio.to_thread.run_sync(warm_up)
+            log.info("warm-up grasp in %.1f s", seconds)
         app.state.unigrasp = State(settings, store, registry, limiter, metrics, models)
         if not settings.keys:
             log.warning("UNIGRASP_API_KEYS is not set: the service is open to anyone who can reach it (local use)")
@@ -73,4 +80,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(ops.router)
     app.add_middleware(BodyLimit, cap=_body_cap(settings))
     app.add_middleware(MetricsMiddleware, metrics=metrics)
+    app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
     return app
+
+
+#: Bodies the routes read themselves (JSON or multipart): their schemas go into the document by hand.
+BODY_MODELS = (schemas.GraspRequest, schemas.GraspParams, schemas.HandOptions)
+
+
+def _openapi(app: FastAPI) -> dict[str, Any]:
+    if app.openapi_schema is None:
+        doc = get_openapi(title=app.title, version=app.version, description=app.description, routes=app.routes)
+        components = doc.setdefault("components", {}).setdefault("schemas", {})
+        for model in BODY_MODELS:
+            schema = model.model_json_schema(ref_template="#/components/schemas/{model}")
+            components.update(schema.pop("$defs", {}))
+            components[model.__name__] = schema
+        doc["components"]["schemas"] = dict(sorted(components.items()))
+        app.openapi_schema = doc
+    return app.openapi_schema

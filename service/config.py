@@ -46,6 +46,7 @@ class Settings(BaseSettings):
     api_keys: str | None = Field(None, description="comma-separated keys; each key is a tenant")
     default_timeout_ms: int = Field(1000, gt=0, le=60_000, description="timeout_ms when a request has none")
     retry_after_s: int = Field(1, gt=0, description="Retry-After of a 503")
+    warm_up: bool = Field(True, description="run one small grasp at start so compiled kernels are ready")
 
     @field_validator("redis_url", "api_keys")
     @classmethod

@@ -30,8 +30,9 @@ GRASP_BODY = {
                 "type": "object", "required": ["cloud"],
                 "properties": {
                     "cloud": {"type": "string", "format": "binary", "description": ".ply, .pcd, .npy or .xyz"},
-                    "params": {"type": "string", "description": "JSON text: GraspParams (the JSON body without "
-                                                                "points and normals)"},
+                    "params": {"type": "string", "contentMediaType": "application/json",
+                               "contentSchema": {"$ref": "#/components/schemas/GraspParams"},
+                               "description": "JSON text: GraspParams (the JSON body without points and normals)"},
                 }}},
         },
     }

@@ -31,9 +31,9 @@ REGISTER_BODY = {
                 "file": {"type": "string", "format": "binary",
                          "description": "a .urdf or MJCF .xml file, or a .zip / .tar.gz with exactly one such file "
                                         "and the meshes it references"},
-                "options": {"type": "string",
-                            "description": "JSON text: {name, fingers: [tip link, ...], root_link, "
-                                           "contact_frames: {link: {offset, normal}}}"},
+                "options": {"type": "string", "contentMediaType": "application/json",
+                            "contentSchema": {"$ref": "#/components/schemas/HandOptions"},
+                            "description": "JSON text: HandOptions"},
             }}}},
     }
 }

@@ -161,3 +161,25 @@ def predict(
     timing = {"preprocess": (t1 - t0) * 1e3, "network": (t2 - t1) * 1e3, "ik": (t3 - t2) * 1e3,
               "total": (t3 - (t0 if started is None else started)) * 1e3}
     return Prediction(grasps, evaluated, stats, pre.normals, timing)
+
+
+def warm_up() -> float:
+    """Run one small grasp request end to end (a generated 2-finger gripper, a box) so that the compiled
+    kernels are built (or loaded from numba's cache) before the first real request. Returns seconds."""
+    from unigrasp.hands.loader import load_hand
+    from unigrasp.hands.procedural import generate_grippers
+    from unigrasp.inference.hands import prepare_hand
+
+    t0 = time.perf_counter()
+    name, urdf = next(iter(generate_grippers(1, seed=0)))
+    prepared = prepare_hand(load_hand(urdf.encode(), filename=f"{name}.urdf"))
+    g = np.linspace(-0.02, 0.02, 8)
+    x, y = np.meshgrid(g, g)
+    faces = []
+    for axis in range(3):  # the six faces of a 4 cm cube, 64 points each
+        for side in (-0.02, 0.02):
+            f = np.stack([x.ravel(), y.ravel()], axis=1)
+            faces.append(np.insert(f, axis, side, axis=1))
+    pts = np.vstack(faces) + np.array([0.0, 0.0, 0.02])
+    predict(prepared, pts, None, BaselineRanker(max_candidates=200), top_k=1, timeout_s=30.0)
+    return time.perf_counter() - t0
