@@ -350,6 +350,34 @@ def grasp_render(
     typer.echo(str(render_grasps(h, points, normals, found, out)))
 
 
+clouds_app = typer.Typer(help="Object clouds: render them from the project's objects.", no_args_is_help=True)
+app.add_typer(clouds_app, name="clouds")
+
+
+@clouds_app.command("render")
+def clouds_render(
+    object_id: Annotated[str, typer.Argument(help="a procedural object (proc_box_0000, proc_cylinder_0003, ...) "
+                                                  "or a Bullet one (bullet_042, needs unigrasp[data])")],
+    out: Annotated[Path, typer.Option("-o", "--out", help=".ply, .pcd, .npy or .xyz to write")],
+    scale: Annotated[int, typer.Option(min=0, max=4, help="which of the 5 sizes (longest side 5 to 25 cm)")] = 1,
+    views: Annotated[int, typer.Option(min=1, help="8: the fused table-top views; 1: one camera")] = 8,
+    seed: Annotated[int, typer.Option(help="camera ring turn and FPS start")] = 0,
+) -> None:
+    """Render an object resting on a table (z = 0) into a cloud with its surface normals, in metres."""
+    from unigrasp.clouds.io import write_cloud
+    from unigrasp.clouds.objects.instances import object_instance
+    from unigrasp.clouds.objects.pose import ObjectDefectError
+    from unigrasp.clouds.render import single_view_cloud
+
+    try:
+        inst = object_instance(object_id, scale)
+    except (KeyError, ValueError, ObjectDefectError, ImportError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2) from None
+    cloud = inst.cloud(seed=seed) if views > 1 else single_view_cloud(inst.mesh, seed=seed)
+    write_cloud(out, cloud.points, cloud.normals)
+    typer.echo(f"{out}: {len(cloud.points)} points of {inst.instance_id} ({inst.longest_side * 100:.0f} cm)")
+
 @app.command("serve")
 def serve(
     host: Annotated[str, typer.Option(help="address to listen on")] = "127.0.0.1",
