@@ -1,0 +1,155 @@
+"""The service under load, over real HTTP to a real uvicorn process (benchmarks/service.py).
+
+    python benchmarks/service.py [--requests 12] [--timeout-ms 5000] [--objects 6]
+
+Measures, on this machine:
+- registration time of every catalog hand (POST /v1/hands with its exported bundle, a fresh store);
+- POST grasps latency at L = 2048, top 10, with the baseline ranker, for a 2-, 3- and 5-finger hand at
+  concurrency 1 and 4: p50 / p99 of the client-side wall time, and the medians of the server's split
+  (preprocess, ranking, verification); grasps found and how often the budget ran out;
+- requests per second at concurrency 4.
+Clouds: 8-view renderings of held-out (test split) objects. Writes results/service.json and the
+"Service" section of docs/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+from common import ROOT, write_json, write_section
+
+from unigrasp.clouds.objects.instances import iter_instances
+from unigrasp.hands.catalog import catalog, load_catalog_hand
+from unigrasp.hands.export import export_options, export_zip
+
+#: The hands of the latency table: fingers -> catalog name.
+LATENCY_HANDS = {2: "panda-hand", 3: "allegro-3f", 5: "shadow"}
+
+
+def start_server(data_dir: Path, log: Path) -> tuple[subprocess.Popen[bytes], str]:
+    port = 18000 + os.getpid() % 1000
+    env = {k: v for k, v in os.environ.items() if not k.startswith("UNIGRASP_")}
+    env.update({"UNIGRASP_DATA_DIR": str(data_dir), "UNIGRASP_MAX_QUEUE": "64"})
+    proc = subprocess.Popen([sys.executable, "-m", "uvicorn", "--factory", "service.app:create_app", "--port",
+                             str(port), "--log-level", "warning"], cwd=ROOT, env=env, stdout=log.open("wb"),
+                            stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    for _ in range(1200):
+        try:
+            if httpx.get(url + "/healthz", timeout=1).status_code == 200:
+                return proc, url
+        except httpx.HTTPError:
+            time.sleep(0.1)
+    raise SystemExit(f"the server did not start: {log.read_text()[-2000:]}")
+
+
+def clouds(n: int) -> list[dict[str, Any]]:
+    """8-view clouds (L = 2048, mesh normals) of n held-out objects at their 10 cm scale."""
+    out = []
+    for inst in iter_instances("test"):
+        if inst.scale_index != 1:
+            continue
+        c = inst.cloud()
+        out.append({"id": inst.instance_id, "points": c.points.tolist(), "normals": c.normals.tolist()})
+        if len(out) >= n:
+            break
+    return out
+
+
+def register_all(url: str) -> tuple[list[dict[str, Any]], dict[str, str]]:
+    rows, ids = [], {}
+    with httpx.Client(base_url=url, timeout=300) as c:
+        for name in catalog():
+            hand = load_catalog_hand(name)
+            data, options = export_zip(hand), export_options(hand)
+            t0 = time.perf_counter()
+            r = c.post("/v1/hands", files={"file": (f"{name}.zip", data)}, data={"options": json.dumps(options)})
+            ms = (time.perf_counter() - t0) * 1e3
+            assert r.status_code == 201, r.text
+            ids[name] = r.json()["id"]
+            rows.append({"hand": name, "fingers": hand.n_fingers, "dof": hand.dof, "bundle_kib": len(data) / 1024,
+                         "register_ms": ms})
+    return rows, ids
+
+
+def latency(url: str, hid: str, cloud_set: list[dict[str, Any]], requests: int, concurrency: int,
+            timeout_ms: int) -> dict[str, Any]:
+    bodies = [{"points": cloud_set[i % len(cloud_set)]["points"], "normals": cloud_set[i % len(cloud_set)]["normals"],
+               "top_k": 10, "method": "baseline", "timeout_ms": timeout_ms, "seed": i,
+               "support_plane": {"normal": [0, 0, 1], "offset": 0.0}} for i in range(requests)]
+
+    def one(body: dict[str, Any]) -> tuple[float, dict[str, Any]]:
+        t0 = time.perf_counter()
+        r = httpx.post(f"{url}/v1/hands/{hid}/grasps", json=body, timeout=120)
+        wall = (time.perf_counter() - t0) * 1e3
+        assert r.status_code == 200, r.text
+        return wall, r.json()
+
+    t0 = time.perf_counter()
+    with ThreadPoolExecutor(concurrency) as pool:
+        results = list(pool.map(one, bodies))
+    elapsed = time.perf_counter() - t0
+    wall = np.array([w for w, _ in results])
+    split = {k: float(np.median([r["timing_ms"][k] for _, r in results])) for k in ("preprocess", "network", "ik")}
+    return {"concurrency": concurrency, "requests": requests, "p50_ms": float(np.percentile(wall, 50)),
+            "p99_ms": float(np.percentile(wall, 99)), "rps": requests / elapsed, "split_median_ms": split,
+            "grasps_median": float(np.median([len(r["grasps"]) for _, r in results])),
+            "top10_found": float(np.mean([len(r["grasps"]) >= 10 for _, r in results])),
+            "timed_out": float(np.mean([r["stats"]["timed_out"] for _, r in results]))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--requests", type=int, default=12, help="grasp requests per hand and concurrency")
+    ap.add_argument("--timeout-ms", type=int, default=5000)
+    ap.add_argument("--objects", type=int, default=6, help="held-out objects whose clouds are sent")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        proc, url = start_server(Path(tmp) / "data", Path(tmp) / "server.log")
+        try:
+            reg, ids = register_all(url)
+            cloud_set = clouds(args.objects)
+            lat = []
+            for k, name in LATENCY_HANDS.items():
+                latency(url, ids[name], cloud_set, 2, 1, args.timeout_ms)  # warm the prepared hand and caches
+                for conc in (1, 4):
+                    row = latency(url, ids[name], cloud_set, args.requests, conc, args.timeout_ms)
+                    lat.append({"hand": name, "fingers": k, **row})
+                    print(json.dumps(lat[-1]))
+        finally:
+            proc.terminate()
+            proc.wait(30)
+    write_json("service", {"requests": args.requests, "timeout_ms": args.timeout_ms, "objects": args.objects,
+                           "registration": reg, "latency": lat})
+    table = ["Registration (POST /v1/hands, exported catalog bundle, fresh store; client wall time):", "",
+             "| hand | fingers | DoF | bundle KiB | register ms |", "| --- | --- | --- | --- | --- |"]
+    table += [f"| {r['hand']} | {r['fingers']} | {r['dof']} | {r['bundle_kib']:.0f} | {r['register_ms']:.0f} |"
+              for r in reg]
+    table += ["", f"POST grasps, method baseline, L = 2048 (held-out objects, 8-view clouds with normals), top 10, "
+              f"timeout {args.timeout_ms} ms, {args.requests} requests per row; server workers = CPUs:", "",
+              "| hand | fingers | concurrency | p50 ms | p99 ms | req/s | preprocess | ranking | verification "
+              "| grasps (median) | 10 found | budget ran out |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in lat:
+        s = r["split_median_ms"]
+        table.append(f"| {r['hand']} | {r['fingers']} | {r['concurrency']} | {r['p50_ms']:.0f} | {r['p99_ms']:.0f} | "
+                     f"{r['rps']:.2f} | {s['preprocess']:.0f} | {s['network']:.0f} | {s['ik']:.0f} | "
+                     f"{r['grasps_median']:.0f} | {100 * r['top10_found']:.0f} % | {100 * r['timed_out']:.0f} % |")
+    write_section("Service", "python benchmarks/service.py" + (
+        f" --requests {args.requests}" if args.requests != 12 else "") + (
+        f" --timeout-ms {args.timeout_ms}" if args.timeout_ms != 5000 else ""), "\n".join(table))
+
+
+if __name__ == "__main__":
+    main()
