@@ -44,7 +44,10 @@ class Settings(BaseSettings):
     redis_url: str | None = Field(None, description="share hands through this Redis instead of SQLite")
     models_dir: Path | None = Field(None, description="folder with manifest.json and the ONNX models")
     api_keys: str | None = Field(None, description="comma-separated keys; each key is a tenant")
-    default_timeout_ms: int = Field(1000, gt=0, le=60_000, description="timeout_ms when a request has none")
+    default_timeout_ms: int = Field(1000, gt=0, le=60_000,
+                                    description="timeout_ms when a request has none (the network)")
+    baseline_timeout_ms: int = Field(10_000, gt=0, le=60_000,
+                                     description="timeout_ms when a baseline request has none (the paper's 10 s)")
     retry_after_s: int = Field(1, gt=0, description="Retry-After of a 503")
     warm_up: bool = Field(True, description="run one small grasp at start so compiled kernels are ready")
 

@@ -17,7 +17,7 @@ from service.routes.hands import ERRORS, read_form
 from service.schemas import GraspParams, GraspRequest, GraspResponse
 from unigrasp.clouds.io import read_cloud
 from unigrasp.grasp.response import response_json
-from unigrasp.inference.predictor import predict
+from unigrasp.inference.predictor import BaselineRanker, predict
 
 router = APIRouter(prefix="/v1/hands", tags=["grasps"])
 
@@ -93,7 +93,8 @@ def _grasp(state: State, tenant: str, hand_id: str, parse: Callable[[], Parsed],
         n = np.asarray(params.support_plane.normal, dtype=float)
         norm = float(np.linalg.norm(n))
         plane = (n / norm, params.support_plane.offset / norm)
-    timeout_ms = params.timeout_ms or state.settings.default_timeout_ms
+    timeout_ms = params.timeout_ms or (state.settings.baseline_timeout_ms if ranker.name == BaselineRanker.name
+                                       else state.settings.default_timeout_ms)
     out = predict(prepared, points, normals, ranker, top_k=params.top_k, ik=params.ik, timeout_s=timeout_ms / 1e3,
                   support_plane=plane, seed=params.seed, started=arrived, max_points=state.settings.max_points)
     m = state.metrics
