@@ -14,6 +14,7 @@ import json
 import shutil
 import threading
 import time
+import weakref
 from collections import OrderedDict
 from collections.abc import Callable
 from datetime import UTC, datetime
@@ -32,6 +33,19 @@ from unigrasp.hands.loader import ContactFrameSpec, HandOptions, load_hand
 from unigrasp.inference.hands import HandEmbedder, PreparedHand, prepare_hand
 
 ID_PREFIX = "h_"
+
+
+class _IdLock:
+    """A lock per hand id, alive while someone holds it (kept in a WeakValueDictionary: no growth)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+
+    def __enter__(self) -> None:
+        self._lock.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self._lock.release()
 
 
 def hand_id(data: bytes, options: HandOptionsIn) -> str:
@@ -85,7 +99,7 @@ class HandRegistry:
         self.cache_size = cache_size
         self._cache: OrderedDict[str, PreparedHand] = OrderedDict()
         self._lock = threading.Lock()
-        self._id_locks: dict[str, threading.Lock] = {}
+        self._id_locks: weakref.WeakValueDictionary[str, _IdLock] = weakref.WeakValueDictionary()
         shutil.rmtree(self.workdir, ignore_errors=True)  # uploads left by a killed process
         self.workdir.mkdir(parents=True, exist_ok=True)
 
@@ -104,9 +118,12 @@ class HandRegistry:
             while len(self._cache) > self.cache_size:
                 self._cache.popitem(last=False)
 
-    def _id_lock(self, hid: str) -> threading.Lock:
+    def _id_lock(self, hid: str) -> _IdLock:
         with self._lock:
-            return self._id_locks.setdefault(hid, threading.Lock())
+            lock = self._id_locks.get(hid)
+            if lock is None:
+                lock = self._id_locks[hid] = _IdLock()
+            return lock
 
     def cached_ids(self) -> list[str]:
         with self._lock:
