@@ -8,7 +8,7 @@ import pytest
 import trimesh
 
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
-from unigrasp.grasp.collision import LINK_TOL_M, TIP_TOL_M, collision_model
+from unigrasp.grasp.collision import CONTACT_REGION_M, LINK_TOL_M, TIP_TOL_M, distal_links
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.hands.catalog import load_catalog_hand
 
@@ -44,9 +44,7 @@ def test_accepted_grasps_are_sound(hand_name: str, kind: str) -> None:
     v = validate(hand, cloud, sets, support_plane=TABLE)
     assert v.valid.sum() >= 5, f"only {v.valid.sum()} valid of {len(sets)} ({v.force_closure.sum()} in closure)"
     assert np.all(v.force_closure[v.valid] & v.ik_success[v.valid] & v.collision_free[v.valid])
-    model = collision_model(hand)
-    tol_of = {hand.tree.link_names[li]: tol for li, tol in zip(model.links, model.tol, strict=True)}
-    assert set(tol_of.values()) <= {TIP_TOL_M, LINK_TOL_M}
+    distal = distal_links(hand)
     for b in np.flatnonzero(v.valid)[:8]:
         sol = v.solution(int(b))
         assert sol is not None
@@ -56,14 +54,18 @@ def test_accepted_grasps_are_sound(hand_name: str, kind: str) -> None:
         c, m = cloud.points[sets[b][assign]], cloud.normals[sets[b][assign]]
         assert np.all(np.linalg.norm(pw - c, axis=1) < CONTACT_TOL_M) and residual < CONTACT_TOL_M
         assert np.all(np.einsum("ki,ki->k", nw, -m) > np.cos(np.radians(NORMAL_TOL_DEG)))
-        # Nothing of the hand is inside the object (beyond the tolerances) or under the table.
+        # Nothing of the hand is inside the object (beyond LINK_TOL_M; TIP_TOL_M only near a contact,
+        # for that finger's distal phalanx) or under the table.
         for link, piece in hand.meshes_at(x).items():
             verts = piece.vertices @ R.T + t
             assert verts[:, 2].min() > -LINK_TOL_M - 1e-9, f"{link} under the table"
-            samples = trimesh.sample.sample_surface(piece, 150, seed=0)[0] @ R.T + t
+            samples = trimesh.sample.sample_surface(piece, 300, seed=0)[0] @ R.T + t
             depth = -trimesh.proximity.signed_distance(mesh, samples)  # > 0 outside
-            tol = tol_of[link]
-            assert depth.min() > -tol - 1e-3, f"{link} {(-depth.min()) * 1e3:.1f} mm inside the {kind}"
+            tol = np.full(len(samples), LINK_TOL_M)
+            if link in distal:
+                tol[np.linalg.norm(samples - pw[distal[link]], axis=1) < CONTACT_REGION_M] = TIP_TOL_M
+            worst = np.argmin(depth + tol)
+            assert depth[worst] > -tol[worst] - 1e-3, f"{link} {(-depth[worst]) * 1e3:.1f} mm inside the {kind}"
 
 
 def test_same_face_pairs_are_never_valid() -> None:

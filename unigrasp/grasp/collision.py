@@ -1,15 +1,20 @@
 """Hand-object and hand-table collision at IK solutions, batched.
 
-Each hand link is a convex piece: the convex hull of its collision mesh (else visual), taken on at most
-MAX_HULL_VERTICES vertices, as half-spaces ``n . p <= b`` in the link frame. An object point is inside a
-link when it is deeper than the link's tolerance behind every facet. Fingertip links -- every link
-moved by the joint that moves a tip, i.e. the distal phalanx -- get TIP_TOL_M (their pads touch the
-object by design; the IK puts the contact on the pad within 5 mm); other links LINK_TOL_M.
+Each hand link is a set of convex pieces (:mod:`unigrasp.grasp.convex`: exact hulls of its shapes, a
+conservative decomposition where one hull is too coarse), as half-spaces ``n . p <= b`` in the link
+frame. An object point collides with a piece when it lies deeper inside than the allowed tolerance:
 
-Per link, a bounding-sphere test keeps the (candidate, point) pairs that can collide, the hull's
-bounding box rejects most of those, and the facets are then tested one by one on the survivors.
+- CONTACT_TOL_M (the paper's 5 mm) for a point within CONTACT_REGION_M of a finger's contact point (its
+  pad point at the solution, or the given contacts), against the pieces of that finger's distal
+  phalanx -- every link moved by the joint that moves the tip, so every shape of the tip link too: the
+  pad presses on the surface by design, within the IK's 5 mm;
+- LINK_TOL_M everywhere else (the cloud's noise), the rest of the distal phalanx included.
 
-The support plane ``normal . p = offset`` (a table) must have every hull vertex of every link on its
+Depth inside a convex piece is exact: min over its planes of ``b - n . p``. Per piece, a bounding-sphere
+test keeps the (candidate, point) pairs that can collide, the piece's bounding box rejects most of those,
+and one matrix product against its planes decides the rest.
+
+The support plane ``normal . p = offset`` (a table) must have every hull vertex of every piece on its
 positive side, within LINK_TOL_M.
 
 The same test serves the dataset labels, the evaluation and the service's IK filter.
@@ -20,52 +25,57 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
-from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.constants import CONTACT_TOL_M
+from unigrasp.grasp.convex import convex_pieces
 from unigrasp.hands.hand import Hand
 
-#: Penetration allowed for fingertip links (their pads are on the object surface).
+#: Penetration allowed near a contact point, for the finger's distal phalanx (its pad is on the surface).
 TIP_TOL_M = CONTACT_TOL_M
-#: Penetration allowed for every other link (and below the support plane).
+#: Radius of the region around each contact point where TIP_TOL_M applies.
+CONTACT_REGION_M = 0.01
+#: Penetration allowed everywhere else (the cloud's noise), and below the support plane.
 LINK_TOL_M = 0.002
-#: Hulls of larger meshes are taken on an FPS subset of this many vertices.
-MAX_HULL_VERTICES = 48
+#: Points tested against a piece's planes per matrix product (bounds the temporary memory).
+CHUNK_POINTS = 8192
 
 
 @dataclass
 class HandCollisionModel:
-    """Convex pieces of a hand, padded to common sizes.
+    """Convex pieces of a hand, planes padded to a common count.
 
-    links : (L,) link indices (into hand.tree.link_names); planes : (L, F, 4) rows [n, b] with
-    ``n . p <= b`` inside (padding rows never bind); verts : (L, V, 3) hull vertices (padded by
-    repetition); centre : (L, 3), radius : (L,) bounding spheres; tol : (L,) allowed penetration.
-    All in link frames.
+    links : (S,) link index (into hand.tree.link_names) of each piece; finger : (S,) the finger whose
+    distal phalanx the piece belongs to, -1 for none; planes : (S, F, 4) rows [n, b] with ``n . p <= b``
+    inside (padding rows never bind); n_facets : (S,); verts : (V, 3) hull vertices of all pieces, piece s
+    owning rows vert_start[s] : vert_start[s + 1]; centre : (S, 3), radius : (S,) bounding spheres;
+    box : (S, 2, 3) bounding boxes; excess : (S,) how far a piece may reach outside its exact hull
+    (planes reduced, see :mod:`unigrasp.grasp.convex`). All in link frames.
     """
 
     links: np.ndarray
+    finger: np.ndarray
     planes: np.ndarray
+    n_facets: np.ndarray
     verts: np.ndarray
+    vert_start: np.ndarray
     centre: np.ndarray
     radius: np.ndarray
-    tol: np.ndarray
     box: np.ndarray
-    n_facets: np.ndarray
+    excess: np.ndarray
 
 
-def _hull(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(F, 4) facet planes and (V, 3) vertices of the convex hull of at most MAX_HULL_VERTICES points."""
-    v = np.unique(np.round(vertices, 9), axis=0)
-    if len(v) > MAX_HULL_VERTICES:
-        v = v[farthest_point_sample(v, MAX_HULL_VERTICES)]
-    try:
-        h = ConvexHull(v)
-    except QhullError:  # flat or degenerate piece: thicken it a little
-        h = ConvexHull(np.vstack([v, v + 1e-4 * np.random.default_rng(0).standard_normal(v.shape)]))
-    eq = np.unique(np.round(h.equations, 9), axis=0)  # merge coplanar triangles' planes
-    planes = np.hstack([eq[:, :3], -eq[:, 3:]])  # n . p + d <= 0  ->  n . p <= -d
-    return planes, h.points[h.vertices]
+def distal_links(hand: Hand) -> dict[str, int]:
+    """Link name -> finger index for the distal phalanges: every link moved by the joint that moves a tip
+    (a tip link is often a small pad or sphere fixed on it) -- not the palm, for a fixed jaw."""
+    out = {hand.tree.link_names[int(li)]: f for f, li in enumerate(hand.tip_links)}
+    for f, li in enumerate(hand.tip_links):
+        j = int(hand.tree.link_joint[int(li)])
+        if j < 0:
+            continue
+        for name in hand.link_meshes:
+            if int(hand.tree.link_joint[hand.tree.link_index(name)]) == j:
+                out.setdefault(name, f)
+    return out
 
 
 def collision_model(hand: Hand) -> HandCollisionModel:
@@ -73,30 +83,47 @@ def collision_model(hand: Hand) -> HandCollisionModel:
     cached = hand.info.get("collision_model")
     if isinstance(cached, HandCollisionModel):
         return cached
-    names = [n for n in hand.tree.link_names if n in hand.link_meshes]
-    # The distal phalanx: every link moved by the same joint as a tip link (a tip link is often a
-    # small pad or sphere fixed on it) -- but not the palm, for a fixed jaw.
-    tip_joints = {int(hand.tree.link_joint[i]) for i in hand.tip_links} - {-1}
-    tips = {hand.tree.link_names[i] for i in hand.tip_links} | {
-        n for n in names if int(hand.tree.link_joint[hand.tree.link_index(n)]) in tip_joints}
-    pieces = [_hull(np.asarray(hand.link_meshes[n].vertices)) for n in names]
-    F = max(len(p) for p, _ in pieces)
-    V = max(len(v) for _, v in pieces)
-    planes = np.zeros((len(names), F, 4))
+    distal = distal_links(hand)
+    links, finger, pieces = [], [], []
+    for name in hand.tree.link_names:
+        if name not in hand.link_meshes:
+            continue
+        # Decomposition pieces overlap by the largest tolerance they are tested with (see convex.py).
+        overlap = TIP_TOL_M if name in distal else LINK_TOL_M
+        for piece in convex_pieces(hand.link_meshes[name], overlap):
+            links.append(hand.tree.link_index(name))
+            finger.append(distal.get(name, -1))
+            pieces.append(piece)
+    S = len(pieces)
+    F = max([len(p.planes) for p in pieces] + [1])
+    planes = np.zeros((S, F, 4))
     planes[:, :, 3] = 1e9  # padding: 0 . p <= 1e9 always holds
-    verts = np.zeros((len(names), V, 3))
-    for i, (pl, v) in enumerate(pieces):
-        planes[i, : len(pl)] = pl
-        verts[i] = v[np.arange(V) % len(v)]
-    centre = np.stack([(v.min(0) + v.max(0)) / 2 for _, v in pieces])
-    radius = np.array([np.linalg.norm(v - c, axis=1).max() for (_, v), c in zip(pieces, centre, strict=True)])
-    tol = np.array([TIP_TOL_M if n in tips else LINK_TOL_M for n in names])
-    box = np.stack([np.stack([v.min(0), v.max(0)]) for _, v in pieces])
-    n_facets = np.array([len(p) for p, _ in pieces])
-    model = HandCollisionModel(np.array([hand.tree.link_index(n) for n in names]), planes, verts, centre, radius, tol,
-                               box, n_facets)
+    for i, p in enumerate(pieces):
+        planes[i, : len(p.planes)] = p.planes
+    verts = [p.vertices for p in pieces]
+    lo = np.array([v.min(0) for v in verts]).reshape(S, 3)
+    hi = np.array([v.max(0) for v in verts]).reshape(S, 3)
+    centre = (lo + hi) / 2
+    model = HandCollisionModel(
+        links=np.array(links, dtype=int), finger=np.array(finger, dtype=int), planes=planes,
+        n_facets=np.array([len(p.planes) for p in pieces], dtype=int),
+        verts=np.vstack(verts) if S else np.zeros((0, 3)),
+        vert_start=np.concatenate([[0], np.cumsum([len(v) for v in verts])]).astype(int),
+        centre=centre,
+        radius=np.array([np.linalg.norm(v - c, axis=1).max() for v, c in zip(verts, centre, strict=True)]),
+        box=np.stack([lo, hi], axis=1), excess=np.array([p.excess for p in pieces]),
+    )
     hand.info["collision_model"] = model
     return model
+
+
+def _depth_beyond(q: np.ndarray, planes: np.ndarray, tol: np.ndarray) -> np.ndarray:
+    """(M,) bool: points q (M, 3) deeper than tol (M,) inside the convex piece ``planes`` (F, 4)."""
+    out = np.zeros(len(q), dtype=bool)
+    for s in range(0, len(q), CHUNK_POINTS):
+        outside = (q[s : s + CHUNK_POINTS] @ planes[:, :3].T - planes[:, 3]).max(axis=1)  # -depth
+        out[s : s + CHUNK_POINTS] = outside < -tol[s : s + CHUNK_POINTS]
+    return out
 
 
 def hand_collides(
@@ -106,47 +133,59 @@ def hand_collides(
     x: np.ndarray,
     points: np.ndarray,
     support_plane: tuple[np.ndarray, float] | None = None,
+    *,
+    contacts: np.ndarray | None = None,
 ) -> np.ndarray:
     """Does the hand, at root poses (R, t) and joints x, penetrate the object points or the table?
 
     R : (B, 3, 3), t : (B, 3), x : (B, d); points : (P, 3) object cloud (shared) or (B, P, 3).
     support_plane : (normal (3,), offset) -- the hand must stay on the side ``normal . p >= offset``.
+    contacts : (B, k, 3) world contact point of each finger, the centres of the regions where its distal
+    phalanx may press TIP_TOL_M deep (default: the fingers' pad points at the solution).
     Returns (B,) bool, True where it collides.
     """
     model = collision_model(hand)
-    Rl, pl = hand.tree.link_poses(np.atleast_2d(x), model.links)  # (B, L, 3, 3), (B, L, 3) root frame
-    Rw = np.einsum("bij,bljk->blik", R, Rl)  # link frames in the world
-    tw = np.einsum("bij,blj->bli", R, pl) + t[:, None]
+    x = np.atleast_2d(x)
     B = len(R)
     hit = np.zeros(B, dtype=bool)
+    if not len(model.links) or not B:
+        return hit
+    Rl, pl = hand.tree.link_poses(x, model.links)  # (B, S, 3, 3), (B, S, 3) root frame, one per piece
+    Rw = np.einsum("bij,bljk->blik", R, Rl)  # piece (link) frames in the world
+    tw = np.einsum("bij,blj->bli", R, pl) + t[:, None]
+    if contacts is None:
+        p, _ = hand.tip_frames(x)
+        contacts = np.einsum("bij,bkj->bki", R, p) + t[:, None]
+    contacts = np.asarray(contacts, dtype=float)
     if support_plane is not None:
         nrm = np.asarray(support_plane[0], dtype=float)
         nrm = nrm / np.linalg.norm(nrm)
-        vw = np.einsum("blij,lvj->blvi", Rw, model.verts) + tw[:, :, None]
-        hit |= (vw @ nrm - float(support_plane[1]) < -LINK_TOL_M).any(axis=(1, 2))
+        u = np.einsum("blji,j->bli", Rw, nrm)  # the plane normal in each piece frame
+        for s in range(len(model.links)):
+            v = model.verts[model.vert_start[s] : model.vert_start[s + 1]]
+            lowest = (u[:, s] @ v.T).min(axis=1) + tw[:, s] @ nrm  # support function
+            hit |= lowest - float(support_plane[1]) < -LINK_TOL_M
     P = np.asarray(points, dtype=float)
     Pb = np.broadcast_to(P, (B, *P.shape[-2:])) if P.ndim == 2 else P
-    # Per link (tens of them, not candidates): a bounding-sphere pass keeps the (candidate, point) pairs
-    # that can touch, then one matrix product tests them against the link's facets.
-    cw = np.einsum("blij,lj->bli", Rw, model.centre) + tw  # (B, L, 3) sphere centres in the world
-    for li in range(len(model.links)):
-        reach = max(model.radius[li] - model.tol[li], 0.0)
-        diff = Pb - cw[:, li, None, :]
+    cw = np.einsum("blij,lj->bli", Rw, model.centre) + tw  # (B, S, 3) sphere centres in the world
+    for s in range(len(model.links)):
+        reach = max(model.radius[s] - LINK_TOL_M, 0.0)
+        diff = Pb - cw[:, s, None, :]
         bb, pp = np.nonzero(np.einsum("bpi,bpi->bp", diff, diff) < reach**2)
         if not len(bb):
             continue
-        ub = np.unique(bb)
-        # Points of those candidates in the link frame, R^T (p - t), one batched product.
-        local = (Pb[ub] - tw[ub, li, None, :]) @ Rw[ub, li]
-        row = np.searchsorted(ub, bb)
-        q = local[row, pp]
-        # The hull's bounding box (shrunk by the tolerance) rejects most points, then the facets one by
-        # one, each keeping only the points still inside.
-        lo, hi = model.box[li, 0] + model.tol[li], model.box[li, 1] - model.tol[li]
+        # Points of those candidates in the piece frame, R^T (p - t); the box (shrunk by the smallest
+        # tolerance) rejects most of them.
+        q = np.einsum("nij,ni->nj", Rw[bb, s], Pb[bb, pp] - tw[bb, s])
+        lo, hi = model.box[s, 0] + LINK_TOL_M, model.box[s, 1] - LINK_TOL_M
         keep = np.flatnonzero(np.all((q > lo) & (q < hi), axis=1))
-        for f in range(model.n_facets[li]):
-            if not len(keep):
-                break
-            keep = keep[q[keep] @ model.planes[li, f, :3] - model.planes[li, f, 3] < -model.tol[li]]
-        hit[bb[keep]] = True
+        if not len(keep):
+            continue
+        tol = np.full(len(keep), LINK_TOL_M)
+        f = model.finger[s]
+        if f >= 0:  # this finger's distal phalanx: the contact region's tolerance near its contact
+            near = np.linalg.norm(Pb[bb[keep], pp[keep]] - contacts[bb[keep], f], axis=1) < CONTACT_REGION_M
+            tol[near] = TIP_TOL_M
+        inside = _depth_beyond(q[keep], model.planes[s, : model.n_facets[s]], tol)
+        hit[bb[keep[inside]]] = True
     return hit
