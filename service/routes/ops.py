@@ -28,7 +28,7 @@ async def readyz(state: StateDep) -> JSONResponse:
     except StoreError as e:
         reasons.append(f"hand store ({state.store.kind}) not answering: {e}")
     body = {"status": "not ready" if reasons else "ready", "store": state.store.kind,
-            "models": sorted(state.models.rankers), "methods": sorted(state.models.rankers), "reasons": reasons}
+            "models": state.models.loaded, "methods": sorted(state.models.rankers), "reasons": reasons}
     return JSONResponse(body, status_code=503 if reasons else 200, headers={"Retry-After": "5"} if reasons else None)
 
 

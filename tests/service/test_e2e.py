@@ -132,7 +132,8 @@ def test_units_check_and_nan(client: UniGraspClient, uploads: dict[str, Upload],
 def test_service_endpoints(client: UniGraspClient) -> None:
     assert client.health() == {"status": "ok"}
     ready = client.ready()
-    assert ready["status"] == "ready" and ready["store"] == "sqlite" and "baseline" in ready["methods"]
+    assert ready["status"] == "ready" and ready["store"] == "sqlite" and ready["methods"] == ["baseline"]
+    assert ready["models"] == [] and ready["reasons"] == []
     models = client.models()
     assert models["default_method"] == "baseline" and models["manifest"] is None
     text = client.metrics()
