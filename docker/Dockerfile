@@ -1,0 +1,56 @@
+# syntax=docker/dockerfile:1
+# The UniGrasp service image. From the repository root:
+#
+#     docker build -f docker/Dockerfile -t unigrasp:0.1.0 .
+#     docker run --rm -p 8000:8000 -v unigrasp-data:/data unigrasp:0.1.0
+#
+# The build context is a whitelist (.dockerignore): pyproject.toml, README.md, unigrasp/, service/,
+# models/ when it exists, and wheelhouse/ when an offline build brings its wheels (docker/check.sh).
+# training/ and model_export/ are not in the context, so the wheel built here does not contain them.
+ARG BASE_IMAGE=python:3.11-slim
+
+# ---- build: a virtualenv with `pip install unigrasp[redis]` and nothing else ----------------------
+FROM ${BASE_IMAGE} AS build
+ENV PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    PIP_ROOT_USER_ACTION=ignore
+WORKDIR /src
+COPY . .
+# With a wheelhouse/ in the context, install from it alone (no network); else from the index.
+# The redis extra is the client for UNIGRASP_REDIS_URL (replicas sharing hands); everything else is the
+# service's own dependency list. models/ is optional: an empty folder means the baseline only.
+RUN python3 -m venv /opt/unigrasp/venv \
+ && if ls wheelhouse/*.whl >/dev/null 2>&1; then export PIP_NO_INDEX=1 PIP_FIND_LINKS=/src/wheelhouse; fi \
+ && /opt/unigrasp/venv/bin/pip install --no-cache-dir ".[redis]" \
+ && mkdir -p /opt/unigrasp/models /opt/unigrasp/numba-cache \
+ && if [ -d models ]; then cp -a models/. /opt/unigrasp/models/; fi
+
+# ---- runtime: the base image, the virtualenv, a non-root user ---------------------------------------
+FROM ${BASE_IMAGE} AS runtime
+ENV PATH=/opt/unigrasp/venv/bin:$PATH \
+    PYTHONUNBUFFERED=1 \
+    NUMBA_CACHE_DIR=/opt/unigrasp/numba-cache \
+    UNIGRASP_DATA_DIR=/data \
+    UNIGRASP_MODELS_DIR=/opt/unigrasp/models
+RUN groupadd --system --gid 10001 unigrasp \
+ && useradd --system --uid 10001 --gid unigrasp --home-dir /home/unigrasp --create-home \
+            --shell /usr/sbin/nologin unigrasp
+COPY --from=build /opt/unigrasp /opt/unigrasp
+# Compile the numba IK kernels now, into NUMBA_CACHE_DIR, so that a container's start loads them from
+# the cache instead of compiling (~25 s). numba needs the folder writable (it probes it with a temporary
+# file and falls back to compiling when it is not): it belongs to the runtime user.
+RUN python -c "from unigrasp.inference.predictor import warm_up; print(f'warm-up {warm_up():.1f} s')" \
+ && mkdir -p /data \
+ && chown -R unigrasp:unigrasp /data /opt/unigrasp/numba-cache
+USER 10001:10001
+WORKDIR /home/unigrasp
+VOLUME ["/data"]
+EXPOSE 8000
+# Liveness without curl. /healthz answers once the start (store, models, warm-up grasp) is done, so
+# the start period covers that; a cold numba cache (another CPU model than the build's) takes ~30 s.
+HEALTHCHECK --interval=15s --timeout=5s --start-period=90s --retries=3 \
+    CMD ["python", "-c", "import sys, urllib.request as u; sys.exit(0 if u.urlopen('http://127.0.0.1:8000/healthz', timeout=4).status == 200 else 1)"]
+# Exec form: the server is PID 1 and gets SIGTERM itself; uvicorn then stops accepting connections and
+# lets in-flight requests finish (up to 30 s; give the orchestrator's stop timeout more than that).
+STOPSIGNAL SIGTERM
+CMD ["unigrasp", "serve", "--host", "0.0.0.0", "--port", "8000"]
