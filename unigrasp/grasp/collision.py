@@ -10,9 +10,9 @@ frame. An object point collides with a piece when it lies deeper inside than the
   pad presses on the surface by design, within the IK's 5 mm;
 - LINK_TOL_M everywhere else (the cloud's noise), the rest of the distal phalanx included.
 
-Depth inside a convex piece is exact: min over its planes of ``b - n . p``. Per piece, a bounding-sphere
-test keeps the (candidate, point) pairs that can collide, the piece's bounding box rejects most of those,
-and one matrix product against its planes decides the rest.
+Depth inside a convex piece is exact: min over its planes of ``b - n . p``. Per link, a bounding-sphere
+test keeps the (candidate, point) pairs that can collide; per piece, its bounding box rejects most of
+those, and one matrix product against its planes decides the rest.
 
 The support plane ``normal . p = offset`` (a table) must have every hull vertex of every piece on its
 positive side, within LINK_TOL_M.
@@ -23,6 +23,7 @@ The same test serves the dataset labels, the evaluation and the service's IK fil
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
@@ -36,6 +37,8 @@ TIP_TOL_M = CONTACT_TOL_M
 CONTACT_REGION_M = 0.01
 #: Penetration allowed everywhere else (the cloud's noise), and below the support plane.
 LINK_TOL_M = 0.002
+#: Above this fraction of (candidate, point) pairs near a link, all points go into its frame in one product.
+DENSE_FRACTION = 0.1
 #: Points tested against a piece's planes per matrix product (bounds the temporary memory).
 CHUNK_POINTS = 8192
 
@@ -44,6 +47,9 @@ CHUNK_POINTS = 8192
 class HandCollisionModel:
     """Convex pieces of a hand, planes padded to a common count.
 
+    groups : (G,) the links with pieces (indices into hand.tree.link_names), group_start : (G + 1,) their
+    pieces group_start[g] : group_start[g + 1]; group_centre : (G, 3), group_radius : (G,) a bounding
+    sphere of each link's pieces. Per piece:
     links : (S,) link index (into hand.tree.link_names) of each piece; finger : (S,) the finger whose
     distal phalanx the piece belongs to, -1 for none; planes : (S, F, 4) rows [n, b] with ``n . p <= b``
     inside (padding rows never bind); n_facets : (S,); verts : (V, 3) hull vertices of all pieces, piece s
@@ -52,6 +58,10 @@ class HandCollisionModel:
     (planes reduced, see :mod:`unigrasp.grasp.convex`). All in link frames.
     """
 
+    groups: np.ndarray
+    group_start: np.ndarray
+    group_centre: np.ndarray
+    group_radius: np.ndarray
     links: np.ndarray
     finger: np.ndarray
     planes: np.ndarray
@@ -104,7 +114,15 @@ def collision_model(hand: Hand) -> HandCollisionModel:
     lo = np.array([v.min(0) for v in verts]).reshape(S, 3)
     hi = np.array([v.max(0) for v in verts]).reshape(S, 3)
     centre = (lo + hi) / 2
+    groups, group_start = np.unique(np.array(links, dtype=int), return_index=True)  # pieces come link by link
+    group_start = np.append(group_start, S)
+    glo = np.array([lo[a:b].min(0) for a, b in pairwise(group_start)]).reshape(-1, 3)
+    ghi = np.array([hi[a:b].max(0) for a, b in pairwise(group_start)]).reshape(-1, 3)
+    gc = (glo + ghi) / 2
+    grad = np.array([max(np.linalg.norm(verts[i] - gc[g], axis=1).max() for i in range(a, b))
+                     for g, (a, b) in enumerate(pairwise(group_start))])
     model = HandCollisionModel(
+        groups=groups, group_start=group_start, group_centre=gc, group_radius=grad,
         links=np.array(links, dtype=int), finger=np.array(finger, dtype=int), planes=planes,
         n_facets=np.array([len(p.planes) for p in pieces], dtype=int),
         verts=np.vstack(verts) if S else np.zeros((0, 3)),
@@ -150,8 +168,8 @@ def hand_collides(
     hit = np.zeros(B, dtype=bool)
     if not len(model.links) or not B:
         return hit
-    Rl, pl = hand.tree.link_poses(x, model.links)  # (B, S, 3, 3), (B, S, 3) root frame, one per piece
-    Rw = np.einsum("bij,bljk->blik", R, Rl)  # piece (link) frames in the world
+    Rl, pl = hand.tree.link_poses(x, model.groups)  # (B, G, 3, 3), (B, G, 3) root frame, one per link
+    Rw = np.einsum("bij,bljk->blik", R, Rl)  # link frames in the world
     tw = np.einsum("bij,blj->bli", R, pl) + t[:, None]
     if contacts is None:
         p, _ = hand.tip_frames(x)
@@ -160,32 +178,38 @@ def hand_collides(
     if support_plane is not None:
         nrm = np.asarray(support_plane[0], dtype=float)
         nrm = nrm / np.linalg.norm(nrm)
-        u = np.einsum("blji,j->bli", Rw, nrm)  # the plane normal in each piece frame
-        for s in range(len(model.links)):
-            v = model.verts[model.vert_start[s] : model.vert_start[s + 1]]
-            lowest = (u[:, s] @ v.T).min(axis=1) + tw[:, s] @ nrm  # support function
+        u = np.einsum("blji,j->bli", Rw, nrm)  # the plane normal in each link frame
+        for g in range(len(model.groups)):
+            v = model.verts[model.vert_start[model.group_start[g]] : model.vert_start[model.group_start[g + 1]]]
+            lowest = (u[:, g] @ v.T).min(axis=1) + tw[:, g] @ nrm  # support function of the link's pieces
             hit |= lowest - float(support_plane[1]) < -LINK_TOL_M
     P = np.asarray(points, dtype=float)
     Pb = np.broadcast_to(P, (B, *P.shape[-2:])) if P.ndim == 2 else P
-    cw = np.einsum("blij,lj->bli", Rw, model.centre) + tw  # (B, S, 3) sphere centres in the world
-    for s in range(len(model.links)):
-        reach = max(model.radius[s] - LINK_TOL_M, 0.0)
-        diff = Pb - cw[:, s, None, :]
+    cw = np.einsum("blij,lj->bli", Rw, model.group_centre) + tw  # (B, G, 3) sphere centres in the world
+    lo_all, hi_all = model.box[:, 0] + LINK_TOL_M, model.box[:, 1] - LINK_TOL_M  # boxes shrunk by the least tol
+    for g in range(len(model.groups)):
+        # Per link: its bounding sphere keeps the (candidate, point) pairs that can touch it, those go into
+        # the link frame, R^T (p - t), and the pieces' boxes reject most of them.
+        reach = max(model.group_radius[g] - LINK_TOL_M, 0.0)
+        diff = Pb - cw[:, g, None, :]
         bb, pp = np.nonzero(np.einsum("bpi,bpi->bp", diff, diff) < reach**2)
         if not len(bb):
             continue
-        # Points of those candidates in the piece frame, R^T (p - t); the box (shrunk by the smallest
-        # tolerance) rejects most of them.
-        q = np.einsum("nij,ni->nj", Rw[bb, s], Pb[bb, pp] - tw[bb, s])
-        lo, hi = model.box[s, 0] + LINK_TOL_M, model.box[s, 1] - LINK_TOL_M
-        keep = np.flatnonzero(np.all((q > lo) & (q < hi), axis=1))
-        if not len(keep):
-            continue
-        tol = np.full(len(keep), LINK_TOL_M)
-        f = model.finger[s]
-        if f >= 0:  # this finger's distal phalanx: the contact region's tolerance near its contact
-            near = np.linalg.norm(Pb[bb[keep], pp[keep]] - contacts[bb[keep], f], axis=1) < CONTACT_REGION_M
-            tol[near] = TIP_TOL_M
-        inside = _depth_beyond(q[keep], model.planes[s, : model.n_facets[s]], tol)
-        hit[bb[keep[inside]]] = True
+        if len(bb) > DENSE_FRACTION * Pb.shape[0] * Pb.shape[1]:  # most points near: transform them all at once
+            q = np.matmul(Pb - tw[:, g, None, :], Rw[:, g])[bb, pp]
+        else:
+            q = np.einsum("nji,nj->ni", Rw[bb, g], Pb[bb, pp] - tw[bb, g])
+        s0, s1 = model.group_start[g], model.group_start[g + 1]
+        inbox = np.all((q[:, None] > lo_all[s0:s1]) & (q[:, None] < hi_all[s0:s1]), axis=2)  # (M, pieces)
+        for s in range(s0, s1):
+            keep = np.flatnonzero(inbox[:, s - s0])
+            if not len(keep):
+                continue
+            tol = np.full(len(keep), LINK_TOL_M)
+            f = model.finger[s]
+            if f >= 0:  # this finger's distal phalanx: the contact region's tolerance near its contact
+                near = np.linalg.norm(Pb[bb[keep], pp[keep]] - contacts[bb[keep], f], axis=1) < CONTACT_REGION_M
+                tol[near] = TIP_TOL_M
+            inside = _depth_beyond(q[keep], model.planes[s, : model.n_facets[s]], tol)
+            hit[bb[keep[inside]]] = True
     return hit
