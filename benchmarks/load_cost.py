@@ -4,10 +4,12 @@ Run: ``python benchmarks/load_cost.py HAND`` with HAND a catalog name or ``high-
 generated 16-DoF hand of :mod:`unigrasp.hands.highpoly`, FACES per link); prints one JSON line.
 ``benchmarks/kinematics.py`` runs it per hand (optionally on an older source tree, for before/after).
 
-Registration = open the bundle + :func:`load_hand` (fingers, pads) + the surface samples + the collision
-hulls (:func:`unigrasp.grasp.collision.collision_model`). Peak memory is the process's resident-set
-high-water mark during registration minus its resident set before (Linux ``/proc/self/clear_refs``
-resets the mark), so it counts C/C++ allocations (pinocchio, MuJoCo, trimesh) too.
+Stages timed: load = open the bundle + :func:`load_hand` (fingers, pads); samples = the surface samples
+(the hands layer's registration ends here); hulls = the grasp layer's collision model
+(:func:`unigrasp.grasp.collision.collision_model`), measured apart because it is another layer's code.
+Peak memory of a stage is the process's resident-set high-water mark during it minus the resident set
+before it (Linux ``/proc/self/clear_refs`` resets the mark), so it counts C/C++ allocations (pinocchio,
+MuJoCo, trimesh) too.
 """
 
 from __future__ import annotations
@@ -47,14 +49,19 @@ def main(spec: str) -> dict[str, object]:
         hand = load_hand(catalog_bundle(spec), catalog()[spec].options)
     t_load = time.perf_counter() - t
     hand.surface_samples  # noqa: B018 - the cached property is the work measured
-    collision_model(hand)
     t_reg = time.perf_counter() - t
     peak = _status_kb("VmHWM") - rss0
+    rss1 = _status_kb("VmRSS")
+    Path("/proc/self/clear_refs").write_text("5")
+    t = time.perf_counter()
+    collision_model(hand)
+    t_hulls = time.perf_counter() - t
+    peak_hulls = _status_kb("VmHWM") - rss1
     tmp.cleanup()
     faces = [len(m.faces) for m in hand.link_meshes.values()]
     return {"hand": spec, "dof": hand.dof, "fingers": hand.n_fingers, "links_with_mesh": len(faces),
             "max_faces_per_link": max(faces), "total_faces": sum(faces), "load_s": t_load,
-            "register_s": t_reg, "peak_mb": peak / 1024}
+            "register_s": t_reg, "peak_mb": peak / 1024, "hulls_s": t_hulls, "hulls_peak_mb": peak_hulls / 1024}
 
 
 if __name__ == "__main__":
