@@ -210,6 +210,8 @@ def hands_generate(
     count: Annotated[int, typer.Option(help="how many grippers")] = 10,
     out: Annotated[Path, typer.Option("--out", help="folder for the URDF files")] = Path("grippers"),
     seed: Annotated[int, typer.Option(help="base seed")] = 0,
+    linkage_share: Annotated[float, typer.Option(min=0.0, max=1.0, help="share of 4-bar linkage grippers "
+                                                 "(0: the historical grippers, byte for byte)")] = 0.0,
 ) -> None:
     """Write procedural grippers (primitive geometry, URDF) to a folder; reproducible for a seed."""
     from tqdm import tqdm
@@ -217,7 +219,8 @@ def hands_generate(
     from unigrasp.hands.procedural import generate_grippers
 
     out.mkdir(parents=True, exist_ok=True)
-    for name, urdf in tqdm(generate_grippers(count, seed=seed), total=count, desc="grippers", unit="hand"):
+    grippers = generate_grippers(count, seed=seed, linkage_share=linkage_share)
+    for name, urdf in tqdm(grippers, total=count, desc="grippers", unit="hand"):
         (out / f"{name}.urdf").write_text(urdf)
     typer.echo(f"wrote {count} grippers to {out}")
 
