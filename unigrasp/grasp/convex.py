@@ -41,7 +41,7 @@ from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.constants import CONTACT_TOL_M
 
 #: Facet planes kept per convex piece (the three catalog palms have more; see module docstring).
-MAX_FACETS = 256
+MAX_FACETS = 512
 #: A shape is decomposed when its hull reaches further than this from its surface.
 CONCAVITY_M = 0.002
 #: Cut depth of the decomposition: at most 2^MAX_DEPTH pieces per shape.
@@ -52,7 +52,7 @@ CONVEX_GAP_M = 1e-4
 SURFACE_SAMPLES = 8000
 HULL_SAMPLES = 512
 #: Vertices (a seeded subset) on which the cut planes are compared.
-SPLIT_VERTICES = 2000
+SPLIT_VERTICES = 500
 #: Thickness given to flat pieces (a zero-thickness pad) so that they are solids.
 FLAT_THICKNESS_M = 1e-4
 
@@ -68,10 +68,11 @@ class ConvexPiece:
 
 
 def _qhull(points: np.ndarray) -> ConvexHull:
-    v = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)
+    v = np.asarray(points, dtype=float)
     try:
         return ConvexHull(v)
     except (QhullError, ValueError):  # flat (or smaller): thicken along the thinnest direction
+        v = np.unique(v, axis=0)
         c = v.mean(0)
         axis = np.linalg.svd(v - c, full_matrices=True)[2][-1] if len(v) > 1 else np.array([0.0, 0.0, 1.0])
         fat = np.vstack([v + FLAT_THICKNESS_M * axis, v - FLAT_THICKNESS_M * axis])
