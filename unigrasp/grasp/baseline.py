@@ -64,8 +64,10 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     ``enumerated`` counts the sets that passed the heuristics (API ``stats.candidates``).
     """
     k = hand.n_fingers
-    sets = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed)
-            if k <= 3 else _draw_sets(len(cloud.points), k, max_candidates, seed))
+    # Draw chunks sized to the need: a small candidate budget is met by one small chunk of draws.
+    chunk = int(min(250_000, max(50_000, 50 * max_candidates)))
+    sets = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
+                                 chunk=chunk) if k <= 3 else _draw_sets(len(cloud.points), k, max_candidates, seed))
     fc, quality = closure_of(cloud, sets)
     order = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
     return Ranking(sets[order], quality[order], fc[order], quality[order], len(sets))

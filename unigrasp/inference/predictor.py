@@ -42,9 +42,12 @@ class Ranker(Protocol):
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking: ...
 
 
-#: Candidate sets the service's baseline enumerates per cloud: force closure of 20 000 triplets alone takes
-#: about a second on one core, and the best few hundred of 5000 are more than the verifier reaches.
-SERVICE_CANDIDATES = 5000
+#: Candidate sets the service's baseline enumerates per cloud, by finger count. Two contacts: the antipodal
+#: test is closed form (20 000 pairs in about 20 ms). Three and more: the force-closure quality of 20 000
+#: triplets alone takes seconds on one core, 5-contact sets cost more still, and the verifier rarely
+#: reaches past the best few hundred.
+SERVICE_CANDIDATES = {2: 20_000, 3: 2000}
+SERVICE_CANDIDATES_MANY = 500
 
 
 @dataclass
@@ -53,10 +56,12 @@ class BaselineRanker:
 
     name: str = "unigrasp-baseline"
     version: str = unigrasp.__version__
-    max_candidates: int = SERVICE_CANDIDATES
+    max_candidates: int | None = None  # None: SERVICE_CANDIDATES for the hand's finger count
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking:
-        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=self.max_candidates)
+        k = prepared.hand.n_fingers
+        n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
+        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n)
 
 
 @dataclass
