@@ -127,8 +127,8 @@ def _perpendicular(v: np.ndarray, a: np.ndarray, fallback: np.ndarray) -> np.nda
 
 
 def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TWO_FINGER_ROLLS,
-               prefer: np.ndarray | None = None, normals: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
+               prefer: np.ndarray | None = None, normals: np.ndarray | None = None,
+               frames: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Root poses that put the hand's tips (at x0 (1, d), or (B, d) one per set) over the assigned contacts
     (B, k, 3).
 
@@ -136,9 +136,10 @@ def seed_poses(hand: Hand, contacts: np.ndarray, x0: np.ndarray, rolls: int = TW
     rolled about the contact axis; the first roll points the hand's approach as close to ``prefer``
     (B, 3) as the axis allows. With the contacts' outward ``normals`` (B, k, 3), the two-finger axes
     lean on the pad and surface normals too (NORMAL_AXIS_M), which decides them when the contacts, or
-    the tips, are almost on top of each other.
+    the tips, are almost on top of each other. ``frames``: the tips and pad normals at x0 (B, k, 3) when
+    the caller has them already.
     """
-    tips, tip_n = hand.tip_frames(x0)
+    tips, tip_n = hand.tip_frames(x0) if frames is None else frames
     tips = np.broadcast_to(tips, contacts.shape)
     tip_n = np.broadcast_to(tip_n, contacts.shape)
     _B, k, _ = contacts.shape
@@ -350,11 +351,16 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     # Problems: candidate b, assignment a, seed j, roll s -> flattened N = B * A * J * S.
     ca = np.take_along_axis(c[:, None], assign[..., None], axis=2)  # (B, A, k, 3): contact of finger i
     ma = np.take_along_axis(m[:, None], assign[..., None], axis=2)
-    # Seed poses of every (candidate, assignment, seed) in one call.
+    # Seed poses of every (candidate, assignment, seed) in one call; the seeds' tips once each.
     x0 = (np.repeat(seeds, A, axis=0).reshape(B * A * Jn, d) if per_set else np.tile(seeds, (B * A, 1)))
+    if per_set:
+        frames = hand.tip_frames(x0)
+    else:
+        p0, n0 = hand.tip_frames(seeds)
+        frames = (np.tile(p0, (B * A, 1, 1)), np.tile(n0, (B * A, 1, 1)))
     pref = None if prefer is None else np.repeat(prefer, A * Jn, axis=0)
     R0, t0 = seed_poses(hand, np.repeat(ca.reshape(B * A, k, 3), Jn, axis=0), x0, rolls, pref,
-                        np.repeat(ma.reshape(B * A, k, 3), Jn, axis=0))
+                        np.repeat(ma.reshape(B * A, k, 3), Jn, axis=0), frames)
     R = R0.reshape(B * A, Jn, *R0.shape[1:])  # (B*A, J, S, 3, 3)
     t = t0.reshape(B * A, Jn, *t0.shape[1:])
     S = R.shape[2]
