@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -23,13 +24,30 @@ from unigrasp.clouds.objects.instances import object_instance
 from unigrasp.clouds.objects.split import load_split
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
 from unigrasp.grasp.baseline import plan_baseline
-from unigrasp.grasp.ik import W_N, _exp_so3, _skew, seed_poses, solve_ik
+from unigrasp.grasp.ik import (
+    DAMP0,
+    DAMP_DOWN,
+    DAMP_UP,
+    DONE_ANG,
+    DONE_POS,
+    ITERATIONS,
+    STALL_ITERATIONS,
+    W_N,
+    _exp_so3,
+    _skew,
+    assignments,
+    lm_compiled,
+    rank_assignments,
+    seed_poses,
+    solve_ik,
+)
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.hands.catalog import catalog, load_catalog_hand
 from unigrasp.hands.hand import Hand
 
 B_IK = 256
 IK_TARGET_MS = 50.0  # DESIGN section 9, 3 fingers
+IK_TARGET_5F_MS = 150.0  # issue 9, the 5-finger Shadow
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 
 
@@ -43,45 +61,114 @@ def reachable_targets(hand: Hand, B: int, seed: int = 0) -> tuple[np.ndarray, np
     return np.einsum("bij,bkj->bki", R, p) + t[:, None], -np.einsum("bij,bkj->bki", R, n)
 
 
-def pinocchio_dls(hand: Hand, c: np.ndarray, m: np.ndarray, iterations: int = 40, damp: float = 1e-4) -> np.ndarray:
-    """The same residual (tip positions + W_N * normals) solved one candidate at a time with pinocchio's
-    kinematics, damped least squares, the finger assignment given, the same Kabsch seed. Returns success."""
-    model, frames = hand.tree.pin_model_with_points(hand.tip_links, hand.tip_offsets)
-    data = model.createData()
-    root_inv = np.linalg.inv(hand.tree.pin_root)
-    cols = [model.joints[model.getJointId(n)].idx_v for n in hand.tree.joint_names]
-    R0, t0 = seed_poses(hand, c, hand.central[None])
-    ok = np.zeros(len(c), dtype=bool)
-    for b in range(len(c)):
-        R, t, x = R0[b, 0].copy(), t0[b, 0].copy(), hand.central.copy()
+class PinocchioTips:
+    """Tip points, pad normals and their Jacobians w.r.t. the independent joints x, from pinocchio's own
+    kinematics (computeJointJacobians + frame Jacobians, LOCAL_WORLD_ALIGNED), in the hand root frame.
+    Everything that maps x to pinocchio's q and its Jacobian columns back to x is precomputed here, so
+    that only pinocchio's work and a few array products remain in the loop."""
+
+    def __init__(self, hand: Hand) -> None:
+        tree = hand.tree
+        self.model, self.frames = tree.pin_model_with_points(hand.tip_links, hand.tip_offsets)
+        self.data = self.model.createData()
+        self.root_inv = np.linalg.inv(tree.pin_root)
+        self.normals = hand.tip_normals
+        joints = [self.model.joints[self.model.getJointId(n)] for n in tree.joint_names]
+        self.cols = np.array([j.idx_v for j in joints])
+        self.iq = np.array([j.idx_q for j in joints])
+        self.cont = tree.continuous.copy()
+        self.A, self.b = tree.A, tree.b
+        self.q0 = pin.neutral(self.model)
+
+    def q(self, x: np.ndarray) -> np.ndarray:
+        qq = self.A @ x + self.b
+        out = self.q0.copy()
+        out[self.iq[~self.cont]] = qq[~self.cont]
+        out[self.iq[self.cont]], out[self.iq[self.cont] + 1] = np.cos(qq[self.cont]), np.sin(qq[self.cont])
+        return out
+
+    def __call__(self, x: np.ndarray, jac: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """x (d,) -> p (k, 3), n (k, 3), J (k, 6, d) rows [v; w] (None without ``jac``)."""
+        q = self.q(x)
+        if jac:
+            pin.computeJointJacobians(self.model, self.data, q)
+            pin.updateFramePlacements(self.model, self.data)
+        else:
+            pin.framesForwardKinematics(self.model, self.data, q)
+        Rr = self.root_inv[:3, :3]
+        p, n, J = [], [], []
+        for k, fid in enumerate(self.frames):
+            oMf = self.root_inv @ self.data.oMf[fid].homogeneous
+            p.append(oMf[:3, 3])
+            n.append(oMf[:3, :3] @ self.normals[k])
+            if jac:
+                Jf = pin.getFrameJacobian(self.model, self.data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                J.append(np.vstack([Rr @ Jf[:3], Rr @ Jf[3:]])[:, self.cols] @ self.A)
+        return np.array(p), np.array(n), (np.array(J) if jac else None)
+
+
+def pinocchio_lm(hand: Hand, R0: np.ndarray, t0: np.ndarray, x0: np.ndarray, c: np.ndarray, m: np.ndarray,
+                 iterations: int = ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`unigrasp.grasp.ik.lm_reference`'s LM, step for step (residual, damping schedule, joint-limit
+    active set, stopping rules), one problem at a time on pinocchio's kinematics. Returns pos_err (N, k)
+    and ang_err (N, k) in degrees."""
+    tips = PinocchioTips(hand)
+    N, k = len(c), c.shape[1]
+    D = 6 + hand.dof
+    done_pos, done_ang = DONE_POS * CONTACT_TOL_M, DONE_ANG * NORMAL_TOL_DEG
+
+    def evaluate(R: np.ndarray, t: np.ndarray, x: np.ndarray, b: int) -> tuple[np.ndarray, ...]:
+        p, n, J = tips(x)
+        assert J is not None
+        pw, nw = p @ R.T + t, n @ R.T
+        r = np.concatenate([(pw - c[b]).ravel(), (W_N * (nw + m[b])).ravel()])
+        Jr = np.zeros((2, k, 3, D))
+        Jr[0, :, :, :3] = np.eye(3)
+        Jr[0, :, :, 3:6] = -_skew(pw)
+        Jr[0, :, :, 6:] = R @ J[:, :3]
+        Sn = -W_N * _skew(nw)
+        Jr[1, :, :, 3:6] = Sn
+        Jr[1, :, :, 6:] = Sn @ (R @ J[:, 3:])
+        Jf = Jr.reshape(6 * k, D)
+        pos = np.linalg.norm(pw - c[b], axis=1)
+        ang = np.degrees(np.arccos(np.clip(-np.einsum("ki,ki->k", nw, m[b]), -1.0, 1.0)))
+        return r @ r, Jf.T @ Jf, Jf.T @ r, pos, ang
+
+    pos_out, ang_out = np.zeros((N, k)), np.zeros((N, k))
+    for b in range(N):
+        R, t, x = R0[b].copy(), t0[b].copy(), x0[b].copy()
+        cost, H, g, pos, ang = evaluate(R, t, x, b)
+        damp, stall = DAMP0, 0
         for _ in range(iterations):
-            q = hand.tree.pin_q(x)
-            pin.computeJointJacobians(model, data, q)
-            pin.updateFramePlacements(model, data)
-            rows, res = [], []
-            for k, fid in enumerate(frames):
-                oMf = root_inv @ data.oMf[fid].homogeneous
-                Jf = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                Jv = (root_inv[:3, :3] @ Jf[:3])[:, cols] @ hand.tree.A
-                Jw = (root_inv[:3, :3] @ Jf[3:])[:, cols] @ hand.tree.A
-                pw = R @ oMf[:3, 3] + t
-                nw = R @ oMf[:3, :3] @ hand.tip_normals[k]
-                res += [pw - c[b, k], W_N * (nw + m[b, k])]
-                rows += [np.hstack([np.eye(3), -_skew(pw), R @ Jv]),
-                         np.hstack([np.zeros((3, 3)), -W_N * _skew(nw), -W_N * _skew(nw) @ R @ Jw])]
-            J, r = np.vstack(rows), np.concatenate(res)
-            step = -np.linalg.solve(J.T @ J + damp * np.eye(J.shape[1]), J.T @ r)
+            if ((pos < done_pos).all() and (ang < done_ang).all()) or stall >= STALL_ITERATIONS:
+                break
+            frozen = np.r_[np.zeros(6, dtype=bool), ((x <= hand.lower + 1e-12) & (g[6:] > 0))
+                           | ((x >= hand.upper - 1e-12) & (g[6:] < 0))]
+            Hf = np.where(frozen[:, None] | frozen[None, :], 0.0, H)
+            gf = np.where(frozen, 0.0, g)
+            Hd = Hf + np.diag(damp * np.diag(Hf) + 1e-12 + frozen)
+            step = -np.linalg.solve(Hd, gf)
             Rot = _exp_so3(step[3:6])
-            R, t, x = Rot @ R, Rot @ t + step[:3], hand.clip(x + step[6:])
-        q = hand.tree.pin_q(x)
-        pin.framesForwardKinematics(model, data, q)
-        err, ang = [], []
-        for k, fid in enumerate(frames):
-            oMf = root_inv @ data.oMf[fid].homogeneous
-            err.append(np.linalg.norm(R @ oMf[:3, 3] + t - c[b, k]))
-            ang.append(np.degrees(np.arccos(np.clip(-(R @ oMf[:3, :3] @ hand.tip_normals[k]) @ m[b, k], -1, 1))))
-        ok[b] = max(err) < CONTACT_TOL_M and max(ang) < NORMAL_TOL_DEG
-    return ok
+            Rn, tn, xn = Rot @ R, Rot @ t + step[:3], hand.clip(x + step[6:])
+            cost_n, Hn, gn, pos_n, ang_n = evaluate(Rn, tn, xn, b)
+            stall = 0 if cost_n < 0.99 * cost else stall + 1
+            if cost_n < cost:
+                R, t, x, cost, H, g, pos, ang = Rn, tn, xn, cost_n, Hn, gn, pos_n, ang_n
+                damp = max(damp * DAMP_DOWN, 1e-7)
+            else:
+                damp = min(damp * DAMP_UP, 1e7)
+        pos_out[b], ang_out[b] = pos, ang
+    return pos_out, ang_out
+
+
+def first_round(hand: Hand, c: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, ...]:
+    """solve_ik's first-round problems: the best-ranked assignment, the central seed and its pose (for 2
+    fingers the first roll). Returns R0 (N, 3, 3), t0 (N, 3), x0 (N, d), c, m (N, k, 3)."""
+    if hand.n_fingers >= 3:
+        a = assignments(hand.n_fingers)[rank_assignments(hand, c, m)[:, 0]]
+        c, m = np.take_along_axis(c, a[..., None], 1), np.take_along_axis(m, a[..., None], 1)
+    R0, t0 = seed_poses(hand, c, hand.central[None], normals=m)
+    return R0[:, 0], t0[:, 0], np.repeat(hand.central[None], len(c), 0), c, m
 
 
 def bench_ik() -> list[dict[str, object]]:
@@ -90,17 +177,28 @@ def bench_ik() -> list[dict[str, object]]:
         hand = load_catalog_hand(name)
         c, m = reachable_targets(hand, B_IK)
         res = solve_ik(hand, c, m)
-        t = time_call(lambda hand=hand, c=c, m=m: solve_ik(hand, c, m), repeat=5, warmup=1)
-        n_pin = 32  # the loop is slow; time a slice and scale
-        t0 = time.perf_counter()
-        ok_pin = pinocchio_dls(hand, c[:n_pin], m[:n_pin])
-        pin_ms = (time.perf_counter() - t0) * 1e3 * B_IK / n_pin
+        t = time_call(partial(solve_ik, hand, c, m), repeat=7, warmup=1)
+        # The fair comparison: the same LM on the same first-round problems, ours compiled and batched,
+        # pinocchio's kinematics one problem at a time (x -> q maps precomputed).
+        R0, t0, x0, c0, m0 = first_round(hand, c, m)
+        ours = time_call(partial(lm_compiled, hand, R0, t0, x0, c0, m0, ITERATIONS), repeat=7, warmup=1)
+        n_pin = min(B_IK, 64)  # one problem at a time: time a slice and scale
+        _, _, _, pos_o, ang_o = lm_compiled(hand, R0, t0, x0, c0, m0, ITERATIONS)
+        ok_ours_rate = float(np.mean((pos_o < CONTACT_TOL_M).all(1) & (ang_o < NORMAL_TOL_DEG).all(1)))
+        t_pin = time.perf_counter()
+        pos_p, ang_p = pinocchio_lm(hand, R0[:n_pin], t0[:n_pin], x0[:n_pin], c0[:n_pin], m0[:n_pin])
+        pin_ms = (time.perf_counter() - t_pin) * 1e3 * B_IK / n_pin
+        ok_pin = float(np.mean((pos_p < CONTACT_TOL_M).all(1) & (ang_p < NORMAL_TOL_DEG).all(1)))
+        # Same LM, same answers: the share of the slice where both end within 1e-6 m of each other.
+        agree = float(np.mean(np.abs(pos_p - pos_o[:n_pin]).max(1) < 1e-6))
         rows.append({"hand": name, "fingers": hand.n_fingers, "dof": hand.dof, "B": B_IK, "median_ms": t["median_ms"],
                      "success": float(res.success.mean()), "residual_median_mm": float(np.median(res.residual) * 1e3),
-                     "pinocchio_loop_ms": pin_ms, "pinocchio_success": float(ok_pin.mean()),
-                     "ratio": pin_ms / t["median_ms"]})
-        print(f"IK {name:16s} {t['median_ms']:8.1f} ms, success {res.success.mean():.3f}, "
-              f"pinocchio loop {pin_ms:8.1f} ms ({ok_pin.mean():.2f})")
+                     "lm_round_ms": ours["median_ms"], "lm_round_success": ok_ours_rate,
+                     "pinocchio_lm_ms": pin_ms, "pinocchio_success": ok_pin, "pinocchio_agree": agree,
+                     "ratio": pin_ms / ours["median_ms"]})
+        print(f"IK {name:16s} {t['median_ms']:8.1f} ms, success {res.success.mean():.3f}; first round ours "
+              f"{ours['median_ms']:.1f} ms ({ok_ours_rate:.2f}), pinocchio {pin_ms:.0f} ms ({ok_pin:.2f}, same answer "
+              f"{agree:.2f})", flush=True)
     return rows
 
 
@@ -151,26 +249,40 @@ def bench_oracle_and_baseline(n_objects: int) -> tuple[list[dict[str, object]], 
     return oracle_rows, base_rows
 
 
+def ik_section(ik_rows: list[dict[str, object]]) -> str:
+    lines = [f"Batched IK, B = {B_IK} reachable targets (FK of random configurations and root poses) per hand; "
+             f"targets <= {IK_TARGET_MS:.0f} ms for 3 fingers and <= {IK_TARGET_5F_MS:.0f} ms for 5, >= 99 % "
+             "success. solve_ik runs its whole staged search (assignments, retry seeds); the LM is compiled "
+             "(numba). Fair pinocchio comparison: the same LM and stopping rule on the same first-round problems "
+             "(best assignment, central seed), ours compiled over the batch against pinocchio's kinematics one "
+             "problem at a time (x -> q maps precomputed; timed on 64, scaled to 256); 'same answer': the share "
+             "of those 64 where both end within 1 um.", "",
+             "| hand | fingers | DoF | solve_ik (median ms) | success | median residual (mm) | first round, ours "
+             "(ms) | pinocchio, same LM (ms) | same answer | ratio |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in ik_rows:
+        lines.append(f"| {r['hand']} | {r['fingers']} | {r['dof']} | {r['median_ms']:.1f} | {r['success']:.3f} | "
+                     f"{r['residual_median_mm']:.2f} | {r['lm_round_ms']:.1f} | {r['pinocchio_lm_ms']:.0f} | "
+                     f"{r['pinocchio_agree']:.2f} | {r['ratio']:.0f}x |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--objects", type=int, default=50)
+    ap.add_argument("--ik-only", action="store_true", help="only the IK table (its own section and JSON)")
     args = ap.parse_args()
     ik_rows = bench_ik()
+    write_json("grasp_ik", {"ik": ik_rows, "ik_target_ms_3_fingers": IK_TARGET_MS,
+                            "ik_target_ms_5_fingers": IK_TARGET_5F_MS})
+    write_section("Grasp IK", "python benchmarks/grasp.py --ik-only", ik_section(ik_rows))
+    if args.ik_only:
+        return
     oracle_rows, base_rows = bench_oracle_and_baseline(args.objects)
-    write_json("grasp", {"ik": ik_rows, "oracle": oracle_rows, "baseline": base_rows,
-                         "ik_target_ms_3_fingers": IK_TARGET_MS})
-    lines = [f"Batched IK, B = {B_IK} reachable targets (FK of random configurations and root poses) per hand; "
-             f"target for 3 fingers <= {IK_TARGET_MS:.0f} ms, >= 99 % success. The pinocchio column solves the same "
-             "residual one candidate at a time with pinocchio's kinematics (timed on 32, scaled to 256; the "
-             "finger assignment given, so it does less work than ours).", "",
-             "| hand | fingers | DoF | ours (median ms) | success | median residual (mm) | pinocchio loop (ms) "
-             "| its success | ratio |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for r in ik_rows:
-        lines.append(f"| {r['hand']} | {r['fingers']} | {r['dof']} | {r['median_ms']:.1f} | {r['success']:.3f} | "
-                     f"{r['residual_median_mm']:.2f} | {r['pinocchio_loop_ms']:.0f} | {r['pinocchio_success']:.2f} | "
-                     f"{r['ratio']:.1f}x |")
-    lines += ["", "Oracle (force closure + IK + collision, table present), 256 force-closure candidates of one "
-              "held-out object's heuristic sets:", "", "| hand | ms per candidate |", "|---|---:|"]
+    write_json("grasp", {"oracle": oracle_rows, "baseline": base_rows})
+    lines = ["IK: see the Grasp IK section. Oracle (force closure + IK + collision, table present), 256 "
+             "force-closure candidates of one held-out object's heuristic sets:", "", "| hand | ms per candidate |",
+             "|---|---:|"]
     lines += [f"| {r['hand']} ({r['fingers']}) | {r['ms_per_candidate']:.2f} |" for r in oracle_rows]
     lines += ["", f"Analytic baseline (paper's B rows: estimated normals, heuristics, force closure by quality, "
               f"oracle until one is valid or 10 s), {base_rows[0]['objects']} held-out objects (test split, one "
