@@ -8,11 +8,13 @@ CONCAVITY_M where the decomposition had the depth to get there.
 1. **One shape per link.** A link's mesh is the concatenation of its geometries (a capsule and a pad
    box, say) and is treated as one: pieces made per connected component would each be shallower than
    their union where they touch, and miss points deep in the seam.
-2. **Exact hulls.** The hull of ALL the vertices (qhull, O(n log n)): no vertex subsample, which would
-   put the hull inside the mesh. A hull with more than MAX_FACETS distinct facet planes keeps
-   MAX_FACETS of them (farthest-point spread over their normals) plus its six bounding-box planes:
-   each is a plane of the exact hull, so their intersection still contains it (conservative), and
-   :attr:`ConvexPiece.excess` says how much larger it is at most.
+2. **Exact hulls, bounded.** Up to MAX_HULL_POINTS vertices, the exact hull of all of them (qhull).
+   Past that the planes come from the hull of a seeded random subset and are each pushed out to the
+   farthest vertex along their normal: a plain subsample would put the hull inside the mesh; pushed
+   planes hold every vertex, so the piece still contains the mesh (conservative), at O(n) per plane.
+   Past MAX_FACETS planes, a farthest-point spread of them (over their normals) is kept with the six
+   bounding-box planes: each a supporting plane, so again conservative. :attr:`ConvexPiece.excess`
+   bounds how much larger a piece is than the exact hull (its corners' distance to hull samples).
 3. **Decomposition.** A mesh whose hull reaches more than CONCAVITY_M away from its surface (a curled
    finger, a palm with a cavity, separate shells) is cut in two by a plane (a PCA axis at the median,
    the one whose halves have the smallest hull volumes), recursively up to MAX_DEPTH. A half is the set
@@ -25,8 +27,9 @@ CONCAVITY_M where the decomposition had the depth to get there.
    Distances to the surface, for the cut decisions only, use SURFACE_SAMPLES area-weighted surface
    samples in a k-d tree (no r-tree of the triangles); containment never depends on them.
 
-Cost per link: the hull and, per cut (at most 2^MAX_DEPTH - 1), three hulls of at most SPLIT_VERTICES
-vertices and two linear passes over the triangles: O(n log n) in the mesh size.
+Cost per link: hulls of at most MAX_HULL_POINTS points, O(n) plane pushes, and per cut (at most
+2^MAX_DEPTH - 1) three hulls of SPLIT_VERTICES vertices and two linear passes over the triangles: linear
+in the mesh size (plus the n log n of the subset and k-d tree builds).
 """
 
 from __future__ import annotations
@@ -42,6 +45,8 @@ from unigrasp.constants import CONTACT_TOL_M
 
 #: Facet planes kept per convex piece (the three catalog palms have more; see module docstring).
 MAX_FACETS = 512
+#: Points a hull is computed on; past that, a random subset's planes pushed out to all points.
+MAX_HULL_POINTS = 4096
 #: A shape is decomposed when its hull reaches further than this from its surface.
 CONCAVITY_M = 0.002
 #: Cut depth of the decomposition: at most 2^MAX_DEPTH pieces per shape.
@@ -81,26 +86,48 @@ def _qhull(points: np.ndarray) -> ConvexHull:
         return ConvexHull(fat)
 
 
+def _bounded(points: np.ndarray) -> np.ndarray:
+    """At most MAX_HULL_POINTS of the points (a seeded random subset), for the hull's SHAPE only."""
+    if len(points) <= MAX_HULL_POINTS:
+        return points
+    return points[np.sort(np.random.default_rng(0).choice(len(points), MAX_HULL_POINTS, replace=False))]
+
+
 def hull_piece(points: np.ndarray, h: ConvexHull | None = None) -> ConvexPiece:
-    """The exact convex hull of points (n, 3) (or the qhull ``h`` of them) as a :class:`ConvexPiece`, its
-    planes reduced past MAX_FACETS."""
-    h = h or _qhull(points)
+    """A convex piece containing the points (n, 3): their exact hull, at most MAX_FACETS + 6 planes (``h``:
+    the qhull of ``_bounded(points)``, if the caller has it).
+
+    Past MAX_HULL_POINTS points the planes come from the hull of a random subset, each then
+    pushed out to the farthest of ALL the points along its normal: still every point on the inside
+    (conservative), at O(n) per plane. Past MAX_FACETS planes, a farthest-point spread of them is kept
+    (each a supporting plane, so their intersection still holds the points) with the six bounding-box
+    planes. ``excess`` bounds how far the piece reaches outside the exact hull: the distance of its
+    corners from the nearest of samples of the hull's surface."""
+    pts = np.asarray(points, dtype=float)
+    sub = _bounded(pts)
+    h = h or _qhull(sub)
     eq = np.unique(np.round(h.equations, 12), axis=0)  # coplanar triangles share a plane
     planes = np.hstack([eq[:, :3], -eq[:, 3:]])  # n . p + d <= 0  ->  n . p <= -d
-    verts = h.points[h.vertices]
-    if len(planes) <= MAX_FACETS:
-        return ConvexPiece(planes, verts)
-    keep = planes[np.sort(farthest_point_sample(planes[:, :3], MAX_FACETS))]
-    lo, hi = verts.min(0), verts.max(0)
+    if len(planes) > MAX_FACETS:
+        planes = planes[np.sort(farthest_point_sample(planes[:, :3], MAX_FACETS))]
+    exact = len(sub) == len(pts) and len(planes) == len(eq)
+    if exact:
+        return ConvexPiece(planes, h.points[h.vertices])
+    if len(sub) < len(pts):
+        planes[:, 3] = (pts @ planes[:, :3].T).max(axis=0)  # supporting planes of all the points
+    lo, hi = pts.min(0), pts.max(0)
     box = np.vstack([np.hstack([np.eye(3), hi[:, None]]), np.hstack([-np.eye(3), -lo[:, None]])])
-    reduced = np.vstack([keep, box])
-    # How much larger: the reduced polytope's corners against the exact planes.
-    try:
-        corners = HalfspaceIntersection(np.hstack([reduced[:, :3], -reduced[:, 3:]]), verts.mean(0)).intersections
-        excess = float(max((corners @ planes[:, :3].T - planes[:, 3]).max(), 0.0))
+    planes = np.vstack([planes, box])
+    try:  # the piece's corners: its vertices (the table test) and its excess
+        corners = HalfspaceIntersection(np.hstack([planes[:, :3], -planes[:, 3:]]), sub.mean(0)).intersections
     except (QhullError, ValueError):
-        excess = float(np.linalg.norm(hi - lo))  # not measured: say the box
-    return ConvexPiece(reduced, verts, excess)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    # Upper bound of the excess: each corner's distance to the nearest of points spread over the (subset's)
+    # hull surface, all of which lie in the exact hull.
+    surf, _ = trimesh.sample.sample_surface(trimesh.Trimesh(h.points, h.simplices, process=False), HULL_SAMPLES * 8,
+                                            seed=0)
+    d, _ = cKDTree(np.vstack([np.asarray(surf), h.points[h.vertices]])).query(corners)
+    return ConvexPiece(planes, corners, float(np.max(d)))
 
 
 class _Surface:
@@ -178,7 +205,7 @@ def _decompose(v: np.ndarray, f: np.ndarray, surface: _Surface, overlap: float, 
     pts = v[np.unique(f)]
     if parent is not None and len(cuts) >= 3:
         pts = np.vstack([pts, _corners(cuts, parent)])
-    h = h or _qhull(pts)
+    h = h or _qhull(_bounded(pts))  # for the cut decision (exact below MAX_HULL_POINTS)
     plane = None if depth >= MAX_DEPTH or _concavity(h, surface, cuts) <= CONCAVITY_M else _split(v, f, overlap)
     if plane is None:
         out.append(hull_piece(pts, h))
@@ -209,7 +236,7 @@ def convex_pieces(mesh: trimesh.Trimesh, overlap: float = CONTACT_TOL_M) -> list
     overlap : how far the halves of a cut reach across it (metres), at least the largest penetration
     tolerance the pieces are tested with."""
     out: list[ConvexPiece] = []
-    h = _qhull(mesh.vertices)
+    h = _qhull(_bounded(np.asarray(mesh.vertices)))
     if _convex_enough(mesh, h):
         return [hull_piece(mesh.vertices, h)]
     _decompose(np.asarray(mesh.vertices), np.asarray(mesh.faces), _Surface(mesh), overlap, [], 0, out, h)
