@@ -32,7 +32,12 @@ ENV PATH=/opt/unigrasp/venv/bin:$PATH \
     NUMBA_CACHE_DIR=/opt/unigrasp/numba-cache \
     UNIGRASP_DATA_DIR=/data \
     UNIGRASP_MODELS_DIR=/opt/unigrasp/models
-RUN groupadd --system --gid 10001 unigrasp \
+# pinocchio's wheels (pin, coal) load the system's OpenMP runtime, libgomp.so.1, which slim images lack.
+# hadolint ignore=DL3008
+RUN if ! python3 -c "import ctypes.util as u, sys; sys.exit(u.find_library('gomp') is None)"; then \
+        apt-get update && apt-get install -y --no-install-recommends libgomp1 && rm -rf /var/lib/apt/lists/*; \
+    fi \
+ && groupadd --system --gid 10001 unigrasp \
  && useradd --system --uid 10001 --gid unigrasp --home-dir /home/unigrasp --create-home \
             --shell /usr/sbin/nologin unigrasp
 COPY --from=build /opt/unigrasp /opt/unigrasp

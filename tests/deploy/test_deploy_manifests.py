@@ -225,8 +225,12 @@ def test_dockerfile_runtime_stage() -> None:
     cmd = exec_form(next(r for w, r in runtime if w == "CMD"))  # exec form: the server is PID 1, gets SIGTERM
     assert cmd[:2] == ["unigrasp", "serve"] and cmd[cmd.index("--port") + 1] == port
     assert cmd[cmd.index("--host") + 1] == "0.0.0.0"
-    # nothing in the runtime stage installs packages (no compilers, no extras): it copies the venv
-    assert not any("pip install" in r or "apt-get" in r for w, r in runtime if w == "RUN")
+    # the runtime stage copies the venv: no pip (no extras), and apt-get only for a runtime library
+    runs = [r for w, r in runtime if w == "RUN"]
+    assert not any("pip install" in r for r in runs)
+    installed = {p for r in runs for m in re.finditer(r"apt-get install ([^&;]+)", r) for p in m.group(1).split()
+                 if not p.startswith("-")}
+    assert installed <= {"libgomp1"}, installed
     assert "COPY" in words and words.index("USER") > words.index("COPY")
     # the numba cache is baked at build time, where the runtime looks for it
     cache_dir = env_of(runtime)["NUMBA_CACHE_DIR"]
