@@ -12,7 +12,7 @@ import shapely
 import trimesh
 
 from unigrasp.grasp.collision import CONTACT_REGION_M, LINK_TOL_M, TIP_TOL_M, collision_model, hand_collides
-from unigrasp.grasp.convex import CONCAVITY_M, convex_pieces
+from unigrasp.grasp.convex import CONCAVITY_M, MAX_FACETS, MAX_HULL_POINTS, convex_pieces
 from unigrasp.hands.catalog import load_catalog_hand
 from unigrasp.hands.hand import Hand
 
@@ -194,3 +194,18 @@ def test_pieces_contain_the_mesh(name: str) -> None:
             pl = model.planes[s, : model.n_facets[s]]
             inside |= (v @ pl[:, :3].T - pl[:, 3]).max(1) <= 1e-7
         assert inside.all(), f"{hand.tree.link_names[li]}: {(~inside).sum()} vertices outside every piece"
+
+
+def test_huge_mesh_hull_is_bounded_and_conservative() -> None:
+    # 10 242 vertices: planes from a 4096-vertex subset, pushed out to all of them.
+    ball = trimesh.creation.icosphere(subdivisions=5, radius=0.03)
+    ball.apply_scale([1.0, 0.6, 0.3])
+    assert len(ball.vertices) > MAX_HULL_POINTS
+    (piece,) = convex_pieces(ball)
+    assert len(piece.planes) <= MAX_FACETS + 6
+    assert (ball.vertices @ piece.planes[:, :3].T - piece.planes[:, 3]).max() <= 1e-12  # every vertex inside
+    assert 0.0 < piece.excess < 0.001
+    # Not much larger: surface points moved out by the excess (and a little) along their radius are outside
+    # (the smallest semi-axis is 9 mm).
+    outside = trimesh.sample.sample_surface(ball, 500, seed=0)[0] * (1.0 + piece.excess / 0.009 + 0.02)
+    assert np.all((outside @ piece.planes[:, :3].T - piece.planes[:, 3]).max(1) > 0)

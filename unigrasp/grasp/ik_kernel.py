@@ -11,7 +11,8 @@ of floating-point sums differs, so both give the same solutions to rounding
 Why compiled: the reference evaluates the whole batch per iteration in numpy, ~1-2 ms of call overhead
 per iteration whatever the batch; here one iteration of a 3-finger, 12-joint problem is a few
 microseconds. The kinematics are the hand's :class:`~unigrasp.hands.kinematics.KinematicTree`,
-flattened once per hand by :func:`kernel_data` (cached on the hand).
+flattened once per hand by :func:`kernel_data` (cached on the hand). The kernels release the GIL
+(``nogil``): a running IK does not stall the service's other threads.
 
 Shapes: N problems, k fingers, d independent joints, n movable joints, D = 6 + d unknowns.
 """
