@@ -48,6 +48,8 @@ CASES = {
     "later-compiler-wins": ("hand.xml", _mjcf('<compiler meshdir="a"/><compiler meshdir="b/"/>'),
                             {"b/tip.stl": 0.03, "a/tip.stl": 0.05}),
     "model-in-subfolder": ("models/hand.xml", _mjcf('<compiler meshdir="../meshes"/>'), {"meshes/tip.stl": 0.03}),
+    "strippath": ("hand.xml", _mjcf('<compiler strippath="true" meshdir="m"/>', "some/where/tip.stl"),
+                  {"m/tip.stl": 0.03, "m/some/where/tip.stl": 0.05}),
 }
 
 

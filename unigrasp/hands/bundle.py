@@ -77,6 +77,11 @@ class BundleLimits:
 PackageResolver = Callable[[str], "Path | None"]
 
 
+def strip_path(ref: str) -> str:
+    """MJCF ``strippath``: a file reference without its folders (``a/b\\c.stl`` -> ``c.stl``)."""
+    return ref.replace("\\", "/").rsplit("/", 1)[-1]
+
+
 class Reference(NamedTuple):
     """One file or folder a description names: its kind (``mesh``, ``include``, ``meshdir``, ...), the
     text as written, and where it resolves inside the bundle (``None`` for a missing optional file)."""
@@ -291,24 +296,30 @@ class Bundle:
 
         MJCF follows MuJoCo's rules: meshes, height fields and skins are under ``meshdir`` (else
         ``assetdir``), textures under ``texturedir`` (else ``assetdir``), includes and models relative to
-        the main file's folder. Included files pass :func:`check_xml` too. Raises like :meth:`resolve`.
+        the main file's folder; with ``<compiler strippath="true">`` asset files lose their folders first.
+        Included files pass :func:`check_xml` too. Raises like :meth:`resolve`.
         """
         if self.format == "urdf":
             return [self._reference(kind, ref, None) for kind, ref in file_references(self.text, "urdf")]
         docs = self._mjcf_documents()
         dirs: dict[str, str] = {}
+        strip = False
         for _path, refs in docs:
             for kind, ref in refs:
                 if kind in DIR_KINDS:
                     dirs[kind] = ref  # later compiler settings override earlier ones
+                elif kind == "strippath":
+                    strip = ref.lower() == "true"
         model_dir = self.description.parent
         out = [Reference(kind, ref, self.resolve_dir(ref, model_dir)) for kind, ref in dirs.items()]
         mesh_base = self._mjcf_dir(dirs, ("meshdir", "assetdir"))
         texture_base = self._mjcf_dir(dirs, ("texturedir", "assetdir"))
         for _path, refs in docs:
             for kind, ref in refs:
-                if kind in DIR_KINDS:
+                if kind in DIR_KINDS or kind == "strippath":
                     continue
+                if strip and kind in ("mesh", "hfield", "skin", "texture"):
+                    ref = strip_path(ref)
                 if kind in ("mesh", "hfield", "skin"):
                     base = mesh_base
                 elif kind == "texture":

@@ -317,6 +317,7 @@ def _flatten_mjcf(bundle: Bundle) -> tuple[str, dict[str, bytes]]:
     then removed. Textures are dropped (they do not change geometry). Mesh caps are checked on the
     file headers before MuJoCo parses them.
     """
+    from unigrasp.hands.bundle import strip_path
     from unigrasp.hands.meshes import check_mesh_bytes
     from unigrasp.hands.xml_safety import check_xml, parse_xml
 
@@ -342,10 +343,13 @@ def _flatten_mjcf(bundle: Bundle) -> tuple[str, dict[str, bytes]]:
     if next(root.iter("model"), None) is not None:
         raise HandFormatError("MJCF <model> assets (attach) are not supported: inline the sub-model")
     dirs: dict[str, str] = {}
+    strip = False
     for comp in root.iter("compiler"):
         for key in ("meshdir", "assetdir", "texturedir"):
             if comp.get(key) is not None:
                 dirs[key] = comp.attrib.pop(key)
+        if comp.get("strippath") is not None:
+            strip = comp.attrib.pop("strippath").strip().lower() == "true"
     mesh_dir = dirs.get("meshdir", dirs.get("assetdir"))
     mesh_base = bundle.resolve_dir(mesh_dir, model_dir) if mesh_dir else model_dir
     assets: dict[str, bytes] = {}
@@ -353,7 +357,7 @@ def _flatten_mjcf(bundle: Bundle) -> tuple[str, dict[str, bytes]]:
         ref = el.get("file")
         if not ref:
             continue
-        data = bundle.resolve(ref, mesh_base).read_bytes()
+        data = bundle.resolve(strip_path(ref) if strip else ref, mesh_base).read_bytes()
         if el.tag == "mesh":
             check_mesh_bytes(ref, data, bundle.limits)
         name = f"asset{len(assets):04d}{os.path.splitext(ref)[1].lower()}"

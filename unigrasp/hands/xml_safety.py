@@ -153,7 +153,8 @@ def file_references(text: str, fmt: HandFormat) -> list[tuple[str, str]]:
     URDF: ``("mesh", filename)`` for ``<mesh filename>``, ``("texture", filename)`` for
     ``<texture filename>``. MJCF: ``(tag, value)`` for the file attributes of ``<mesh>``, ``<texture>``,
     ``<hfield>``, ``<skin>``, ``<include>``, ``<model>``, and ``(attribute, value)`` for
-    ``<compiler meshdir/assetdir/texturedir>``. Empty values are skipped. ``text`` must be checked XML.
+    ``<compiler meshdir/assetdir/texturedir/strippath>``. Empty values are skipped. ``text`` must be
+    checked XML.
     """
     root = parse_xml(text)
     refs: list[tuple[str, str]] = []
@@ -166,7 +167,7 @@ def file_references(text: str, fmt: HandFormat) -> list[tuple[str, str]]:
                     refs.append((tag, value))
             continue
         if tag == "compiler":
-            for attr in MJCF_DIR_ATTRS:
+            for attr in (*MJCF_DIR_ATTRS, "strippath"):
                 value = (el.get(attr) or "").strip()
                 if value:
                     refs.append((attr, value))
