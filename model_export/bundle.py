@@ -1,0 +1,152 @@
+"""Write a models folder: the gripper encoder, one object encoder + PSSN per finger count, manifest.json.
+
+Every file is checked against PyTorch with ONNX Runtime before the manifest names it (a failed parity
+raises :class:`ParityError` and writes no manifest).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from model_export.export import OPSET, export_gripper_encoder, export_pssn
+from model_export.manifest import model_entry, write_manifest
+from model_export.parity import encoder_parity, fixture_clouds, pssn_parity, session
+from training.loop import load_checkpoint
+from training.models.autoencoder import GripperAutoencoder
+from training.models.config import AutoencoderConfig, PSSNConfig
+from training.models.pssn import PSSN
+from unigrasp.inference.network_io import ENCODER_INPUT, ENCODER_OUTPUT, OUTPUTS, input_names
+
+ENCODER_FILE = "gripper_encoder.onnx"
+
+
+class ParityError(RuntimeError):
+    """ONNX Runtime and PyTorch disagree on an exported model."""
+
+
+def pssn_file(n: int) -> str:
+    return f"pssn_{n}f.onnx"
+
+
+def _fixture_hand_clouds() -> np.ndarray:
+    from unigrasp.hands.loader import load_hand
+    from unigrasp.hands.procedural import generate_gripper
+
+    name, urdf = generate_gripper(0)
+    hand = load_hand(urdf.encode(), filename=f"{name}.urdf")
+    return hand.surface_clouds(hand.configurations()).astype(np.float32)
+
+
+@torch.no_grad()
+def fit_normal_head(net: PSSN, clouds: dict[str, tuple[np.ndarray, np.ndarray]], hand: np.ndarray) -> float:
+    """Give a random-weight PSSN meaningful normals: its normal head's last layer fitted by least squares
+    to the fixtures' true normals (the encoder stays random). Without it every pair fails the opposing-
+    normals mask and a parity check would compare nothing but ties. Returns the mean cosine reached."""
+    from unigrasp.inference.network_io import network_inputs
+
+    levels = len(net.cfg.encoder.npoints)
+    H, Y = [], []
+    for pts, nrm in clouds.values():
+        f = {k: torch.from_numpy(v) for k, v in network_inputs(pts, hand, net.cfg.encoder.npoints).items()}
+        F0 = net.encoder(f["points"], [f[n] for n in input_names(levels)[2:]], f["hand"])
+        H.append(net.normal_head[:-1](F0)[0])
+        Y.append(torch.from_numpy(nrm))
+    Hm, Ym = torch.cat(H), torch.cat(Y)
+    A = torch.cat([Hm, torch.ones(len(Hm), 1)], dim=1)
+    W = torch.linalg.lstsq(A, Ym, driver="gelsd").solution  # (hidden + 1, 3)
+    last = net.normal_head[-1]
+    assert isinstance(last, torch.nn.Linear)
+    last.weight.copy_(W[:-1].T)
+    last.bias.copy_(W[-1])
+    pred = torch.nn.functional.normalize(A @ W, dim=1)
+    return float((pred * Ym).sum(1).mean())
+
+
+def _run_metrics(checkpoint: Path) -> dict[str, Any] | None:
+    m = Path(checkpoint).with_name("metrics.json")
+    return json.loads(m.read_text()) if m.is_file() else None
+
+
+def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path] | None = None,
+                  untrained: list[int] | None = None, ks: list[int] | None = None,
+                  dataset_card: Path | None = None, seed: int = 0) -> Path:
+    """Export into ``out`` and return the manifest's path.
+
+    autoencoder : its checkpoint (None: random weights, seeded, marked untrained); pssn : PSSN checkpoints
+    (one per finger count); untrained : finger counts exported with random weights (tests, plumbing);
+    ks : the K per stage to export with (one value = every stage; default: each checkpoint's own).
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(seed)
+    models: list[dict[str, Any]] = []
+    metrics: dict[str, Any] = {"parity": {}, "ort_latency_ms": {}, "threads": 2, "cpus": len(os.sched_getaffinity(0)),
+                               "autoencoder": None, "accuracy": None}
+    # gripper encoder
+    if autoencoder is not None:
+        ck = load_checkpoint(autoencoder, "autoencoder")
+        ae = GripperAutoencoder(AutoencoderConfig(**ck.config["model"]))
+        ae.load_state_dict(ck.model)
+        training, trained = ck.config, True
+        metrics["autoencoder"] = _run_metrics(autoencoder)
+    else:
+        ae, training, trained = GripperAutoencoder(AutoencoderConfig()), None, False
+    enc = ae.encoder.eval()
+    path = export_gripper_encoder(enc, out / ENCODER_FILE)
+    hand_clouds = _fixture_hand_clouds()
+    par = encoder_parity(enc, path, hand_clouds)
+    if not par["ok"]:
+        raise ParityError(f"{path.name}: ONNX Runtime differs from PyTorch by {par['max_error']:.3g}")
+    metrics["parity"]["gripper_encoder"] = par
+    models.append(model_entry(path, "unigrasp-gripper-encoder", "gripper_encoder", trained=trained,
+                              inputs={ENCODER_INPUT: ["C", "L", 3]}, outputs={ENCODER_OUTPUT: [768]},
+                              config={"autoencoder": ae.cfg.__dict__}, training=training))
+    hand = session(path).run(None, {ENCODER_INPUT: hand_clouds})[0]
+    # one PSSN per finger count
+    nets: dict[int, tuple[PSSN, dict[str, Any] | None, dict[str, Any] | None]] = {}
+    for ckpath in pssn or []:
+        ck = load_checkpoint(ckpath, "pssn")
+        cfg = PSSNConfig(**{**ck.config["model"], **({"ks": ks} if ks else {})})
+        net = PSSN(cfg)
+        net.load_state_dict(ck.model)
+        if cfg.n_fingers in nets:
+            raise ValueError(f"two PSSN checkpoints for {cfg.n_fingers} fingers")
+        nets[cfg.n_fingers] = (net, ck.config, _run_metrics(ckpath))
+    clouds = fixture_clouds()
+    for n in untrained or []:
+        if n in nets:
+            raise ValueError(f"{n} fingers given both as a checkpoint and untrained")
+        net = PSSN(PSSNConfig(n_fingers=n, ks=ks or [256])).eval()
+        metrics.setdefault("untrained_normal_cosine", {})[f"pssn_{n}f"] = fit_normal_head(net, clouds, hand)
+        nets[n] = (net, None, None)
+    for n, (net, training, run) in sorted(nets.items()):
+        net.eval()
+        path = export_pssn(net, out / pssn_file(n), torch.from_numpy(clouds["box"][0]))
+        par = pssn_parity(net, path, clouds, hand)
+        if not par["ok"]:
+            raise ParityError(f"{path.name}: max score error {par['max_score_error']:.3g}, normal error "
+                              f"{par['max_normal_error']:.3g}, "
+                              f"top-10 sets equal: {par['top10_equal']}")
+        metrics["parity"][f"pssn_{n}f"] = par
+        metrics["ort_latency_ms"][f"pssn_{n}f"] = float(np.median(par["ort_ms"]))
+        levels = len(net.cfg.encoder.npoints)
+        models.append(model_entry(
+            path, f"unigrasp-pssn-{n}f", "pssn", trained=training is not None, n_fingers=n, ks=net.cfg.ks,
+            npoints=net.cfg.encoder.npoints, inputs=input_names(levels), outputs=list(OUTPUTS),
+            parameters=sum(p.numel() for p in net.parameters()), config=_plain(net.cfg), training=training,
+            training_metrics=run))
+    card = json.loads(Path(dataset_card).read_text()) if dataset_card and str(dataset_card).endswith(".json") else (
+        {"path": str(dataset_card), "text": Path(dataset_card).read_text()} if dataset_card else None)
+    return write_manifest(out, models, opset=OPSET, dataset_card=card, metrics=metrics)
+
+
+def _plain(cfg: PSSNConfig) -> dict[str, Any]:
+    import dataclasses
+
+    return dataclasses.asdict(cfg)

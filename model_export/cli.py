@@ -1,0 +1,34 @@
+"""``unigrasp export``: registered through the ``unigrasp.cli`` entry points (torch loads inside)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+app = typer.Typer(help="Export the networks to ONNX with a manifest (DESIGN.md section 7).")
+
+
+@app.callback(invoke_without_command=True)
+def export_cmd(
+    out: Annotated[Path, typer.Option("--out", "-o", help="models folder to write (e.g. models/)")],
+    autoencoder: Annotated[Path | None, typer.Option(help="autoencoder checkpoint (default: random weights)")] = None,
+    pssn: Annotated[list[Path] | None, typer.Option(help="PSSN checkpoint, one per finger count; repeatable")] = None,
+    untrained: Annotated[list[int] | None, typer.Option(help="export random PSSN weights for N fingers")] = None,
+    k: Annotated[list[int] | None, typer.Option(help="K per stage (one value: every stage); repeatable")] = None,
+    dataset_card: Annotated[Path | None, typer.Option(help="the dataset card the models were trained on")] = None,
+) -> None:
+    """Write the gripper encoder and one object encoder + PSSN per finger count, checked against PyTorch."""
+    from model_export.bundle import ParityError, export_models
+
+    if not pssn and not untrained:
+        typer.echo("error: give --pssn checkpoints or --untrained finger counts", err=True)
+        raise typer.Exit(2)
+    try:
+        path = export_models(out, autoencoder=autoencoder, pssn=pssn, untrained=untrained, ks=k,
+                             dataset_card=dataset_card)
+    except (ParityError, ValueError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(1) from None
+    typer.echo(f"-> {path}")

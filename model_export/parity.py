@@ -1,0 +1,93 @@
+"""ONNX Runtime against PyTorch on fixtures: scores within 1e-4 and the same top-10 sets.
+
+Only candidates that passed the masks count: masked sets all share MASKED_LOGIT, so their order is a tie
+that either runtime may break its own way.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import onnxruntime as ort
+import torch
+
+from training.models.autoencoder import GripperEncoder, HandFeatureModel
+from training.models.pssn import PSSN
+from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, input_names
+
+SCORE_TOL = 1e-4
+#: Normals are normalised raw outputs: where the raw vector is short the division amplifies rounding.
+NORMAL_TOL = 1e-3
+TOP = 10
+
+
+def fixture_clouds(n_points: int = 2048) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Clouds of primitive objects on a table, rendered from 8 views: name -> (points, normals) (L, 3)
+    float32, metres, outward normals."""
+    import trimesh
+
+    from unigrasp.clouds.render import render_cloud
+
+    shapes = {"box": trimesh.creation.box(extents=(0.05, 0.04, 0.08)),
+              "cylinder": trimesh.creation.cylinder(radius=0.03, height=0.10, sections=48),
+              "sphere": trimesh.creation.icosphere(subdivisions=3, radius=0.04)}
+    out = {}
+    for name, mesh in shapes.items():
+        mesh.apply_translation([0.0, 0.0, -mesh.bounds[0, 2]])
+        c = render_cloud(mesh, n_points, seed=0)
+        out[name] = (c.points.astype(np.float32), c.normals.astype(np.float32))
+    return out
+
+
+def session(path: Path, threads: int = 2) -> ort.InferenceSession:
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads
+    so.inter_op_num_threads = 1
+    return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+
+
+def _top_sets(sets: np.ndarray, scores: np.ndarray) -> set[tuple[int, ...]]:
+    keep = scores > MASKED_BELOW
+    return {tuple(sorted(map(int, s))) for s in sets[keep][:TOP]}
+
+
+def pssn_parity(model: PSSN, path: Path, clouds: dict[str, tuple[np.ndarray, np.ndarray]], hand: np.ndarray
+                ) -> dict[str, Any]:
+    """Run both on every cloud (batch of one) -> {max_score_error, max_normal_error, top10_equal, unmasked,
+    ort_ms, ok}: scores compared where the masks let a set through, normals everywhere."""
+    from unigrasp.inference.network_io import network_inputs
+
+    sess = session(path)
+    model.eval()
+    errs, nerrs, same, unmasked, ms = [], [], [], [], []
+    levels = len(model.cfg.encoder.npoints)
+    for pts, _ in clouds.values():
+        feeds = network_inputs(pts, hand, model.cfg.encoder.npoints)
+        sets, scores, normals = sess.run(None, feeds)
+        t0 = time.perf_counter()
+        sess.run(None, feeds)
+        ms.append((time.perf_counter() - t0) * 1e3)
+        with torch.no_grad():
+            t = {k: torch.from_numpy(v) for k, v in feeds.items()}
+            out = model(t["points"], [t[n] for n in input_names(levels)[2:]], t["hand"])
+        ref_sets, ref_scores = out["sets"][0].numpy(), out["scores"][0].numpy()
+        nerrs.append(float(np.abs(normals[0] - out["normals"][0].numpy()).max()))
+        ok = ref_scores > MASKED_BELOW
+        unmasked.append(int(ok.sum()))
+        errs.append(float(np.abs(scores[0][ok] - ref_scores[ok]).max()) if ok.any() else 0.0)
+        same.append(_top_sets(sets[0], scores[0]) == _top_sets(ref_sets, ref_scores))
+    return {"clouds": list(clouds), "max_score_error": max(errs), "max_normal_error": max(nerrs),
+            "top10_equal": all(same), "unmasked": unmasked, "ort_ms": ms,
+            "ok": max(errs) <= SCORE_TOL and max(nerrs) <= NORMAL_TOL and all(same)}
+
+
+def encoder_parity(encoder: GripperEncoder, path: Path, clouds: np.ndarray) -> dict[str, Any]:
+    """clouds : (C, L, 3) of one hand -> {max_error, ok}."""
+    got = session(path).run(None, {ENCODER_INPUT: clouds.astype(np.float32)})[0]
+    with torch.no_grad():
+        ref = HandFeatureModel(encoder).eval()(torch.from_numpy(clouds.astype(np.float32))).numpy()
+    err = float(np.abs(got - ref).max())
+    return {"max_error": err, "ok": err <= SCORE_TOL, "shape": list(got.shape)}

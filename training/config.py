@@ -1,0 +1,129 @@
+"""Training configurations: dataclasses loaded from YAML; ``--set key=value`` overrides one field
+(``model.hidden=32`` reaches into the nested model config).
+
+Shipped configs live in ``training/configs/`` (package data) and are named by their stem
+(``--config autoencoder-tiny``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from training.models.config import AutoencoderConfig, PSSNConfig
+
+
+@dataclass
+class AutoencoderTrainConfig:
+    """The gripper autoencoder on ``grippers`` procedural grippers x ``configurations`` each (paper: 2000 x
+    10); ``held_out`` of the grippers (by gripper, never by configuration) are the held-out split."""
+
+    name: str
+    out: str
+    grippers: int = 2000
+    gripper_stream: int = 0
+    configurations: int = 10
+    held_out: float = 0.1
+    seed: int = 0
+    steps: int = 20_000
+    batch: int = 16
+    lr: float = 1e-3
+    eval_every: int = 500
+    checkpoint_every: int = 500
+    model: AutoencoderConfig = field(default_factory=AutoencoderConfig)
+
+
+@dataclass
+class PSSNTrainConfig:
+    """PSSN for ``model.n_fingers`` contacts, trained stage by stage (``stage``: which one now; the
+    earlier stages come frozen from ``init``). lrs : Adam learning rate per stage (the original: 5e-5,
+    5e-5, 1e-3, then stage 3's for 4 and 5); lr_normals : the normal head's (2e-3); batch : (object, hand)
+    samples per step (the original: one object x 3 hands)."""
+
+    name: str
+    out: str
+    dataset: str
+    autoencoder: str | None = None  # checkpoint whose encoder gives the hand features (None: zeros, tests)
+    init: str | None = None  # checkpoint of the earlier stages
+    stage: int = 1
+    split: str = "train"
+    seed: int = 0
+    steps: int = 10_000
+    batch: int = 3
+    lrs: list[float] = field(default_factory=lambda: [5e-5, 5e-5, 1e-3, 1e-3, 1e-3])
+    lr_normals: float = 2e-3
+    normal_weight: float = 1.0
+    eval_every: int = 500
+    checkpoint_every: int = 500
+    model: PSSNConfig = field(default_factory=PSSNConfig)
+
+
+C = TypeVar("C")
+
+#: The shipped configurations (package data).
+CONFIG_DIR = Path(__file__).with_name("configs")
+
+
+def config_path(name_or_path: str | Path) -> Path:
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    shipped = CONFIG_DIR / f"{name_or_path}.yaml"
+    if shipped.is_file():
+        return shipped
+    names = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+    raise ValueError(f"no training config {str(name_or_path)!r}: give a YAML file or one of {names}")
+
+
+def _build(cls: type[C], data: dict[str, Any], where: str) -> C:
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ValueError(f"{where}: unknown fields {unknown}; known: {sorted(fields)}")
+    kw: dict[str, Any] = {}
+    for key, value in data.items():
+        sub = fields[key].default_factory if fields[key].default_factory is not dataclasses.MISSING else None
+        if isinstance(value, dict) and sub is not None and dataclasses.is_dataclass(sub):
+            kw[key] = _build(sub, value, f"{where}.{key}")
+        else:
+            kw[key] = value
+    return cls(**kw)
+
+
+def _coerce(text: str, current: Any) -> Any:
+    """A CLI value as YAML (12, 0.5, null, [1, 2], true), as a float where the field holds a float."""
+    value = yaml.safe_load(text)
+    if isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(current, str) and value is not None and not isinstance(value, str):
+        return text
+    return value
+
+
+def load_config(cls: type[C], path: str | Path, overrides: dict[str, str] | None = None) -> C:
+    """The ``cls`` config in a YAML file (or a shipped one by name) with ``overrides`` (dotted key -> text)."""
+    path = config_path(path)
+    data = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a training config is a YAML mapping")
+    defaults = dataclasses.asdict(_build(cls, data, str(path)))  # type: ignore[call-overload]
+    for key, text in (overrides or {}).items():
+        *parents, leaf = key.split(".")
+        node, current = data, defaults
+        for p in parents:
+            if not isinstance(current.get(p), dict):
+                raise ValueError(f"unknown config field {key!r}")
+            node, current = node.setdefault(p, {}), current[p]
+        if leaf not in current:
+            raise ValueError(f"unknown config field {key!r}; known: {sorted(current)}")
+        node[leaf] = _coerce(text, current[leaf])
+    return _build(cls, data, str(path))
+
+
+def config_dict(cfg: Any) -> dict[str, Any]:
+    """A config as plain data (for checkpoints and the manifest)."""
+    return dataclasses.asdict(cfg)

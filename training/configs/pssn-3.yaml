@@ -1,0 +1,12 @@
+# PSSN for 3 contacts on the dataset (v2: the corrected labels). Train stage 1, then each later stage
+# with --set stage=S --set init=runs/pssn-3/stage<S-1>/last.pt (earlier stages frozen).
+name: pssn-3
+out: runs/pssn-3
+dataset: data/dataset/cpu
+autoencoder: runs/autoencoder/last.pt
+stage: 1
+steps: 10000
+batch: 3
+model:
+  n_fingers: 3
+  ks: [256]

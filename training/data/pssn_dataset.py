@@ -1,0 +1,52 @@
+"""The PSSN training set as a torch Dataset: samples from the shards plus each hand's 768-d feature."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from training.data.samples import SampleRef, index_samples, load_sample
+from unigrasp.inference.network_io import sample_centres
+
+
+class PSSNDataset(Dataset[dict[str, object]]):
+    """Items: points (L, 3), normals (L, 3), hand (768,), centres (list of (n_l,) int64), positives
+    (list per stage of (P, s) int64), and the sample's names.
+
+    hand_feature : hand name -> (768,) float32 (computed once per hand by the caller).
+    """
+
+    def __init__(self, root: str | Path, split: str, n_fingers: int, npoints: list[int],
+                 hand_feature: Callable[[str], np.ndarray]) -> None:
+        self.refs: list[SampleRef] = index_samples(root, split, n_fingers)
+        if not self.refs:
+            raise ValueError(f"no {n_fingers}-finger samples with positives in {root} ({split})")
+        self.npoints = npoints
+        self.hand_feature = hand_feature
+
+    def __len__(self) -> int:
+        return len(self.refs)
+
+    def __getitem__(self, i: int) -> dict[str, object]:
+        s = load_sample(self.refs[i])
+        return {"points": torch.from_numpy(s.points), "normals": torch.from_numpy(s.normals),
+                "hand": torch.from_numpy(np.asarray(self.hand_feature(s.ref.hand), dtype=np.float32)),
+                "centres": [torch.from_numpy(c) for c in sample_centres(s.points, self.npoints)],
+                "positives": [torch.from_numpy(p) for p in s.positives],
+                "name": f"{s.ref.instance}/{s.ref.hand}"}
+
+
+def collate(items: list[dict[str, object]]) -> dict[str, object]:
+    """Stack the tensors of samples with the same L; positives stay per-sample lists."""
+    out: dict[str, object] = {}
+    for key in ("points", "normals", "hand"):
+        out[key] = torch.stack([it[key] for it in items])  # type: ignore[misc]
+    levels = len(items[0]["centres"])  # type: ignore[arg-type]
+    out["centres"] = [torch.stack([it["centres"][lv] for it in items]) for lv in range(levels)]  # type: ignore[index]
+    out["positives"] = [it["positives"] for it in items]
+    out["names"] = [it["name"] for it in items]
+    return out

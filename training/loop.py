@@ -1,0 +1,104 @@
+"""What every training run shares: its folder, checkpoints (atomic, resumable), history and curves.
+
+A run folder holds ``last.pt`` (model, optimiser, step, history, config), ``curves.png`` and
+``metrics.json``. Starting a run whose folder has a ``last.pt`` of the same config resumes it; a
+different config refuses (a resumed run must be the run that was started).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch import nn
+
+History = dict[str, list[tuple[int, float]]]
+
+#: Fields that may change between a run and its resumption (how long and how often, not what).
+RESUMABLE = ("steps", "eval_every", "checkpoint_every", "out", "name")
+
+
+@dataclass
+class Checkpoint:
+    kind: str
+    config: dict[str, Any]
+    model: dict[str, Any]
+    optim: dict[str, Any] | None = None
+    step: int = 0
+    history: History = field(default_factory=dict)
+
+    def save(self, path: Path) -> Path:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        torch.save({"kind": self.kind, "config": self.config, "model": self.model, "optim": self.optim,
+                    "step": self.step, "history": self.history, "torch": str(torch.__version__)}, tmp)
+        os.replace(tmp, path)
+        return path
+
+
+def load_checkpoint(path: str | Path, kind: str | None = None) -> Checkpoint:
+    """A checkpoint written by :meth:`Checkpoint.save` (weights only: no pickled code is run)."""
+    d = torch.load(Path(path), map_location="cpu", weights_only=True)
+    if kind is not None and d.get("kind") != kind:
+        raise ValueError(f"{path}: a {d.get('kind')!r} checkpoint, expected {kind!r}")
+    return Checkpoint(d["kind"], d["config"], d["model"], d.get("optim"), int(d.get("step", 0)),
+                      {k: [(int(s), float(v)) for s, v in pts] for k, pts in (d.get("history") or {}).items()})
+
+
+def same_run(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    strip = lambda d: {k: v for k, v in d.items() if k not in RESUMABLE}  # noqa: E731
+    return strip(a) == strip(b)
+
+
+def resume(out: Path, kind: str, config: dict[str, Any], model: nn.Module,
+           optim: torch.optim.Optimizer) -> tuple[int, History]:
+    """Load ``out/last.pt`` into model and optimiser if it is this run's; (0, {}) when there is none."""
+    path = out / "last.pt"
+    if not path.is_file():
+        return 0, {}
+    ck = load_checkpoint(path, kind)
+    if not same_run(ck.config, config):
+        raise ValueError(f"{path} belongs to another configuration; use another out folder or delete it")
+    model.load_state_dict(ck.model)
+    if ck.optim is not None:
+        optim.load_state_dict(ck.optim)
+    return ck.step, ck.history
+
+
+def record(history: History, key: str, step: int, value: float) -> None:
+    history.setdefault(key, []).append((step, float(value)))
+
+
+def plot_curves(history: History, path: Path, title: str) -> Path | None:
+    """Loss curves (log scale where positive) as a PNG; None when matplotlib is missing."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key, pts in sorted(history.items()):
+        if pts:
+            s, v = zip(*pts, strict=True)
+            ax.plot(s, v, label=key, marker="." if len(pts) < 50 else None)
+    if all(v > 0 for pts in history.values() for _, v in pts) and history:
+        ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def write_metrics(out: Path, metrics: dict[str, Any]) -> Path:
+    path = out / "metrics.json"
+    path.write_text(json.dumps(metrics, indent=2) + "\n")
+    return path

@@ -1,0 +1,109 @@
+"""Point Set Selection Network (paper III-B): N stages, each adding one contact to the kept sets.
+
+    F0 (B, L, 64) = ObjectEncoder(points, hand)
+    stage 1: logit per point (and a predicted normal); keep the top K1 points S1 (their features F1)
+    stage n >= 2: score every (kept set of n-1 points, candidate in S1) from [f_1; ..; f_{n-1}; f_c]
+                  -> 64 -> 1, masked (heuristics), keep the top K_n sets
+
+Split-weight form: a Linear over a concatenation [a; b] equals W_a a + W_b b, so the set part
+(B, K, (n-1) C) and the candidate part (B, K1, C) go through their halves of the first layer apart and
+meet in a broadcast add; the (K x K1 x nC) concatenation is never built. Sets are kept with their
+members' positions in S1 strictly increasing, so each unordered set appears once. Stage 1's S1 is the
+candidate pool of every later stage (the paper does this for stage 3; stage-1 labels mark points in any
+valid set, so one pool serves stage 2 as well).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from training.models.config import PSSNConfig
+from training.models.layers import gather, gather_rows, mlp
+from training.models.masks import stage_mask
+from training.models.pointnet2 import ObjectEncoder
+from unigrasp.inference.network_io import MASKED_LOGIT
+
+
+class SetStage(nn.Module):
+    """Scores extensions of sets of ``m`` points by one candidate: [f_set (m C); f_cand (C)] -> hidden -> 1."""
+
+    def __init__(self, m: int, channels: int, hidden: int) -> None:
+        super().__init__()
+        self.w_set = nn.Linear(m * channels, hidden)
+        self.w_cand = nn.Linear(channels, hidden, bias=False)
+        self.norm = nn.LayerNorm(hidden)
+        self.out = nn.Linear(hidden, 1)
+
+    def forward(self, f_set: torch.Tensor, f_cand: torch.Tensor) -> torch.Tensor:
+        """f_set (B, K, m C), f_cand (B, M, C) -> logits (B, K, M), split-weight form."""
+        h = self.w_set(f_set).unsqueeze(2) + self.w_cand(f_cand).unsqueeze(1)
+        return self.out(torch.relu(self.norm(h))).squeeze(-1)
+
+    def concatenated(self, f_set: torch.Tensor, f_cand: torch.Tensor) -> torch.Tensor:
+        """The same logits from the materialised (B, K, M, (m + 1) C) concatenation (tests only)."""
+        K, M = f_set.shape[1], f_cand.shape[1]
+        x = torch.cat([f_set.unsqueeze(2).expand(-1, -1, M, -1), f_cand.unsqueeze(1).expand(-1, K, -1, -1)], -1)
+        W = torch.cat([self.w_set.weight, self.w_cand.weight], dim=1)
+        h = x @ W.T + self.w_set.bias
+        return self.out(torch.relu(self.norm(h))).squeeze(-1)
+
+
+class PSSN(nn.Module):
+    """Object encoder + N stages. ``forward`` returns a dict (shapes with B batch, L points):
+
+    normals (B, L, 3) unit; logits1 (B, L); s1 (B, K1) cloud indices of S1; for n = 2..N:
+    logits<n> (B, K_{n-1}, K1) masked logits of the extensions, prev<n> (B, K_{n-1}, n-1) positions in S1
+    of the sets they extend; sets<n> (B, K_n, n) cloud indices and scores<n> (B, K_n) of the kept sets.
+    ``sets``/``scores`` are the last stage's.
+    """
+
+    def __init__(self, cfg: PSSNConfig | None = None) -> None:
+        super().__init__()
+        self.cfg = cfg = cfg or PSSNConfig()
+        C = cfg.encoder.feature_dim
+        self.encoder = ObjectEncoder(cfg.encoder)
+        self.point_head = mlp([C, cfg.hidden, 1], last_act=False)
+        self.normal_head = mlp([C, cfg.hidden, 3], last_act=False)
+        self.stages = nn.ModuleList(SetStage(m, C, cfg.hidden) for m in range(1, cfg.n_fingers))
+
+    def stage_modules(self, stage: int) -> list[nn.Module]:
+        """The modules trained in ``stage`` (1: encoder, point and normal heads; n: stage n's scorer)."""
+        if stage == 1:
+            return [self.encoder, self.point_head, self.normal_head]
+        return [self.stages[stage - 2]]
+
+    def forward(self, points: torch.Tensor, centres: list[torch.Tensor], hand: torch.Tensor,
+                stages: int | None = None) -> dict[str, torch.Tensor]:
+        """points (B, L, 3) metres, centres per level (B, n_l) int64, hand (B, 768); ``stages`` stops after
+        that many stages (training an early stage need not run the later ones)."""
+        cfg = self.cfg
+        F0 = self.encoder(points, centres, hand)  # (B, L, C)
+        normals = self.normal_head(F0)
+        normals = normals / normals.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+        logits1 = self.point_head(F0).squeeze(-1)
+        K1 = cfg.ks[0]
+        scores, s1 = torch.topk(logits1, K1, dim=-1)  # (B, K1) best first
+        F1, P1, N1 = gather(F0, s1), gather(points, s1), gather(normals, s1)
+        out = {"normals": normals, "logits1": logits1, "s1": s1}
+        B = points.shape[0]
+        pos = torch.arange(K1, device=points.device)
+        prev = pos.reshape(1, K1, 1).expand(B, -1, -1)  # stage 1's sets: the points of S1 themselves
+        sets = s1.unsqueeze(-1)
+        for i, stage in enumerate(self.stages[: None if stages is None else stages - 1]):
+            n, K = i + 2, prev.shape[1]
+            f_set = gather(F1, prev).reshape(B, K, -1)
+            logits = stage(f_set, F1)  # (B, K, K1)
+            ok = stage_mask(gather(P1, prev), gather(N1, prev), P1, N1, cfg)
+            ok = ok & (pos.reshape(1, 1, K1) > prev[:, :, -1:])  # increasing positions: each set once
+            logits = torch.where(ok, logits, torch.full_like(logits, MASKED_LOGIT))
+            keep = min(cfg.ks[n - 1], K * K1)
+            scores, flat = torch.topk(logits.reshape(B, -1), keep, dim=-1)
+            rows, cols = flat // K1, flat % K1
+            prev_rows = torch.gather(prev, 1, rows.unsqueeze(-1).expand(-1, -1, n - 1))
+            out[f"logits{n}"], out[f"prev{n}"] = logits, prev
+            prev = torch.cat([prev_rows, cols.unsqueeze(-1)], dim=-1)  # (B, keep, n) positions in S1
+            sets = gather_rows(s1, prev)
+            out[f"sets{n}"], out[f"scores{n}"] = sets, scores
+        out["sets"], out["scores"] = sets, scores
+        return out

@@ -1,0 +1,131 @@
+"""``unigrasp train pssn``: one stage of PSSN at a time, the earlier ones frozen (paper III-C).
+
+Stage 1 trains the object encoder, the point head (ListNet over all L points) and the normal head
+(-sum n_hat . n); stage n >= 2 trains its scorer alone (ListNet over its masked K_{n-1} x K1 list),
+starting from ``init``, the checkpoint of stage n - 1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from training.config import PSSNTrainConfig, config_dict
+from training.data.pssn_dataset import PSSNDataset, collate
+from training.loop import Checkpoint, load_checkpoint, plot_curves, record, resume, write_metrics
+from training.losses import listnet, normal_loss, stage_labels
+from training.models.config import HAND_FEATURE_DIM, AutoencoderConfig
+from training.models.layers import gather_rows
+from training.models.pssn import PSSN
+
+KIND = "pssn"
+
+
+def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
+    """hand name -> (768,) from the autoencoder checkpoint's encoder (memoised); zeros without one."""
+    if autoencoder is None:
+        return lambda name: np.zeros(HAND_FEATURE_DIM, dtype=np.float32)
+    from training.data.hands import load_dataset_hand
+    from training.models.autoencoder import GripperAutoencoder, HandFeatureModel
+
+    ck = load_checkpoint(autoencoder, "autoencoder")
+    ae = GripperAutoencoder(AutoencoderConfig(**ck.config["model"]))
+    ae.load_state_dict(ck.model)
+    net = HandFeatureModel(ae.encoder).eval()
+    cache: dict[str, np.ndarray] = {}
+
+    def feature(name: str) -> np.ndarray:
+        if name not in cache:
+            hand = load_dataset_hand(name)
+            clouds = hand.surface_clouds(hand.configurations()).astype(np.float32)
+            with torch.no_grad():
+                cache[name] = net(torch.from_numpy(clouds)).numpy()
+        return cache[name]
+
+    return feature
+
+
+def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: float) -> dict[str, torch.Tensor]:
+    """The losses of ``stage`` on a collated batch: {"rank": ListNet, "normal": (stage 1), "total"}."""
+    points, centres, hand = batch["points"], batch["centres"], batch["hand"]
+    out = model(points, centres, hand, stages=stage)
+    L = points.shape[1]
+    positives = batch["positives"]
+    if stage == 1:
+        labels = torch.stack([stage_labels(torch.arange(L).unsqueeze(-1), p[0], L) for p in positives])
+        rank = listnet(out["logits1"], labels)
+        nl = normal_loss(out["normals"], batch["normals"])
+        return {"rank": rank, "normal": nl, "total": rank + normal_weight * nl}
+    s1, prev, logits = out["s1"], out[f"prev{stage}"], out[f"logits{stage}"]  # (B, K1), (B, K, n-1), (B, K, K1)
+    B, K, K1 = logits.shape
+    members = gather_rows(s1, prev).unsqueeze(2).expand(-1, -1, K1, -1)
+    cand = s1.reshape(B, 1, K1, 1).expand(-1, K, -1, -1)
+    sets = torch.cat([members, cand], dim=-1)  # (B, K, K1, n) cloud indices
+    labels = torch.stack([stage_labels(sets[b], positives[b][stage - 1], L) for b in range(B)])
+    rank = listnet(logits.reshape(B, -1), labels.reshape(B, -1))
+    return {"rank": rank, "total": rank}
+
+
+def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
+    """Train (or resume) stage ``cfg.stage`` of the PSSN of ``cfg``; returns the metrics written to out."""
+    from tqdm import tqdm
+
+    n = cfg.model.n_fingers
+    if not 1 <= cfg.stage <= n:
+        raise ValueError(f"stage must be 1..{n}, got {cfg.stage}")
+    out = Path(cfg.out) / f"stage{cfg.stage}"
+    torch.manual_seed(cfg.seed)
+    model = PSSN(cfg.model)
+    if cfg.init is not None:
+        model.load_state_dict(load_checkpoint(cfg.init, KIND).model)
+    elif cfg.stage > 1:
+        raise ValueError(f"stage {cfg.stage} needs init: the checkpoint of stage {cfg.stage - 1}")
+    for p in model.parameters():
+        p.requires_grad_(False)
+    groups = []
+    for m in model.stage_modules(cfg.stage):
+        for p in m.parameters():
+            p.requires_grad_(True)
+        lr = cfg.lr_normals if m is model.normal_head else cfg.lrs[min(cfg.stage, len(cfg.lrs)) - 1]
+        groups.append({"params": list(m.parameters()), "lr": lr})
+    optim = torch.optim.Adam(groups)
+    conf = config_dict(cfg)
+    step, history = resume(out, KIND, conf, model, optim)
+    data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder))
+    gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step)
+    loader = DataLoader(data, batch_size=cfg.batch, shuffle=True, collate_fn=collate, generator=gen, drop_last=False)
+
+    def checkpoint() -> None:
+        Checkpoint(KIND, conf, model.state_dict(), optim.state_dict(), step, history).save(out / "last.pt")
+        plot_curves(history, out / "curves.png", f"{cfg.name} stage {cfg.stage}")
+
+    model.train()
+    bar = tqdm(total=cfg.steps, initial=step, desc=f"{cfg.name} stage {cfg.stage}", disable=not progress)
+    while step < cfg.steps:
+        for batch in loader:
+            losses = stage_loss(model, batch, cfg.stage, cfg.normal_weight)
+            optim.zero_grad()
+            losses["total"].backward()
+            optim.step()
+            step += 1
+            for k, v in losses.items():
+                record(history, k, step, v.item())
+            bar.update(1)
+            bar.set_postfix(loss=f"{losses['total'].item():.4g}")
+            if step % cfg.checkpoint_every == 0 or step == cfg.steps:
+                checkpoint()
+            if step >= cfg.steps:
+                break
+    bar.close()
+    if not (out / "last.pt").is_file():
+        checkpoint()
+    metrics = {"stage": cfg.stage, "step": step, "samples": len(data),
+               "last_loss": history["total"][-1][1] if history.get("total") else None,
+               "parameters": sum(p.numel() for p in model.parameters())}
+    write_metrics(out, metrics)
+    return metrics

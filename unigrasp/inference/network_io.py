@@ -1,0 +1,60 @@
+"""The contract of the exported PSSN network, shared by training, export and serving (no torch here).
+
+Inputs: ``points`` (B, L, 3) float32 metres, ``hand`` (B, 768) float32, and ``centres1`` ..
+``centresN`` (B, npoints[l]) int64, the farthest-point samples of each set-abstraction level as indices
+into the level below (computed here, outside the graph: see training/models/pointnet2.py for why).
+Outputs: ``sets`` (B, K, n) int64 cloud indices best first, ``scores`` (B, K) float32 logits
+(:data:`MASKED_LOGIT` where a set failed the masks) and ``normals`` (B, L, 3) float32 predicted normals.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from unigrasp.clouds.fps import farthest_point_sample
+
+#: The logit a masked candidate gets before top-k; anything at or below MASKED_BELOW is not a candidate.
+MASKED_LOGIT = -1.0e9
+MASKED_BELOW = -1.0e8
+
+#: The gripper encoder's input and output names.
+ENCODER_INPUT = "clouds"
+ENCODER_OUTPUT = "feature"
+
+OUTPUTS = ("sets", "scores", "normals")
+
+
+def centre_names(levels: int) -> list[str]:
+    """Names of the FPS index inputs, coarser and coarser: centres1 .. centres<levels>."""
+    return [f"centres{i + 1}" for i in range(levels)]
+
+
+def input_names(levels: int) -> list[str]:
+    return ["points", "hand", *centre_names(levels)]
+
+
+def sample_centres(points: np.ndarray, npoints: list[int]) -> list[np.ndarray]:
+    """FPS indices of every set-abstraction level.
+
+    points : (L, 3) -> one (npoints[l],) int64 array per level, indices into the previous level's points
+    (level 0 = the cloud). A level asking for more points than the one below has is filled by repeating
+    indices (duplicates change neither a max-pool nor an interpolation).
+    """
+    out, xyz = [], np.asarray(points, dtype=np.float64)
+    for n in npoints:
+        take = min(n, len(xyz))
+        idx = farthest_point_sample(xyz, take)
+        if take < n:
+            idx = np.resize(idx, n)
+        out.append(idx.astype(np.int64))
+        xyz = xyz[idx]
+    return out
+
+
+def network_inputs(points: np.ndarray, hand: np.ndarray, npoints: list[int]) -> dict[str, np.ndarray]:
+    """The feeds of one cloud (batch of one): points (L, 3), hand (768,) -> {name: array}."""
+    feeds = {"points": np.asarray(points, dtype=np.float32)[None],
+             "hand": np.asarray(hand, dtype=np.float32).reshape(1, -1)}
+    for name, idx in zip(centre_names(len(npoints)), sample_centres(points, npoints), strict=True):
+        feeds[name] = idx[None]
+    return feeds

@@ -1,0 +1,108 @@
+"""The network's half of serving: the gripper encoder as a :class:`HandEmbedder` and object encoder + PSSN
+as a :class:`Ranker` (one ONNX graph per finger count), on ONNX Runtime.
+
+The ranker runs the graph of the hand's finger count on the cloud (with the FPS indices the graph
+takes as inputs), keeps the sets that passed the network's masks, best first, and adds force closure on
+the cloud's normals (``closure_of``), so the IK filter gets them in rank order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from unigrasp.errors import MethodUnavailableError
+from unigrasp.grasp.baseline import Ranking
+from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.verify import closure_of
+from unigrasp.inference.hands import HandEmbedder, PreparedHand
+from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, network_inputs
+from unigrasp.inference.sessions import ModelFile, open_session
+
+FEATURE_DIM = 768
+
+
+@dataclass
+class OnnxHandEmbedder:
+    """The gripper encoder: clouds (C, L, 3) float32 -> (768,) float32 = concat(mean, max, min) of codes."""
+
+    name: str
+    version: str
+    session: Any
+
+    @classmethod
+    def load(cls, model: ModelFile, threads: int | None = None) -> OnnxHandEmbedder:
+        return cls(model.name, model.version, open_session(model.path, threads))
+
+    def embed(self, clouds: np.ndarray) -> np.ndarray:
+        x = np.asarray(clouds, dtype=np.float32)
+        if x.ndim != 3 or x.shape[2] != 3 or len(x) < 1:
+            raise ValueError(f"clouds must be (C, L, 3), got {x.shape}")
+        if len(x) == 1:  # the graph pools over C; one configuration pools to itself
+            x = np.concatenate([x, x])
+        out = self.session.run(None, {ENCODER_INPUT: x})[0]
+        return np.asarray(out, dtype=np.float32).reshape(FEATURE_DIM)
+
+
+@dataclass
+class PSSNNetwork:
+    """One exported object encoder + PSSN: its session and the settings its inputs depend on."""
+
+    model: ModelFile
+    session: Any
+    n_fingers: int
+    ks: list[int]
+    npoints: list[int]
+
+    @classmethod
+    def load(cls, model: ModelFile, threads: int | None = None) -> PSSNNetwork:
+        e = model.entry
+        return cls(model, open_session(model.path, threads), int(e["n_fingers"]), [int(k) for k in e["ks"]],
+                   [int(n) for n in e["npoints"]])
+
+    def __call__(self, points: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """points (L, 3), hand (768,) -> sets (K, n) int cloud indices, scores (K,) of the unmasked sets,
+        best first. A cloud with fewer points than K1 is padded by repeating points (a repeated point
+        fails every mask, so no set uses one twice)."""
+        L = len(points)
+        index = np.resize(np.arange(L), max(L, self.ks[0]))
+        sets, scores, _ = self.session.run(None, network_inputs(points[index], hand, self.npoints))
+        sets, scores = index[sets[0]], scores[0]
+        keep = scores > MASKED_BELOW
+        sets, scores = sets[keep], scores[keep]
+        distinct = (np.diff(np.sort(sets, axis=1), axis=1) > 0).all(axis=1)
+        return sets[distinct].astype(np.int64), scores[distinct].astype(np.float64)
+
+
+@dataclass
+class PSSNRanker:
+    """The PSSN ranker: one network per finger count; hands without a feature are embedded on first use."""
+
+    networks: dict[int, PSSNNetwork]
+    embedder: HandEmbedder | None = None
+    name: str = "unigrasp-pssn"
+    version: str = field(default="")
+
+    def __post_init__(self) -> None:
+        if not self.version:
+            self.version = ",".join(f"{n}f:{net.model.version}" for n, net in sorted(self.networks.items()))
+
+    @property
+    def finger_counts(self) -> list[int]:
+        return sorted(self.networks)
+
+    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking:
+        n = prepared.hand.n_fingers
+        if n not in self.networks:
+            raise MethodUnavailableError(
+                f"this deployment has no PSSN model for {n}-finger hands (it has "
+                f"{', '.join(map(str, self.finger_counts))}); use method 'baseline'")
+        if prepared.embedding is None:
+            if self.embedder is None:
+                raise MethodUnavailableError("this hand has no feature and the deployment no gripper encoder")
+            prepared.embedding = np.asarray(self.embedder.embed(prepared.clouds), dtype=np.float32)
+        sets, scores = self.networks[n](cloud.points.astype(np.float32), prepared.embedding)
+        fc, quality = closure_of(cloud, sets)
+        return Ranking(sets, scores, fc, quality, len(sets))

@@ -1,0 +1,80 @@
+"""ONNX Runtime sessions and the models folder's manifest (onnxruntime and numpy only, never torch).
+
+Threads: a session uses as many intra-op threads as this process may run on (its CPU affinity, which a
+container's cpuset or ``taskset`` narrows), not the host's core count.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def cpu_threads() -> int:
+    """CPUs this process may use (``os.sched_getaffinity``), at least 1."""
+    return max(1, len(os.sched_getaffinity(0)))
+
+
+def open_session(path: Path, threads: int | None = None) -> Any:
+    """An ``onnxruntime.InferenceSession`` on the CPU with ``threads`` intra-op threads (default: affinity)."""
+    import onnxruntime as ort
+
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads or cpu_threads()
+    so.inter_op_num_threads = 1
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+
+
+class ManifestError(ValueError):
+    """The models folder does not hold what its manifest says (missing file, other hash, bad entry)."""
+
+
+@dataclass
+class ModelFile:
+    """One manifest entry whose file exists and matches its sha256."""
+
+    name: str
+    version: str
+    role: str
+    path: Path
+    entry: dict[str, Any]
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def read_manifest(folder: Path) -> tuple[dict[str, Any], list[ModelFile], list[str]]:
+    """The manifest, the entries whose files check out, and one problem line per entry that does not."""
+    folder = Path(folder)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    good, problems = [], []
+    for entry in manifest.get("models", []):
+        try:
+            name, role, file, digest = entry["name"], entry["role"], entry["file"], entry["sha256"]
+        except (KeyError, TypeError):
+            problems.append(f"manifest entry without name/role/file/sha256: {entry!r:.200}")
+            continue
+        path = folder / Path(file).name  # a manifest names files in its own folder only
+        if not path.is_file():
+            problems.append(f"{name}: {path.name} is missing")
+        elif sha256_file(path) != digest:
+            problems.append(f"{name}: {path.name} does not match its sha256 in the manifest")
+        else:
+            good.append(ModelFile(name, str(entry.get("version", "")), role, path, entry))
+    return manifest, good, problems
+
+
+def run(session: Any, feeds: dict[str, np.ndarray]) -> list[np.ndarray]:
+    return list(session.run(None, feeds))
