@@ -130,6 +130,15 @@ def _todo(cfg: DatasetConfig, report: BuildReport) -> list[tuple[InstanceUnit | 
 
 
 def _serial(cfg: DatasetConfig, todo: list[Any], bar: tqdm, report: BuildReport, limit: int | None) -> None:
+    """Run the units in this process, with one BLAS thread like the Ray workers (``_THREADS``): a matrix
+    product split over two threads may round differently, and serial and Ray shards must be equal bit for bit."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        _serial_units(cfg, todo, bar, report, limit)
+
+
+def _serial_units(cfg: DatasetConfig, todo: list[Any], bar: tqdm, report: BuildReport, limit: int | None) -> None:
     for first, _u, pairs in todo:
         for unit, fn in [(first, run_instance)] * (first is not None) + [(p, run_pairs) for p in pairs]:
             if limit is not None and report.computed + len(report.failed) >= limit:
