@@ -63,7 +63,7 @@ def test_accepted_grasps_are_sound(hand_name: str, kind: str) -> None:
             depth = -trimesh.proximity.signed_distance(mesh, samples)  # > 0 outside
             tol = np.full(len(samples), LINK_TOL_M)
             if link in distal:
-                tol[np.linalg.norm(samples - pw[distal[link]], axis=1) < CONTACT_REGION_M] = TIP_TOL_M
+                tol[np.linalg.norm(samples - c[distal[link]], axis=1) < CONTACT_REGION_M] = TIP_TOL_M
             worst = np.argmin(depth + tol)
             assert depth[worst] > -tol[worst] - 1e-3, f"{link} {(-depth[worst]) * 1e3:.1f} mm inside the {kind}"
 

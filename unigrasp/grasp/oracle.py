@@ -74,6 +74,11 @@ class Verdict:
         return self.ik.R[i], self.ik.t[i], self.ik.x[i], self.ik.assignment[i], float(self.ik.residual[i])
 
 
+def _assigned(points: np.ndarray, assignment: np.ndarray) -> np.ndarray:
+    """(B, k, 3) the contact each finger touches: points (B, k, 3) in set order, assignment (B, k)."""
+    return np.take_along_axis(points, assignment[..., None], axis=1)
+
+
 def validate(
     hand: Hand,
     cloud: Cloud,
@@ -87,6 +92,7 @@ def validate(
     """Check B candidate contact sets (B, k) of cloud indices, k = hand.n_fingers, in one batch.
 
     IK solutions that collide are re-solved from random joint seeds up to ``collision_retries`` times.
+    Collision allows the pad's 5 mm only within CONTACT_REGION_M of each finger's own contact point.
     """
     sets = np.asarray(contact_sets, dtype=int)
     if sets.ndim != 2 or sets.shape[1] != hand.n_fingers:
@@ -111,7 +117,9 @@ def validate(
         res = solve_ik(hand, p[ik_index], n[ik_index], seed=seed, prefer=prefer)
         ik_ok[ik_index] = res.success
         solved = np.flatnonzero(res.success)
-        hit = hand_collides(hand, res.R[solved], res.t[solved], res.x[solved], cloud.points, support_plane)
+        pk = p[ik_index]  # (F, k, 3) the contact points of the sets in closure
+        hit = hand_collides(hand, res.R[solved], res.t[solved], res.x[solved], cloud.points, support_plane,
+                            contacts=_assigned(pk[solved], res.assignment[solved]))
         free[ik_index[solved]] = ~hit
         # IK does not see the object: a solution may pass a finger through it while another joint
         # configuration reaches the same contacts from outside. Retry the colliding ones from random seeds.
@@ -123,7 +131,8 @@ def validate(
             seeds = rng.uniform(hand.lower, hand.upper, size=(RETRY_SEEDS, hand.dof))
             alt = solve_ik(hand, p[ik_index[again]], n[ik_index[again]], x_seeds=seeds, retry_seeds=0,
                            prefer=prefer[again], seed=int(rng.integers(1 << 31)))
-            hit_alt = ~alt.success | hand_collides(hand, alt.R, alt.t, alt.x, cloud.points, support_plane)
+            hit_alt = ~alt.success | hand_collides(hand, alt.R, alt.t, alt.x, cloud.points, support_plane,
+                                                   contacts=_assigned(pk[again], alt.assignment))
             fixed = np.flatnonzero(~hit_alt)
             for name in ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment"):
                 getattr(res, name)[again[fixed]] = getattr(alt, name)[fixed]
