@@ -5,7 +5,8 @@
 #     docker run --rm -p 8000:8000 -v unigrasp-data:/data unigrasp:0.1.0
 #
 # The build context is a whitelist (.dockerignore): pyproject.toml, README.md, unigrasp/, service/,
-# models/ when it exists, and wheelhouse/ when an offline build brings its wheels (docker/check.sh).
+# docker/slim_venv.py, models/ when it exists, and wheelhouse/ when an offline build brings its wheels
+# (docker/check.sh).
 # training/ and model_export/ are not in the context, so the wheel built here does not contain them.
 ARG BASE_IMAGE=python:3.11-slim
 
@@ -18,10 +19,14 @@ WORKDIR /src
 COPY . .
 # With a wheelhouse/ in the context, install from it alone (no network); else from the index.
 # The redis extra is the client for UNIGRASP_REDIS_URL (replicas sharing hands); everything else is the
-# service's own dependency list. models/ is optional: an empty folder means the baseline only.
+# service's own dependency list. slim_venv.py drops what no running service reads (C++ headers, static
+# libraries, test suites; duplicate shared libraries become symlinks), then pip itself goes.
+# models/ is optional: an empty folder means the baseline only.
 RUN python3 -m venv /opt/unigrasp/venv \
  && if ls wheelhouse/*.whl >/dev/null 2>&1; then export PIP_NO_INDEX=1 PIP_FIND_LINKS=/src/wheelhouse; fi \
  && /opt/unigrasp/venv/bin/pip install --no-cache-dir ".[redis]" \
+ && /opt/unigrasp/venv/bin/python docker/slim_venv.py /opt/unigrasp/venv \
+ && /opt/unigrasp/venv/bin/python -m pip uninstall --yes --quiet pip setuptools \
  && mkdir -p /opt/unigrasp/models /opt/unigrasp/numba-cache \
  && if [ -d models ]; then cp -a models/. /opt/unigrasp/models/; fi
 

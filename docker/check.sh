@@ -136,13 +136,19 @@ done
 note "- runtime holds no torch, training, model_export, asset packages or compiler (checked in the image)"
 missing=$(chroot "$mnt" /bin/sh -c 'find /opt/unigrasp/venv -name "*.so*" -type f -exec ldd {} + 2>/dev/null' \
     | grep 'not found' | sort -u || true)
-[ -z "$missing" ] || note "- shared libraries the installed packages link but the image lacks: $(echo "$missing" | awk '{print $1}' | sort -u | tr '\n' ' ')"
+if [ -n "$missing" ]; then
+    unresolved=$(echo "$missing" | awk '{print $1}' | sort -u | tr '\n' ' ')
+    why=""  # the set examined by hand when this check was written (numba 0.68, scipy 1.17, cmeel boost 1.90)
+    [ "$unresolved" != "libquadmath-828275a7.so.0.0.0 libquadmath.so.0 libtbb.so.12 " ] \
+        || why=" (numba's optional TBB threading layer, boost locale/charconv, which nothing loads; scipy's libgfortran, whose libquadmath the loading module's RPATH finds at run time)"
+    note "- ldd of every shared object in the venv: unresolved ${unresolved}${why}"
+fi
 [ -n "$missing" ] || note "- ldd of every shared object in the venv: nothing missing"
 "${B[@]}" umount "$ctr" >/dev/null
 "${B[@]}" rm "$ctr" >/dev/null
 
 # ---- 4. run the image's CMD; time to ready ------------------------------------------------------------
-cfg() { "${B[@]}" inspect --type image --format "{{json .Docker.Config.$1}}" "$IMAGE"; }
+cfg() { "${B[@]}" inspect --type image "$IMAGE" | jq -c ".Docker.config.$1"; }
 mapfile -t CMD < <(cfg Cmd | jq -r '.[]')
 mapfile -t HEALTH < <(cfg Healthcheck | jq -r '.Test[1:][]')
 [ "$(cfg Healthcheck | jq -r '.Test[0]')" = CMD ] || die "HEALTHCHECK is not in exec form"
