@@ -31,6 +31,8 @@ from unigrasp.grasp.ik import (
     DONE_ANG,
     DONE_POS,
     ITERATIONS,
+    SETTLE_GAIN,
+    SETTLE_ITERATIONS,
     STALL_ITERATIONS,
     W_N,
     _exp_so3,
@@ -110,8 +112,8 @@ class PinocchioTips:
 def pinocchio_lm(hand: Hand, R0: np.ndarray, t0: np.ndarray, x0: np.ndarray, c: np.ndarray, m: np.ndarray,
                  iterations: int = ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
     """:func:`unigrasp.grasp.ik.lm_reference`'s LM, step for step (residual, damping schedule, joint-limit
-    active set, stopping rules), one problem at a time on pinocchio's kinematics. Returns pos_err (N, k)
-    and ang_err (N, k) in degrees."""
+    active set, stopping rules: done, stalled, settled), one problem at a time on pinocchio's kinematics.
+    Returns pos_err (N, k) and ang_err (N, k) in degrees."""
     tips = PinocchioTips(hand)
     N, k = len(c), c.shape[1]
     D = 6 + hand.dof
@@ -138,9 +140,10 @@ def pinocchio_lm(hand: Hand, R0: np.ndarray, t0: np.ndarray, x0: np.ndarray, c: 
     for b in range(N):
         R, t, x = R0[b].copy(), t0[b].copy(), x0[b].copy()
         cost, H, g, pos, ang = evaluate(R, t, x, b)
-        damp, stall = DAMP0, 0
+        damp, stall, settle = DAMP0, 0, 0
         for _ in range(iterations):
-            if ((pos < done_pos).all() and (ang < done_ang).all()) or stall >= STALL_ITERATIONS:
+            if ((pos < done_pos).all() and (ang < done_ang).all()) or stall >= STALL_ITERATIONS or (
+                    settle >= SETTLE_ITERATIONS):
                 break
             frozen = np.r_[np.zeros(6, dtype=bool), ((x <= hand.lower + 1e-12) & (g[6:] > 0))
                            | ((x >= hand.upper - 1e-12) & (g[6:] < 0))]
@@ -152,6 +155,8 @@ def pinocchio_lm(hand: Hand, R0: np.ndarray, t0: np.ndarray, x0: np.ndarray, c: 
             Rn, tn, xn = Rot @ R, Rot @ t + step[:3], hand.clip(x + step[6:])
             cost_n, Hn, gn, pos_n, ang_n = evaluate(Rn, tn, xn, b)
             stall = 0 if cost_n < 0.99 * cost else stall + 1
+            good = (pos < CONTACT_TOL_M).all() and (ang < NORMAL_TOL_DEG).all()
+            settle = settle + 1 if good and not cost_n < (1.0 - SETTLE_GAIN) * cost else 0
             if cost_n < cost:
                 R, t, x, cost, H, g, pos, ang = Rn, tn, xn, cost_n, Hn, gn, pos_n, ang_n
                 damp = max(damp * DAMP_DOWN, 1e-7)

@@ -40,6 +40,9 @@ ITERATIONS = 40
 DAMP0, DAMP_UP, DAMP_DOWN = 1e-2, 4.0, 0.3
 #: A problem is solved when every tip is within these fractions of the success tolerances.
 DONE_POS, DONE_ANG = 0.1, 0.2
+#: A problem within the success tolerances whose cost has not fallen by SETTLE_GAIN in SETTLE_ITERATIONS steps in
+#: a row has settled: its candidate stops, as if it were done (the rest of the way is slow, and not needed).
+SETTLE_GAIN, SETTLE_ITERATIONS = 0.05, 2
 #: A problem whose cost has not fallen by 1 % in this many iterations in a row is given up (a local minimum).
 STALL_ITERATIONS = 6
 #: Extra random joint seeds tried, in a second round, for the candidates the central seed did not solve.
@@ -223,7 +226,8 @@ def lm_reference(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.
 
     Only unconverged problems are evaluated each iteration (the batch shrinks as problems converge);
     problems sharing a ``group`` id (the same candidate under other assignments or seeds) stop as
-    soon as one of them has converged.
+    soon as one of them has converged (DONE_POS, DONE_ANG) or settled within the success tolerances
+    (SETTLE_GAIN, SETTLE_ITERATIONS).
     Joint limits: a joint at a bound whose descent direction points outside is frozen for that step
     (an active set), the rest of the step is solved without it, and the result is clipped.
     """
@@ -237,9 +241,10 @@ def lm_reference(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.
     group = np.arange(N) if group is None else group
     group_done = np.zeros(int(group.max()) + 1 if N else 0, dtype=bool)
     stall = np.zeros(N, dtype=int)  # iterations in a row without a 1 % cost decrease
+    settle = np.zeros(N, dtype=int)  # the same, within the success tolerances, without a SETTLE_GAIN decrease
     for _ in range(iterations):
         done = (pos[idx] < DONE_POS * CONTACT_TOL_M).all(1) & (ang[idx] < DONE_ANG * NORMAL_TOL_DEG).all(1)
-        group_done[group[idx[done]]] = True
+        group_done[group[idx[done | (settle[idx] >= SETTLE_ITERATIONS)]]] = True
         keep = ~group_done[group[idx]] & (stall[idx] < STALL_ITERATIONS)
         idx, r, Jr = idx[keep], r[keep], Jr[keep]  # type: ignore[index]
         if not len(idx):
@@ -267,6 +272,8 @@ def lm_reference(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.
         cost_new = np.einsum("ni,ni->n", r_new, r_new)
         better = cost_new < cost[idx]
         stall[idx] = np.where(cost_new < 0.99 * cost[idx], 0, stall[idx] + 1)
+        good = (pos[idx] < CONTACT_TOL_M).all(1) & (ang[idx] < NORMAL_TOL_DEG).all(1)
+        settle[idx] = np.where(good & ~(cost_new < (1.0 - SETTLE_GAIN) * cost[idx]), settle[idx] + 1, 0)
         b = idx[better]
         R[b], t[b], x[b] = R_new[better], t_new[better], x_new[better]
         cost[b] = cost_new[better]
@@ -300,7 +307,8 @@ def lm_compiled(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.n
     cosang = np.empty((N, k))
     iters = np.empty(N, dtype=np.int64)
     params = np.array([W_N, DAMP0, DAMP_UP, DAMP_DOWN, DONE_POS * CONTACT_TOL_M,
-                       np.cos(np.radians(DONE_ANG * NORMAL_TOL_DEG)), STALL_ITERATIONS], dtype=float)
+                       np.cos(np.radians(DONE_ANG * NORMAL_TOL_DEG)), STALL_ITERATIONS, CONTACT_TOL_M,
+                       np.cos(np.radians(NORMAL_TOL_DEG)), SETTLE_GAIN, SETTLE_ITERATIONS], dtype=float)
     kd = kernel_data(hand)
     lm_kernel(R, t, x, c, m, starts, int(iterations), np.asarray(hand.lower, dtype=float),
               np.asarray(hand.upper, dtype=float), params, as_tuple(kd), pos, cosang, iters)

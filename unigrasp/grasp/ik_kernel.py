@@ -312,6 +312,7 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
     """
     w_n, damp0, damp_up, damp_down, done_pos, done_cos = params[:6]
     stall_max = int(params[6])
+    ok_pos, ok_cos, settle_gain, settle_max = params[7], params[8], params[9], int(params[10])
     d = x.shape[1]
     k = c.shape[1]
     D = 6 + d
@@ -327,6 +328,7 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
     cost = np.empty(gmax)
     damp = np.empty(gmax)
     stall = np.empty(gmax, dtype=np.int64)
+    settle = np.empty(gmax, dtype=np.int64)
     # Scratch: the kinematics pass (tips ...) and the trial point (... _t).
     Rj, pj = np.empty((n, 3, 3)), np.empty((n, 3))
     P, Pw, Nw, r = np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 3)), np.empty((k, 6))
@@ -344,6 +346,7 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
             _normal_equations(R[j], w_n, kd, Rj, pj, P, Pw, Nw, r, Hs[u], gs[u], Jl, Jv, Jw, gidx)
             damp[u] = damp0
             stall[u] = 0
+            settle[u] = 0
             iters[j] = 0
         for _ in range(iterations):
             done = False
@@ -353,7 +356,7 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
                     if not (pos[j, f] < done_pos and cosang[j, f] > done_cos):
                         ok = False
                         break
-                if ok:
+                if ok or settle[j - s0] >= settle_max:
                     done = True
                     break
             if done:
@@ -395,6 +398,16 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
                     stall[u] = 0
                 else:
                     stall[u] += 1
+                # A problem already within the success tolerances settles once its steps gain little.
+                good = True
+                for f in range(k):
+                    if not (pos[j, f] < ok_pos and cosang[j, f] > ok_cos):
+                        good = False
+                        break
+                if good and not c_new < (1.0 - settle_gain) * cost[u]:
+                    settle[u] += 1
+                else:
+                    settle[u] = 0
                 if c_new < cost[u]:
                     # Accepted: the normal equations at the new point (a rejected trial needs none).
                     _normal_equations(Rn, w_n, kd, Rj, pj, P, Pw, Nw, r, Hs[u], gs[u], Jl, Jv, Jw, gidx)
