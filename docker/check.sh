@@ -200,26 +200,39 @@ start() {
     done
     t1=$(date +%s.%N)
     READY_S=$("$PY" -c "print(f'{float(\"$t1\") - float(\"$t0\"):.1f}')")
-    WARM_S=$(grep -o 'warm-up grasp in [0-9.]* s' "$WORK/logs/server-$name.log" | grep -o '[0-9.]* s' || echo '?')
+    SERVER_LOG=$WORK/logs/server-$name.log
 }
 
-stop() {  # SIGTERM the server; wait for its exit status
-    local pid
+# How the server ended, from `buildah run`'s status and log: uvicorn (>= 0.29) finishes its graceful shutdown,
+# then raises the captured SIGTERM again, so a server that is not PID 1 ends "by SIGTERM" after a complete
+# shutdown (buildah: "subprocess exited on terminated", status 1). As a container's PID 1 the kernel ignores
+# that re-raised signal and the server exits 0 (checked below with a PID namespace).
+ended() {  # LOG RC -> sets ENDED; fails unless the shutdown completed
+    if ! grep -q 'Application shutdown complete' "$1" || ! grep -q 'Finished server process' "$1"; then
+        ENDED="without a complete shutdown (status $2)"; return 1
+    fi
+    if [ "$2" = 0 ]; then ENDED="exit status 0 after a complete shutdown"
+    elif grep -q 'subprocess exited on terminated' "$1"; then
+        ENDED="a complete shutdown, then uvicorn's re-raised SIGTERM (not PID 1 here)"
+    else ENDED="status $2 after the shutdown"; return 1; fi
+}
+
+stop() {  # SIGTERM the server; wait for it; fails unless it shut down completely
+    local pid rc=0
     pid=$(server_pid_on "$1")
     [ -n "$pid" ] && kill -TERM "$pid"
-    local rc=0; wait "$SERVER_PID" || rc=$?
+    wait "$SERVER_PID" || rc=$?
     SERVER_PID=""
-    return "$rc"
+    ended "$SERVER_LOG" "$rc"
 }
 
 log "start without the baked numba cache (NUMBA_CACHE_DIR empty)"
 start cold "$PORT" NUMBA_CACHE_DIR=/tmp/numba-empty
-COLD_READY=$READY_S COLD_WARM=$WARM_S
-stop "$PORT" || die "the cold server did not exit cleanly"
+COLD_READY=$READY_S
+stop "$PORT" || die "the cold server did not shut down cleanly: $ENDED"
 log "start with the baked numba cache (the image as built)"
 start warm "$PORT"
-note "- time from start to /readyz 200: $READY_S s with the numba cache baked into the image (warm-up grasp $WARM_S), $COLD_READY s without it (NUMBA_CACHE_DIR empty: warm-up grasp $COLD_WARM, compiling)"
-[ "$WARM_S" != '?' ] || die "no warm-up line in the server log"
+note "- time from start to /readyz 200: $READY_S s with the numba cache baked into the image, $COLD_READY s without it (NUMBA_CACHE_DIR an empty folder: the warm-up grasp compiles the kernels)"
 
 # ---- 5. the image's own HEALTHCHECK command, readiness, a hand and grasps ---------------------------------
 hc=$("${B[@]}" from --pull-never --quiet "$IMAGE"); CTRS+=("$hc")
@@ -266,9 +279,30 @@ SERVER_PID=""
 wait "$CURL_PID" || true
 long_code=$(cat long.code)
 [ "$long_code" = 200 ] || { cat long.err long.json >&2; die "the in-flight request answered $long_code after SIGTERM"; }
-[ "$rc" = 0 ] || die "the server exited $rc after SIGTERM"
-grep -q 'Finished server process' "$WORK/logs/server-warm.log" || die "no clean uvicorn shutdown in the log"
-note "- SIGTERM to the server (pid $pid) while a grasp request was in flight: the request finished with 200 ($(jq '.grasps | length' long.json) grasps, $(jq .timing_ms.total long.json) ms, sent $("$PY" -c "print(f'{float(\"$t_term\") - float(\"$t0\"):.1f}')") s before SIGTERM); a new connection after SIGTERM was $refused; the server exited with status $rc, $("$PY" -c "print(f'{float(\"$t_exit\") - float(\"$t_term\"):.1f}')") s after SIGTERM (log: $(grep -c 'Waiting for\|Finished server process' "$WORK/logs/server-warm.log") shutdown lines, \"$(grep -o 'Finished server process.*' "$WORK/logs/server-warm.log" | head -1)\")"
+ended "$WORK/logs/server-warm.log" "$rc" || die "the server did not shut down cleanly after SIGTERM: $ENDED"
+note "- SIGTERM to the server (pid $pid) while a grasp request was in flight: the request finished with 200 ($(jq '.grasps | length' long.json) grasps, $(jq .timing_ms.total long.json) ms, sent $("$PY" -c "print(f'{float(\"$t_term\") - float(\"$t0\"):.1f}')") s before SIGTERM); a new connection after SIGTERM was $refused; the server ended with $ENDED, $("$PY" -c "print(f'{float(\"$t_exit\") - float(\"$t_term\"):.1f}')") s after SIGTERM (log: $(grep -c 'Waiting for\|Finished server process' "$WORK/logs/server-warm.log") shutdown lines, \"$(grep -o 'Finished server process.*' "$WORK/logs/server-warm.log" | head -1)\")"
+
+# ---- 6b. the same server as PID 1 of its own PID namespace, as Docker and Kubernetes run it ------------------
+p1=$("${B[@]}" from --pull-never --quiet "$IMAGE"); CTRS+=("$p1")
+p1mnt=$("${B[@]}" mount "$p1")
+mapfile -t IENV < <(cfg Env | jq -r '.[]')
+unshare --pid --fork --mount --propagation private /bin/sh -c \
+    'mount --rbind /dev "$0/dev" && mount -t proc proc "$0/proc" && exec chroot --userspec=10001:10001 "$0" "$@"' \
+    "$p1mnt" /usr/bin/env -i "${IENV[@]}" HOME=/home/unigrasp "${CMD[@]}" >"$WORK/logs/server-pid1.log" 2>&1 &
+SERVER_PID=$!
+until curl -fsS -o /dev/null "$URL/readyz" 2>/dev/null; do
+    kill -0 "$SERVER_PID" 2>/dev/null || { tail -20 "$WORK/logs/server-pid1.log" >&2; die "the PID 1 server died"; }
+    sleep 0.2
+done
+pid=$(server_pid_on "$PORT")
+ns_pid=$(awk '/^NSpid/ {print $NF}' "/proc/$pid/status")
+kill -TERM "$pid"
+rc=0; wait "$SERVER_PID" || rc=$?
+SERVER_PID=""
+ended "$WORK/logs/server-pid1.log" "$rc" || die "as PID 1: $ENDED"
+[ "$ns_pid" = 1 ] && [ "$rc" = 0 ] || die "as PID $ns_pid the server ended with status $rc"
+note "- as PID 1 of its own PID namespace (the image's CMD, environment and user; chroot into the image): SIGTERM -> $ENDED"
+"${B[@]}" umount "$p1" >/dev/null
 
 # ---- 7. two servers from the image on one Redis ---------------------------------------------------------------
 if command -v redis-server >/dev/null; then
@@ -284,8 +318,8 @@ if command -v redis-server >/dev/null; then
     code_b=$(curl -sS -o grasps-b.json -w '%{http_code}' -F cloud=@box.ply -F "params=$PARAMS" "http://127.0.0.1:$P2/v1/hands/$HAND/grasps")
     [ "$code_b" = 200 ] && [ "$(jq '.grasps | length' grasps-b.json)" -ge 1 ] || die "replica b could not use the hand registered on a ($code_b)"
     note "- two servers from the image on one Redis (store $store): hand registered on a ($code_a), grasps from b: $code_b, $(jq '.grasps | length' grasps-b.json) grasps"
-    SERVER_PID=$PID_B; stop "$P2" || die "replica b did not exit cleanly"
-    SERVER_PID=$PID_A; stop "$PORT" || die "replica a did not exit cleanly"
+    SERVER_PID=$PID_B; SERVER_LOG=$WORK/logs/server-b.log; stop "$P2" || die "replica b: $ENDED"
+    SERVER_PID=$PID_A; SERVER_LOG=$WORK/logs/server-a.log; stop "$PORT" || die "replica a: $ENDED"
 else
     note "- two replicas on Redis: skipped (no redis-server on this host: apt-get install redis-server)"
 fi
