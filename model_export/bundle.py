@@ -34,38 +34,58 @@ def pssn_file(n: int) -> str:
     return f"pssn_{n}f.onnx"
 
 
-def _fixture_hand_clouds() -> np.ndarray:
+#: Procedural grippers whose features an untrained PSSN is calibrated on (the first is the parity fixture).
+CALIBRATION_GRIPPERS = 8
+
+
+def _fixture_hand_clouds(count: int = CALIBRATION_GRIPPERS) -> list[np.ndarray]:
+    """Surface clouds (C, L, 3) of procedural grippers 0 .. count - 1 at their configurations."""
     from unigrasp.hands.loader import load_hand
-    from unigrasp.hands.procedural import generate_gripper
+    from unigrasp.hands.procedural import generate_grippers
 
-    name, urdf = generate_gripper(0)
-    hand = load_hand(urdf.encode(), filename=f"{name}.urdf")
-    return hand.surface_clouds(hand.configurations()).astype(np.float32)
+    out = []
+    for name, urdf in generate_grippers(count):
+        hand = load_hand(urdf.encode(), filename=f"{name}.urdf")
+        out.append(hand.surface_clouds(hand.configurations()).astype(np.float32))
+    return out
 
 
-@torch.no_grad()
-def fit_normal_head(net: PSSN, clouds: dict[str, tuple[np.ndarray, np.ndarray]], hand: np.ndarray) -> float:
-    """Give a random-weight PSSN meaningful normals: its normal head's last layer fitted by least squares
-    to the fixtures' true normals (the encoder stays random). Without it every pair fails the opposing-
-    normals mask and a parity check would compare nothing but ties. Returns the mean cosine reached."""
-    from unigrasp.inference.network_io import network_inputs
-
-    levels = len(net.cfg.encoder.npoints)
-    H, Y = [], []
-    for pts, nrm in clouds.values():
-        f = {k: torch.from_numpy(v) for k, v in network_inputs(pts, hand, net.cfg.encoder.npoints).items()}
-        F0 = net.encoder(f["points"], [f[n] for n in input_names(levels)[2:]], f["hand"])
-        H.append(net.normal_head[:-1](F0)[0])
-        Y.append(torch.from_numpy(nrm))
-    Hm, Ym = torch.cat(H), torch.cat(Y)
-    A = torch.cat([Hm, torch.ones(len(Hm), 1)], dim=1)
-    W = torch.linalg.lstsq(A, Ym, driver="gelsd").solution  # (hidden + 1, 3)
-    last = net.normal_head[-1]
+def _lstsq_last_layer(head: torch.nn.Sequential, H: torch.Tensor, Y: torch.Tensor) -> torch.Tensor:
+    """Set the last Linear of ``head`` to the least-squares map from hidden features H (n, h) to Y (n, d);
+    returns the fitted outputs (n, d)."""
+    A = torch.cat([H, torch.ones(len(H), 1)], dim=1)
+    W = torch.linalg.lstsq(A, Y, driver="gelsd").solution  # (h + 1, d)
+    last = head[-1]
     assert isinstance(last, torch.nn.Linear)
     last.weight.copy_(W[:-1].T)
     last.bias.copy_(W[-1])
-    pred = torch.nn.functional.normalize(A @ W, dim=1)
-    return float((pred * Ym).sum(1).mean())
+    return A @ W
+
+
+@torch.no_grad()
+def calibrate_untrained(net: PSSN, clouds: dict[str, tuple[np.ndarray, np.ndarray]],
+                        hands: list[np.ndarray]) -> float:
+    """Give a random-weight PSSN heads that make its later stages do something (plumbing and parity tests):
+    the last layer of the normal head fitted by least squares to the fixtures' true normals, and of the point
+    head to a score that prefers a band around each object's mid-height (where opposing and coplanar
+    contacts are), over every cloud x hand feature given (hands : (768,) each). The encoder stays random.
+    Without it every pair fails the opposing-normals mask and a parity check compares nothing but ties.
+    Returns the mean cosine of the fitted normals."""
+    from unigrasp.inference.network_io import network_inputs
+
+    levels = len(net.cfg.encoder.npoints)
+    H1, H2, Yn, Yp = [], [], [], []
+    for (pts, nrm), hand in ((c, h) for c in clouds.values() for h in hands):
+        f = {k: torch.from_numpy(v) for k, v in network_inputs(pts, hand, net.cfg.encoder.npoints).items()}
+        F0 = net.encoder(f["points"], [f[n] for n in input_names(levels)[2:]], f["hand"])[0]
+        H1.append(net.normal_head[:-1](F0))
+        H2.append(net.point_head[:-1](F0))
+        z = torch.from_numpy(pts[:, 2])
+        Yn.append(torch.from_numpy(nrm))
+        Yp.append((-(z - z.mean()).abs() / (z.max() - z.min() + 1e-9)).unsqueeze(1))
+    pred = _lstsq_last_layer(net.normal_head, torch.cat(H1), torch.cat(Yn))
+    _lstsq_last_layer(net.point_head, torch.cat(H2), torch.cat(Yp))
+    return float((torch.nn.functional.normalize(pred, dim=1) * torch.cat(Yn)).sum(1).mean())
 
 
 def _run_metrics(checkpoint: Path) -> dict[str, Any] | None:
@@ -100,14 +120,16 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
     enc = ae.encoder.eval()
     path = export_gripper_encoder(enc, out / ENCODER_FILE)
     hand_clouds = _fixture_hand_clouds()
-    par = encoder_parity(enc, path, hand_clouds)
+    par = encoder_parity(enc, path, hand_clouds[0])
     if not par["ok"]:
         raise ParityError(f"{path.name}: ONNX Runtime differs from PyTorch by {par['max_error']:.3g}")
     metrics["parity"]["gripper_encoder"] = par
     models.append(model_entry(path, "unigrasp-gripper-encoder", "gripper_encoder", trained=trained,
                               inputs={ENCODER_INPUT: ["C", "L", 3]}, outputs={ENCODER_OUTPUT: [768]},
                               config={"autoencoder": ae.cfg.__dict__}, training=training))
-    hand = session(path).run(None, {ENCODER_INPUT: hand_clouds})[0]
+    enc_session = session(path)
+    hands = [enc_session.run(None, {ENCODER_INPUT: c})[0] for c in hand_clouds]
+    hand = hands[0]
     # one PSSN per finger count
     nets: dict[int, tuple[PSSN, dict[str, Any] | None, dict[str, Any] | None]] = {}
     for ckpath in pssn or []:
@@ -123,7 +145,7 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
         if n in nets:
             raise ValueError(f"{n} fingers given both as a checkpoint and untrained")
         net = PSSN(PSSNConfig(n_fingers=n, ks=ks or [256])).eval()
-        metrics.setdefault("untrained_normal_cosine", {})[f"pssn_{n}f"] = fit_normal_head(net, clouds, hand)
+        metrics.setdefault("untrained_normal_cosine", {})[f"pssn_{n}f"] = calibrate_untrained(net, clouds, hands)
         nets[n] = (net, None, None)
     for n, (net, training, run) in sorted(nets.items()):
         net.eval()

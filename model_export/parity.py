@@ -46,6 +46,7 @@ def session(path: Path, threads: int = 2) -> ort.InferenceSession:
     so = ort.SessionOptions()
     so.intra_op_num_threads = threads
     so.inter_op_num_threads = 1
+    so.log_severity_level = 3  # errors only: the load-time constant-folding notes are not problems
     return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
 
 

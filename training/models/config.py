@@ -65,7 +65,7 @@ class PSSNConfig:
     """
 
     n_fingers: int = 2
-    ks: list[int] = field(default_factory=lambda: [256, 256])
+    ks: list[int] = field(default_factory=lambda: [256])  # one value: the same K at every stage
     hidden: int = 64
     pair_cos: float = -0.5
     mu: float = 0.42

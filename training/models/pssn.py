@@ -22,7 +22,7 @@ from training.models.config import PSSNConfig
 from training.models.layers import gather, gather_rows, mlp
 from training.models.masks import stage_mask
 from training.models.pointnet2 import ObjectEncoder
-from unigrasp.inference.network_io import MASKED_LOGIT
+from unigrasp.inference.network_io import MASKED_BELOW, MASKED_LOGIT
 
 
 class SetStage(nn.Module):
@@ -89,6 +89,7 @@ class PSSN(nn.Module):
         B = points.shape[0]
         pos = torch.arange(K1, device=points.device)
         prev = pos.reshape(1, K1, 1).expand(B, -1, -1)  # stage 1's sets: the points of S1 themselves
+        alive = torch.ones_like(scores, dtype=torch.bool)  # kept sets that passed every mask so far
         sets = s1.unsqueeze(-1)
         for i, stage in enumerate(self.stages[: None if stages is None else stages - 1]):
             n, K = i + 2, prev.shape[1]
@@ -96,6 +97,7 @@ class PSSN(nn.Module):
             logits = stage(f_set, F1)  # (B, K, K1)
             ok = stage_mask(gather(P1, prev), gather(N1, prev), P1, N1, cfg)
             ok = ok & (pos.reshape(1, 1, K1) > prev[:, :, -1:])  # increasing positions: each set once
+            ok = ok & alive.unsqueeze(-1)  # a set kept only to fill K (all masked) has no extensions
             logits = torch.where(ok, logits, torch.full_like(logits, MASKED_LOGIT))
             keep = min(cfg.ks[n - 1], K * K1)
             scores, flat = torch.topk(logits.reshape(B, -1), keep, dim=-1)
@@ -104,6 +106,7 @@ class PSSN(nn.Module):
             out[f"logits{n}"], out[f"prev{n}"] = logits, prev
             prev = torch.cat([prev_rows, cols.unsqueeze(-1)], dim=-1)  # (B, keep, n) positions in S1
             sets = gather_rows(s1, prev)
+            alive = scores > MASKED_BELOW
             out[f"sets{n}"], out[f"scores{n}"] = sets, scores
         out["sets"], out["scores"] = sets, scores
         return out

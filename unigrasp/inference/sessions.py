@@ -28,6 +28,7 @@ def open_session(path: Path, threads: int | None = None) -> Any:
     so = ort.SessionOptions()
     so.intra_op_num_threads = threads or cpu_threads()
     so.inter_op_num_threads = 1
+    so.log_severity_level = 3  # errors only: the load-time constant-folding notes are not problems
     so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
 

@@ -1,0 +1,118 @@
+"""Export: ONNX files with dynamic batch and L, a manifest whose hashes match, ONNX Runtime = PyTorch,
+and the ONNX ranker and embedder on top of them."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("onnxscript")
+
+from model_export.bundle import export_models  # noqa: E402
+from model_export.parity import SCORE_TOL, fixture_clouds, session  # noqa: E402
+from unigrasp.inference.network_io import MASKED_BELOW, network_inputs, sample_centres  # noqa: E402
+from unigrasp.inference.sessions import read_manifest, sha256_file  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("models")
+    export_models(out, untrained=[2, 3], ks=[64])
+    return out
+
+
+def test_manifest_names_every_file_with_its_hash(models: Path) -> None:
+    m = json.loads((models / "manifest.json").read_text())
+    assert m["opset"] >= 17 and {"torch", "onnx", "onnxruntime", "unigrasp"} <= set(m["versions"])
+    roles = sorted((e["role"], e.get("n_fingers")) for e in m["models"])
+    assert roles == [("gripper_encoder", None), ("pssn", 2), ("pssn", 3)]
+    for e in m["models"]:
+        assert sha256_file(models / e["file"]) == e["sha256"] and e["version"].endswith(e["sha256"][:12])
+        assert e["trained"] is False and e["training"] is None
+    pssn = [e for e in m["models"] if e["role"] == "pssn"]
+    assert all(e["ks"] == [64] * e["n_fingers"] and e["npoints"] == [512, 128, 64, 16, 4] for e in pssn)
+    assert m["metrics"]["accuracy"] is None and m["dataset_card"] is None  # not measured: null
+    _, good, problems = read_manifest(models)
+    assert len(good) == 3 and problems == []
+    (models / "tampered").mkdir(exist_ok=True)
+    copy = models / "tampered"
+    for e in m["models"]:
+        (copy / e["file"]).write_bytes((models / e["file"]).read_bytes())
+    (copy / "manifest.json").write_text(json.dumps(m))
+    with (copy / "pssn_2f.onnx").open("ab") as f:
+        f.write(b"\0")
+    _, good, problems = read_manifest(copy)
+    assert len(good) == 2 and "does not match its sha256" in problems[0]
+
+
+def test_parity_was_measured_on_unmasked_sets(models: Path) -> None:
+    par = json.loads((models / "manifest.json").read_text())["metrics"]["parity"]
+    assert par["gripper_encoder"]["max_error"] <= SCORE_TOL
+    for n in (2, 3):
+        p = par[f"pssn_{n}f"]
+        assert p["ok"] and p["top10_equal"] and p["max_score_error"] <= SCORE_TOL
+        assert sum(p["unmasked"]) >= 10, p["unmasked"]  # the comparison compared real candidates
+
+
+def test_onnx_equals_torch_on_another_cloud_batch_and_size(models: Path) -> None:
+    """Dynamic batch and L: a batch of 2 clouds of 1500 points, checked against PyTorch here."""
+    from model_export.bundle import calibrate_untrained
+    from training.models.config import PSSNConfig
+    from training.models.pssn import PSSN
+
+    # rebuild the exported 3-finger network from its ONNX initialisers' twin: export again from known weights
+    torch.manual_seed(5)
+    net = PSSN(PSSNConfig(n_fingers=3, ks=[32])).eval()
+    clouds = fixture_clouds(1500)
+    hand = np.random.default_rng(0).normal(size=768).astype(np.float32)
+    calibrate_untrained(net, clouds, [hand])
+    from model_export.export import export_pssn
+
+    path = export_pssn(net, models / "extra.onnx", torch.from_numpy(clouds["box"][0]))
+    pts = np.stack([clouds["cylinder"][0], clouds["sphere"][0]])
+    feeds = {"points": pts, "hand": np.stack([hand, hand[::-1].copy()])}
+    cs = [sample_centres(p, net.cfg.encoder.npoints) for p in pts]
+    for i in range(5):
+        feeds[f"centres{i + 1}"] = np.stack([c[i] for c in cs])
+    sets, scores, normals = session(path).run(None, feeds)
+    assert sets.shape == (2, 32, 3) and scores.shape == (2, 32) and normals.shape == (2, 1500, 3)
+    with torch.no_grad():
+        t = {k: torch.from_numpy(v) for k, v in feeds.items()}
+        ref = net(t["points"], [t[f"centres{i + 1}"] for i in range(5)], t["hand"])
+    ok = ref["scores"].numpy() > MASKED_BELOW
+    assert ok.sum() > 0
+    assert np.abs(scores[ok] - ref["scores"].numpy()[ok]).max() <= SCORE_TOL
+    for b in range(2):
+        top = lambda s, c: {tuple(sorted(x)) for x in s[c > MASKED_BELOW][:10].tolist()}  # noqa: E731
+        assert top(sets[b], scores[b]) == top(ref["sets"][b].numpy(), ref["scores"][b].numpy())
+
+
+def test_onnx_ranker_and_embedder(models: Path) -> None:
+    from unigrasp.grasp.oracle import Cloud
+    from unigrasp.hands.loader import load_hand
+    from unigrasp.hands.procedural import generate_gripper
+    from unigrasp.inference.hands import prepare_hand
+    from unigrasp.inference.pssn import OnnxHandEmbedder, PSSNNetwork, PSSNRanker
+
+    _, good, _ = read_manifest(models)
+    by = {(f.role, f.entry.get("n_fingers")): f for f in good}
+    emb = OnnxHandEmbedder.load(by[("gripper_encoder", None)], threads=1)
+    ranker = PSSNRanker({n: PSSNNetwork.load(by[("pssn", n)], threads=1) for n in (2, 3)}, emb)
+    name, urdf = generate_gripper(1)  # 3 fingers
+    prepared = prepare_hand(load_hand(urdf.encode(), filename=f"{name}.urdf"), emb)
+    assert prepared.embedding is not None and prepared.embedding.shape == (768,)
+    assert prepared.embedding.dtype == np.float32 and np.isfinite(prepared.embedding).all()
+    pts, nrm = fixture_clouds()["box"]
+    r = ranker.rank(prepared, Cloud(pts, nrm), seed=0)
+    assert r.sets.shape[1] == 3 and 0 < len(r.sets) <= 64 and r.enumerated == len(r.sets)
+    assert (np.diff(r.scores) <= 0).all() and r.fc.shape == r.quality.shape == (len(r.sets),)
+    assert (np.diff(np.sort(r.sets, axis=1), axis=1) > 0).all()
+    small = Cloud(pts[:40], nrm[:40])  # fewer points than K1 = 64: padded, indices stay in the cloud
+    rs = ranker.rank(prepared, small, seed=0)
+    assert len(rs.sets) == 0 or rs.sets.max() < 40
+    feeds = network_inputs(pts, prepared.embedding, [512, 128, 64, 16, 4])
+    assert feeds["centres1"].shape == (1, 512) and feeds["centres5"].max() < 16

@@ -1,0 +1,147 @@
+"""The networks: shapes, the hand feature, batch independence, the split-weight form, the masks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from training.models.autoencoder import GripperAutoencoder, HandFeatureModel, hand_feature  # noqa: E402
+from training.models.config import AutoencoderConfig, ObjectEncoderConfig, PSSNConfig  # noqa: E402
+from training.models.masks import pair_mask, triangle_mask  # noqa: E402
+from training.models.pointnet2 import ObjectEncoder  # noqa: E402
+from training.models.pssn import PSSN, SetStage  # noqa: E402
+from unigrasp.inference.network_io import MASKED_BELOW, sample_centres  # noqa: E402
+
+
+def _cloud(L: int, seed: int = 0) -> np.ndarray:
+    """Points on a 4 x 6 x 8 cm box surface (metres)."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-1, 1, size=(L, 3))
+    axis = rng.integers(0, 3, size=L)
+    p[np.arange(L), axis] = np.sign(p[np.arange(L), axis])
+    return (p * np.array([0.02, 0.03, 0.04])).astype(np.float32)
+
+
+def _inputs(model: PSSN, B: int = 2, L: int = 1024):
+    pts = [_cloud(L, s) for s in range(B)]
+    cs = [sample_centres(p, model.cfg.encoder.npoints) for p in pts]
+    centres = [torch.from_numpy(np.stack([c[i] for c in cs])) for i in range(len(cs[0]))]
+    hand = torch.randn(B, 768, generator=torch.Generator().manual_seed(1))
+    return torch.from_numpy(np.stack(pts)), centres, hand
+
+
+def test_autoencoder_shapes_and_hand_feature() -> None:
+    ae = GripperAutoencoder(AutoencoderConfig(n_points=256))
+    x = torch.randn(5, 300, 3) * 0.05
+    rec, code = ae(x)
+    assert rec.shape == (5, 256, 3) and code.shape == (5, 256)
+    f = HandFeatureModel(ae.encoder)(x)
+    assert f.shape == (768,)
+    assert torch.allclose(f[:256], code.mean(0), atol=1e-6)
+    assert torch.allclose(f[256:512], code.amax(0)) and torch.allclose(f[512:], code.amin(0))
+    assert torch.allclose(hand_feature(code[:1].repeat(3, 1)), torch.cat([code[0]] * 3), atol=1e-6)
+    # the encoder widths of the paper: 64-64-128-128-256-256
+    widths = [m.out_features for m in ae.encoder.mlp if isinstance(m, torch.nn.Linear)]
+    assert widths == [64, 64, 128, 128, 256, 256]
+    assert [m.out_features for m in ae.decoder if isinstance(m, torch.nn.Linear)] == [512, 1024, 256 * 3]
+
+
+def test_object_encoder_is_batch_independent_and_translation_invariant() -> None:
+    torch.manual_seed(0)
+    enc = ObjectEncoder(ObjectEncoderConfig()).train()  # training mode on purpose: must equal eval
+    model = PSSN(PSSNConfig(n_fingers=2, ks=[16]))
+    pts, centres, hand = _inputs(model, B=3, L=700)
+    both = enc(pts, centres, hand)
+    assert both.shape == (3, 700, 64)
+    one = enc(pts[1:2], [c[1:2] for c in centres], hand[1:2])
+    assert torch.allclose(one[0], both[1], atol=1e-5)  # a batch of one = the same sample in a batch
+    moved = enc(pts + torch.tensor([0.3, -0.2, 0.1]), centres, hand)
+    assert torch.allclose(moved, both, atol=1e-4)
+
+
+def test_split_weight_equals_concatenation() -> None:
+    torch.manual_seed(0)
+    for m in (1, 2, 4):
+        stage = SetStage(m, 64, 64)
+        f_set, f_cand = torch.randn(2, 7, m * 64), torch.randn(2, 11, 64)
+        a, b = stage(f_set, f_cand), stage.concatenated(f_set, f_cand)
+        assert a.shape == (2, 7, 11)
+        assert torch.allclose(a, b, atol=1e-5), (a - b).abs().max()
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5])
+def test_pssn_shapes_and_every_kept_set_is_distinct_and_passes_its_masks(n: int) -> None:
+    torch.manual_seed(n)
+    ks = [24, 40, 30, 20, 10][:n]
+    model = PSSN(PSSNConfig(n_fingers=n, ks=ks)).eval()
+    pts, centres, hand = _inputs(model)
+    with torch.no_grad():
+        out = model(pts, centres, hand)
+    assert out["normals"].shape == (2, 1024, 3) and out["logits1"].shape == (2, 1024)
+    assert torch.allclose(out["normals"].norm(dim=-1), torch.ones(2, 1024), atol=1e-5)
+    assert out["s1"].shape == (2, ks[0])
+    for s in range(2, n + 1):
+        assert out[f"logits{s}"].shape == (2, ks[s - 2], ks[0]) if s > 2 else (2, ks[0], ks[0])
+        assert out[f"sets{s}"].shape == (2, ks[s - 1], s)
+    assert out["sets"].shape == (2, ks[-1], n)
+    # scores best first; every unmasked set: distinct points, drawn from S1
+    sc = out["scores"]
+    assert (sc[:, :-1] >= sc[:, 1:]).all()
+    nrm = out["normals"]
+    for b in range(2):
+        ok = sc[b] > MASKED_BELOW
+        for st in out["sets"][b][ok]:
+            assert len(set(st.tolist())) == n and set(st.tolist()) <= set(out["s1"][b].tolist())
+            P, N = pts[b][st], nrm[b][st]
+            if n == 2:
+                assert float(N[0] @ N[1]) < -0.5
+            if n >= 3:  # the triangle of the first three passed the triangle mask when it was kept
+                d = torch.cdist(P[:3], P[:3])
+                assert float(d[d > 0].min()) > 0.01
+
+
+def test_ks_are_arguments_and_batch_of_one_equals_batch() -> None:
+    torch.manual_seed(0)
+    model = PSSN(PSSNConfig(n_fingers=3, ks=[16, 8, 4])).eval()
+    pts, centres, hand = _inputs(model)
+    with torch.no_grad():
+        out = model(pts, centres, hand)
+        one = model(pts[:1], [c[:1] for c in centres], hand[:1])
+    assert out["sets"].shape == (2, 4, 3)
+    assert torch.allclose(one["logits1"][0], out["logits1"][0], atol=1e-5)
+    assert torch.equal(one["s1"][0], out["s1"][0])
+
+
+def _tri(points, normals):
+    p = torch.tensor(points, dtype=torch.float32)
+    n = torch.nn.functional.normalize(torch.tensor(normals, dtype=torch.float32), dim=-1)
+    return triangle_mask(p[None, None, :2], n[None, None, :2], p[None, 2:3], n[None, 2:3], PSSNConfig(n_fingers=3))
+
+
+def test_triangle_mask_cases() -> None:
+    r = 0.03
+    ang = [math.radians(a) for a in (90, 210, 330)]
+    P = [[r * math.cos(a), r * math.sin(a), 0.0] for a in ang]
+    N = [[math.cos(a), math.sin(a), 0.0] for a in ang]  # outward, in the plane
+    assert bool(_tri(P, N))
+    assert not bool(_tri(P, [[-x for x in v] for v in N]))  # normals pointing into the triangle
+    tilt = math.tan(math.radians(30))  # 30 deg out of the plane > atan(0.42) = 22.8 deg
+    assert not bool(_tri(P, [[v[0], v[1], tilt] for v in N]))
+    small = math.tan(math.radians(15))
+    assert bool(_tri(P, [[v[0], v[1], small] for v in N]))
+    tiny = [[0.002 * x for x in v] for v in N]  # sides of 3.5 mm
+    assert not bool(_tri(tiny, N))
+    # an angle of 150 degrees
+    flat = [[-0.05, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.0134, 0.0]]
+    assert not bool(_tri(flat, [[-1, -0.2, 0], [1, -0.2, 0], [0, 1, 0]]))
+
+
+def test_pair_mask_needs_opposing_normals() -> None:
+    a = torch.tensor([[[1.0, 0, 0], [0, 1.0, 0]]])
+    b = torch.tensor([[[-1.0, 0, 0], [-0.4, 0.9165, 0]]])  # dots: -1, -0.4; 0, 0.9165
+    m = pair_mask(a, b, PSSNConfig())
+    assert m.tolist() == [[[True, False], [False, False]]]

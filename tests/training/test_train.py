@@ -1,0 +1,120 @@
+"""Training end to end on tiny data: the autoencoder through `unigrasp train`, PSSN stages on shards
+written in the dataset's schema, configs and their overrides, checkpoints and resume."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("h5py")
+
+from typer.testing import CliRunner  # noqa: E402
+
+from training.config import AutoencoderTrainConfig, PSSNTrainConfig, load_config  # noqa: E402
+from training.data.pssn_dataset import PSSNDataset  # noqa: E402
+from training.data.samples import index_samples, load_sample  # noqa: E402
+from training.data.shards import write_shard  # noqa: E402
+from training.loop import load_checkpoint  # noqa: E402
+from training.train_pssn import train_pssn  # noqa: E402
+from unigrasp.cli import app  # noqa: E402
+
+
+def test_unigrasp_train_autoencoder_end_to_end_and_resume(tmp_path: Path) -> None:
+    out = tmp_path / "ae"
+    r = CliRunner().invoke(app, ["train", "autoencoder", "--config", "autoencoder-tiny", "--out", str(out), "--quiet"])
+    assert r.exit_code == 0, r.output
+    for f in ("last.pt", "curves.png", "metrics.json", "clouds.npz"):
+        assert (out / f).is_file(), f
+    m = json.loads((out / "metrics.json").read_text())
+    ck = load_checkpoint(out / "last.pt", "autoencoder")
+    first = ck.history["train"][0][1]
+    assert ck.step == 6 and len(ck.history["train"]) == 6 and len(ck.history["held_out"]) == 2
+    assert m["train_chamfer"] < first  # a few steps reduce the loss on the training clouds
+    assert m["held_out_clouds"] == 3 and m["train_clouds"] == 9  # 4 grippers x 3, one held out
+    r = CliRunner().invoke(app, ["train", "autoencoder", "--config", "autoencoder-tiny", "--out", str(out), "--quiet",
+                                 "--steps", "8"])
+    assert r.exit_code == 0, r.output
+    ck2 = load_checkpoint(out / "last.pt", "autoencoder")
+    assert ck2.step == 8 and [s for s, _ in ck2.history["train"]] == list(range(1, 9))
+    assert ck2.history["train"][:6] == ck.history["train"]  # resumed, not restarted
+    r = CliRunner().invoke(app, ["train", "autoencoder", "--config", "autoencoder-tiny", "--out", str(out), "--quiet",
+                                 "--set", "lr=0.5"])
+    assert r.exit_code != 0 and "another configuration" in str(r.exception or r.output)
+
+
+def test_config_overrides(tmp_path: Path) -> None:
+    cfg = load_config(AutoencoderTrainConfig, "autoencoder-tiny", {"model.n_points": "256", "lr": "1"})
+    assert cfg.model.n_points == 256 and cfg.lr == 1.0 and isinstance(cfg.lr, float)
+    p = load_config(PSSNTrainConfig, "pssn-3", {"model.ks": "[64]", "stage": "2"})
+    assert p.model.ks == [64, 64, 64] and p.stage == 2 and p.model.encoder.npoints == [512, 128, 64, 16, 4]
+    with pytest.raises(ValueError, match="unknown config field"):
+        load_config(AutoencoderTrainConfig, "autoencoder-tiny", {"model.nope": "1"})
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nout: y\nmodel:\n  n_points: 64\n  widths: [1]\n")
+    with pytest.raises(ValueError, match="unknown fields"):
+        load_config(AutoencoderTrainConfig, bad)
+    with pytest.raises(ValueError, match="no training config"):
+        load_config(AutoencoderTrainConfig, "nonexistent")
+
+
+def _synthetic_dataset(root: Path, L: int = 600, seed: int = 0) -> dict[str, np.ndarray]:
+    """One instance and one 3-finger hand in the shard schema the dataset build writes (schema 1)."""
+    rng = np.random.default_rng(seed)
+    n = rng.normal(size=(L, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    pts = (0.04 * n + [0.0, 0.0, 0.05]).astype(np.float32)  # a 4 cm sphere, outward normals
+    pos = rng.choice(L, 40, replace=False)
+    trip = np.unique(np.sort(rng.choice(pos, size=(60, 3)), axis=1), axis=0)
+    trip = trip[(np.diff(trip, axis=1) > 0).all(1)]
+    pairs = np.unique(np.concatenate([trip[:, [0, 1]], trip[:, [1, 2]], trip[:, [0, 2]]]), axis=0)
+    s1 = np.zeros(L, np.uint8)
+    s1[np.unique(trip)] = 1
+    write_shard(root / "instances" / "train" / "obj7@2.h5", "instance", "k",
+                {"points": pts, "normals": n.astype(np.float32), "instance_id": "obj7@2", "split": "train"})
+    write_shard(root / "pairs" / "train" / "obj7@2" / "g000.h5", "pair", "k",
+                {"instance_id": "obj7@2", "hands": ["proc_00001"],
+                 "proc_00001": {"k": 3, "stage1_points": s1, "stage2_pairs": pairs.astype(np.int32),
+                                "stage3_triplets": trip.astype(np.int32),
+                                "valid": {"sets": trip.astype(np.int32)}}})
+    return {"s1": s1, "pairs": pairs, "trip": trip}
+
+
+def test_samples_read_the_shard_schema(tmp_path: Path) -> None:
+    truth = _synthetic_dataset(tmp_path)
+    refs = index_samples(tmp_path, "train", 3)
+    assert len(refs) == 1 and refs[0].hand == "proc_00001" and refs[0].instance == "obj7@2"
+    assert index_samples(tmp_path, "train", 2) == []
+    s = load_sample(refs[0])
+    assert s.points.shape == (600, 3) and s.normals.shape == (600, 3)
+    assert np.array_equal(s.positives[0][:, 0], np.flatnonzero(truth["s1"]))
+    assert np.array_equal(s.positives[1], truth["pairs"]) and np.array_equal(s.positives[2], truth["trip"])
+    ds = PSSNDataset(tmp_path, "train", 3, [512, 128, 64, 16, 4], lambda name: np.ones(768, np.float32))
+    item = ds[0]
+    assert [tuple(c.shape) for c in item["centres"]] == [(512,), (128,), (64,), (16,), (4,)]  # type: ignore[union-attr]
+
+
+def test_pssn_stage_by_stage_reduces_the_loss_and_freezes_earlier_stages(tmp_path: Path) -> None:
+    _synthetic_dataset(tmp_path / "data")
+    over = {"dataset": str(tmp_path / "data"), "out": str(tmp_path / "run"), "steps": "10", "batch": "1",
+            "lrs": "[0.003, 0.003, 0.003]", "checkpoint_every": "5"}
+    cfg = load_config(PSSNTrainConfig, "pssn-tiny", over)
+    m1 = train_pssn(cfg, progress=False)
+    ck1 = load_checkpoint(tmp_path / "run" / "stage1" / "last.pt", "pssn")
+    rank = [v for _, v in ck1.history["rank"]]
+    normal = [v for _, v in ck1.history["normal"]]
+    assert m1["step"] == 10 and len(rank) == 10
+    assert np.mean(rank[-3:]) < rank[0] and np.mean(normal[-3:]) < normal[0], (rank, normal)
+    assert (tmp_path / "run" / "stage1" / "curves.png").is_file()
+    cfg2 = load_config(PSSNTrainConfig, "pssn-tiny", {**over, "stage": "2", "steps": "3",
+                                                      "init": str(tmp_path / "run" / "stage1" / "last.pt")})
+    train_pssn(cfg2, progress=False)
+    ck2 = load_checkpoint(tmp_path / "run" / "stage2" / "last.pt", "pssn")
+    frozen = [k for k in ck1.model if not k.startswith("stages.")]
+    assert all(torch.equal(ck1.model[k], ck2.model[k]) for k in frozen)
+    assert all(torch.equal(ck1.model[k], ck2.model[k]) for k in ck1.model if k.startswith("stages.1."))
+    with pytest.raises(ValueError, match="needs init"):
+        train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "stage": "2"}), progress=False)
