@@ -56,9 +56,10 @@ USER 10001:10001
 WORKDIR /home/unigrasp
 VOLUME ["/data"]
 EXPOSE 8000
-# Liveness without curl. /healthz answers once the start (store, models, warm-up grasp) is done, so
-# the start period covers that; a cold numba cache (another CPU model than the build's) takes ~30 s.
-HEALTHCHECK --interval=15s --timeout=5s --start-period=90s --retries=3 \
+# Liveness without curl. /healthz answers once the start (store, models, warm-up grasp) is done, so the
+# start period covers that: ~12 s with the baked numba cache, 86 s measured with a cold one (another CPU
+# model than the build's) on 2 busy CPUs. Failures inside it do not count, a success ends it.
+HEALTHCHECK --interval=15s --timeout=5s --start-period=180s --retries=3 \
     CMD ["python", "-c", "import sys, urllib.request as u; sys.exit(0 if u.urlopen('http://127.0.0.1:8000/healthz', timeout=4).status == 200 else 1)"]
 # Exec form: the server is PID 1 and gets SIGTERM itself; uvicorn then stops accepting connections and
 # lets in-flight requests finish (up to 30 s; give the orchestrator's stop timeout more than that).

@@ -246,15 +246,15 @@ note "- the server runs as uid $(ps -o uid= -p "$(server_pid_on "$PORT")" | tr -
 cd "$WORK"
 [ -f panda-hand.zip ] || "$UNIGRASP_CLI" hands export panda-hand -o panda-hand.zip >/dev/null
 [ -f box.ply ] || "$UNIGRASP_CLI" clouds render proc_box_0000 -o box.ply >/dev/null
-code=$(curl -sS -o hand.json -w '%{http_code}' -F file=@panda-hand.zip -F "options=<panda-hand.options.json" "$URL/v1/hands")
-case $code in 200|201) ;; *) cat hand.json >&2; die "POST /v1/hands answered $code" ;; esac
+reg_code=$(curl -sS -o hand.json -w '%{http_code}' -F file=@panda-hand.zip -F "options=<panda-hand.options.json" "$URL/v1/hands")
+case $reg_code in 200|201) ;; *) cat hand.json >&2; die "POST /v1/hands answered $reg_code" ;; esac
 HAND=$(jq -r .id hand.json)
 PARAMS='{"top_k": 3, "timeout_ms": 5000, "support_plane": {"normal": [0, 0, 1], "offset": 0}, "seed": 0}'
 code=$(curl -sS -o grasps.json -w '%{http_code}' -F cloud=@box.ply -F "params=$PARAMS" "$URL/v1/hands/$HAND/grasps")
 [ "$code" = 200 ] || { cat grasps.json >&2; die "POST grasps answered $code"; }
 n=$(jq '.grasps | length' grasps.json)
 [ "$n" -ge 1 ] || die "no grasps: $(jq -c .stats grasps.json)"
-note "- register panda-hand: $code $(jq -r '.name + " " + .id' hand.json); grasps for box.ply (top_k 3): 200, $n grasps, ik_error_mm $(jq -c '[.grasps[].ik_error_mm | . * 100 | round / 100]' grasps.json), stats $(jq -c .stats grasps.json), total $(jq .timing_ms.total grasps.json) ms"
+note "- register panda-hand: $reg_code $(jq -r '.name + " " + .id' hand.json); grasps for box.ply (top_k 3): $code, $n grasps, ik_error_mm $(jq -c '[.grasps[].ik_error_mm | . * 100 | round / 100]' grasps.json), stats $(jq -c .stats grasps.json), total $(jq .timing_ms.total grasps.json) ms"
 rss=$(awk '/VmHWM/ {print int($2 / 1024)}' "/proc/$(server_pid_on "$PORT")/status")
 note "- server peak RSS after these requests: $rss MiB"
 

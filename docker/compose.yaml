@@ -21,7 +21,7 @@ x-unigrasp: &unigrasp
     interval: 15s
     timeout: 5s
     retries: 3
-    start_period: 90s
+    start_period: 180s
   restart: unless-stopped
 
 services:

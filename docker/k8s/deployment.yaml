@@ -50,8 +50,8 @@ spec:
           resources:
             requests: {cpu: "2", memory: 1Gi}
             limits: {cpu: "2", memory: 2Gi}
-          # Start: store, models and the warm-up grasp (numba kernels from the image's cache, or compiled on
-          # another CPU model, ~30 s); up to 3 minutes before liveness takes over.
+          # Start: store, models and the warm-up grasp (numba kernels from the image's cache: ~12 s measured;
+          # compiled on another CPU model: 86 s on 2 busy CPUs); up to 3 minutes before liveness takes over.
           startupProbe:
             httpGet: {path: /healthz, port: http}
             periodSeconds: 2
