@@ -128,6 +128,9 @@ venv_kb=$(du -sk "$mnt/opt/unigrasp/venv" | cut -f1)
 cache_kb=$(du -sk "$mnt/opt/unigrasp/numba-cache" | cut -f1)
 site=$(echo "$mnt"/opt/unigrasp/venv/lib/python3.11/site-packages)
 note "- image size: $(size_of "$IMAGE") (buildah images); $(( total_kb / 1024 )) MiB on disk unpacked, of which the venv $(( venv_kb / 1024 )) MiB, the numba cache $(( cache_kb / 1024 )) MiB, the base $(( (total_kb - venv_kb - cache_kb) / 1024 )) MiB; target < 600 MB without torch"
+"${B[@]}" push --quiet --compression-format gzip "$IMAGE" "oci:$WORK/oci:check" >/dev/null 2>&1 \
+    && note "- compressed (gzip layers, what a registry stores and a node pulls): $(( $(find "$WORK/oci/blobs" -type f -printf '%s\n' | awk '{s+=$1} END {print s}') / 1048576 )) MiB"
+rm -rf "$WORK/oci"
 note "- largest installed packages (MiB): $(du -sk "$site"/*/ | sort -rn | head -12 | awk '{n=$2; sub(/\/$/, "", n); sub(/.*\//, "", n); printf "%s %d, ", n, $1/1024}' | sed 's/, $//')"
 for bad in torch training model_export example_robot_data robosuite pybullet mujoco; do
     [ ! -e "$site/$bad" ] || die "the runtime image holds $bad"
