@@ -2,7 +2,8 @@
 
 The clouds are made once per run folder (``clouds.npz``, keyed by the fields that decide them) with a
 progress bar, split by gripper (held-out grippers are never seen in any configuration), then Adam on
-the Chamfer loss; held-out Chamfer every ``eval_every`` steps; checkpoint, curves and metrics in ``out``.
+the Chamfer loss; held-out Chamfer every ``eval_every`` steps; checkpoint, curves, metrics and pictures
+(reconstructions of held-out clouds, an interpolation from a training to a held-out gripper) in ``out``.
 """
 
 from __future__ import annotations
@@ -131,4 +132,10 @@ def train_autoencoder(cfg: AutoencoderTrainConfig, progress: bool = True) -> dic
                "held_out_grippers": data.held_out_grippers,
                "parameters": sum(p.numel() for p in model.parameters())}
     write_metrics(out, metrics)
+    from training.plots import plot_interpolation, plot_reconstructions
+
+    shown = data.held_out if len(data.held_out) else data.train
+    plot_reconstructions(model, shown, out / "reconstructions.png")
+    if len(data.held_out):  # from a training gripper to a held-out one
+        plot_interpolation(model, data.train[0], data.held_out[0], out / "interpolation.png")
     return metrics

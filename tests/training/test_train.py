@@ -27,7 +27,7 @@ def test_unigrasp_train_autoencoder_end_to_end_and_resume(tmp_path: Path) -> Non
     out = tmp_path / "ae"
     r = CliRunner().invoke(app, ["train", "autoencoder", "--config", "autoencoder-tiny", "--out", str(out), "--quiet"])
     assert r.exit_code == 0, r.output
-    for f in ("last.pt", "curves.png", "metrics.json", "clouds.npz"):
+    for f in ("last.pt", "curves.png", "metrics.json", "clouds.npz", "reconstructions.png", "interpolation.png"):
         assert (out / f).is_file(), f
     m = json.loads((out / "metrics.json").read_text())
     ck = load_checkpoint(out / "last.pt", "autoencoder")
