@@ -89,8 +89,11 @@ def test_export_then_show_with_the_options_file(tmp_path: Path) -> None:
 
 
 def test_grasp_plan_and_render_take_the_hand_options(tmp_path: Path) -> None:
-    """A 3-finger gripper planned with two named fingers: every grasp has those two contacts."""
-    seed = next(i for i in range(100) if sample_spec(i).n_fingers == 3)
+    """Named fingers choose the contact fingers and their order: a parallel-jaw gripper planned with its
+    fingers named in reverse order gives grasps whose contacts come in that order. (A 3-finger radial
+    gripper with two of its fingers named cannot grasp at all: its pads are 120 degrees apart, never
+    antipodal within the friction cone, which the exact collision and IK now find.)"""
+    seed = next(i for i in range(100) if sample_spec(i).n_fingers == 2 and sample_spec(i).n_independent == 1)
     name, text = generate_gripper(seed)
     urdf = tmp_path / f"{name}.urdf"
     urdf.write_text(text)
@@ -100,12 +103,12 @@ def test_grasp_plan_and_render_take_the_hand_options(tmp_path: Path) -> None:
     write_cloud(cloud, np.asarray(pts) + np.array([0.0, 0.0, 0.1]), mesh.face_normals[face])
     out = tmp_path / "g.json"
     r = CliRunner().invoke(app, ["grasp", "plan", str(urdf), str(cloud), "--top-k", "1", "--timeout", "20",
-                                 "--fingers", "finger0_tip,finger1_tip", "-o", str(out)])
+                                 "--fingers", "finger1_tip,finger0_tip", "-o", str(out)])
     assert r.exit_code == 0, r.output
     grasps = json.loads(out.read_text())["grasps"]
-    assert grasps and all([c["finger"] for c in g["contacts"]] == ["finger0_tip", "finger1_tip"] for g in grasps)
+    assert grasps and all([c["finger"] for c in g["contacts"]] == ["finger1_tip", "finger0_tip"] for g in grasps)
     png = tmp_path / "g.png"
     r = CliRunner().invoke(app, ["grasp", "render", str(urdf), str(cloud), "--grasps", str(out), "-o", str(png),
-                                 "--fingers", "finger0_tip,finger1_tip"])
+                                 "--fingers", "finger1_tip,finger0_tip"])
     assert r.exit_code == 0, r.output
     assert png.stat().st_size > 1000

@@ -368,15 +368,36 @@ def _nearest_facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.
     return point, normal
 
 
+#: A tip mesh made of more separate shapes than this is one shape for the pad test (a triangle soup).
+MAX_TIP_SHAPES = 16
+
+
+def _shape_labels(mesh: trimesh.Trimesh) -> np.ndarray:
+    """(F,) int: which separate shape (connected set of faces) each face belongs to; all 0 for one shape
+    or for a soup of more than MAX_TIP_SHAPES pieces."""
+    labels = np.asarray(trimesh.graph.connected_component_labels(mesh.face_adjacency, node_count=len(mesh.faces)))
+    if labels.max() >= MAX_TIP_SHAPES:
+        return np.zeros(len(mesh.faces), dtype=int)
+    return labels.astype(int)
+
+
 def _facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray | None
                   ) -> tuple[np.ndarray, np.ndarray]:
     to_c = centre - mesh.triangles_center
     dist = np.linalg.norm(to_c, axis=1)
     cos = np.einsum("fi,fi->f", mesh.face_normals, to_c) / np.maximum(dist, 1e-12)
     clear = np.ones(len(cos), dtype=bool)
-    if finger is not None:
-        wide = np.flatnonzero(cos > np.cos(np.deg2rad(WIDE_FACING_DEG)))  # the only faces the test decides
-        clear[wide] = _clear_faces(mesh.triangles_center[wide], mesh.face_normals[wide], finger)
+    wide = np.flatnonzero(cos > np.cos(np.deg2rad(WIDE_FACING_DEG)))  # the only faces the test decides
+    # The tip's own other shapes count as much as the finger's other links: a capsule carrying a pad box
+    # must press with the box, not with the capsule face the box sticks out past.
+    shape = _shape_labels(mesh)
+    for label in np.unique(shape[wide]):
+        faces = wide[shape[wide] == label]
+        own = mesh.vertices[np.unique(mesh.faces[shape != label])] if shape.max() > 0 else np.zeros((0, 3))
+        others = own if finger is None else np.vstack([finger, own])
+        others = _finger_points(others, mesh)
+        if others is not None:
+            clear[faces] = _clear_faces(mesh.triangles_center[faces], mesh.face_normals[faces], others)
     for deg, need_clear in ((FACING_DEG, True), (WIDE_FACING_DEG, True), (FACING_DEG, False)):
         facing = np.flatnonzero((cos > np.cos(np.deg2rad(deg))) & (clear | (not need_clear)))
         if len(facing):
