@@ -6,6 +6,9 @@
 from __future__ import annotations
 
 import logging
+import os
+import shutil
+import socket
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -51,13 +54,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """The app for one deployment (settings from the environment by default)."""
     settings = settings or Settings()
     metrics = Metrics()
+    if not log.handlers and not logging.getLogger().handlers:  # under uvicorn only its own loggers are set up
+        handler = logging.StreamHandler()
+        handler.setFormatter(logging.Formatter("%(levelname)s:     %(name)s: %(message)s"))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         store = open_store(settings)
         models = load_models(settings.models_dir)
-        registry = HandRegistry(store, settings.bundle_limits, settings.data_dir / "uploads", settings.hand_cache,
-                                metrics, models.embedder)
+        # Each process unpacks uploads in a folder of its own: replicas may share UNIGRASP_DATA_DIR.
+        uploads = settings.data_dir / "uploads" / f"{socket.gethostname()}-{os.getpid()}"
+        registry = HandRegistry(store, settings.bundle_limits, uploads, settings.hand_cache, metrics, models.embedder)
         limiter = WorkLimiter(settings.max_concurrency, settings.max_queue, settings.retry_after_s)
         metrics.count_hands(store.count)
         if settings.warm_up:  # compiles (or loads from cache) the IK kernels before the first request
@@ -72,6 +81,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             store.close()
+            shutil.rmtree(uploads, ignore_errors=True)
 
     app = FastAPI(title="UniGrasp", version=unigrasp.__version__, description=DESCRIPTION, lifespan=lifespan)
     install_errors(app)

@@ -6,6 +6,7 @@ point limits, the data folder). The variables and their defaults are those of th
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -18,12 +19,31 @@ from unigrasp.hands.bundle import BundleLimits
 MiB = 1024 * 1024
 
 
-def available_cpus() -> int:
-    """CPUs this process may run on (its affinity mask, not the host's core count)."""
+def cgroup_cpu_limit(cpu_max: Path = Path("/sys/fs/cgroup/cpu.max")) -> float | None:
+    """The container's CPU limit from cgroup v2 (``quota period`` in cpu.max), or None when unlimited."""
     try:
-        return max(1, len(os.sched_getaffinity(0)))
+        quota, period = cpu_max.read_text().split()[:2]
+    except (OSError, ValueError):
+        return None
+    if quota == "max":
+        return None
+    try:
+        return max(float(quota) / float(period), 0.0)
+    except (ValueError, ZeroDivisionError):
+        return None
+
+
+def available_cpus() -> int:
+    """CPUs this process may use: its affinity mask, capped by the container's CPU limit (a pod limited to
+    2 CPUs on a 64-core node gets 2), never fewer than 1."""
+    try:
+        n = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+        n = os.cpu_count() or 1
+    limit = cgroup_cpu_limit()
+    if limit is not None:
+        n = min(n, math.ceil(limit))
+    return max(1, n)
 
 
 class Settings(BaseSettings):

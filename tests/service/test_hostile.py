@@ -169,4 +169,5 @@ def test_bad_registration_forms(hostile: Server, files: dict[str, tuple[str, byt
 
 def test_upload_folder_is_left_clean(hostile: Server, tmp_path: Path) -> None:
     uploads = Path(hostile.log).parent / "data" / "uploads"
-    assert uploads.is_dir() and list(uploads.iterdir()) == []
+    mine = list(uploads.iterdir())  # one folder per server process, empty between requests
+    assert len(mine) == 1 and mine[0].is_dir() and list(mine[0].iterdir()) == []
