@@ -14,11 +14,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.common import time_call, write_json, write_section  # noqa: E402
+from benchmarks.common import time_call, write_json, write_section
 
 
 def main() -> None:
