@@ -86,8 +86,10 @@ async def _collect(request: Request, max_points: int) -> Callable[[], Parsed]:
 
 def _grasp(state: State, tenant: str, hand_id: str, parse: Callable[[], Parsed], arrived: float) -> dict[str, Any]:
     params, points, normals = parse()
-    ranker = state.models.ranker(params.method)
+    state.models.ranker(params.method)  # 409 for a method this deployment lacks, before any hand work
     rec, prepared, _hit = state.registry.prepared(tenant, hand_id)
+    # the default falls back to the baseline for finger counts the shipped networks do not cover
+    ranker = state.models.ranker(params.method, prepared.hand.n_fingers)
     plane = None
     if params.support_plane is not None:
         n = np.asarray(params.support_plane.normal, dtype=float)
