@@ -130,14 +130,22 @@ def main() -> None:
         finally:
             proc.terminate()
             proc.wait(30)
-    write_json("service", {"requests": args.requests, "timeout_ms": args.timeout_ms, "objects": args.objects,
-                           "registration": reg, "latency": lat})
+    payload = {"requests": args.requests, "timeout_ms": args.timeout_ms, "objects": args.objects,
+               "registration": reg, "latency": lat}
+    write_json("service", payload)
+    report(payload)
+
+
+def report(payload: dict[str, Any]) -> None:
+    """The "Service" section of docs/RESULTS.md from a results/service.json payload."""
+    reg, lat, requests, timeout_ms = payload["registration"], payload["latency"], payload["requests"], payload[
+        "timeout_ms"]
     table = ["Registration (POST /v1/hands, exported catalog bundle, fresh store; client wall time):", "",
              "| hand | fingers | DoF | bundle KiB | register ms |", "| --- | --- | --- | --- | --- |"]
     table += [f"| {r['hand']} | {r['fingers']} | {r['dof']} | {r['bundle_kib']:.0f} | {r['register_ms']:.0f} |"
               for r in reg]
     table += ["", f"POST grasps, method baseline, L = 2048 (held-out objects, 8-view clouds with normals), top 10, "
-              f"timeout {args.timeout_ms} ms, {args.requests} requests per row; server workers = CPUs:", "",
+              f"timeout {timeout_ms} ms, {requests} requests per row; server workers = CPUs:", "",
               "| hand | fingers | concurrency | p50 ms | p99 ms | req/s | preprocess | ranking | verification "
               "| grasps (median) | 10 found | budget ran out |",
               "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -146,9 +154,17 @@ def main() -> None:
         table.append(f"| {r['hand']} | {r['fingers']} | {r['concurrency']} | {r['p50_ms']:.0f} | {r['p99_ms']:.0f} | "
                      f"{r['rps']:.2f} | {s['preprocess']:.0f} | {s['network']:.0f} | {s['ik']:.0f} | "
                      f"{r['grasps_median']:.0f} | {100 * r['top10_found']:.0f} % | {100 * r['timed_out']:.0f} % |")
-    write_section("Service", "python benchmarks/service.py" + (
-        f" --requests {args.requests}" if args.requests != 12 else "") + (
-        f" --timeout-ms {args.timeout_ms}" if args.timeout_ms != 5000 else ""), "\n".join(table))
+    three = next((r for r in lat if r["fingers"] == 3 and r["concurrency"] == 1), None)
+    if three is not None:
+        table += ["", f"Against DESIGN's target for 3 fingers (p50 <= 150 ms, p99 <= 400 ms, set for the network): "
+                  f"the baseline's p50 is {three['p50_ms']:.0f} ms ({three['p50_ms'] / 150:.0f}x the target) and its "
+                  f"p99 {three['p99_ms']:.0f} ms ({three['p99_ms'] / 400:.0f}x), and it finds all 10 grasps in "
+                  f"{100 * three['top10_found']:.0f} % of requests. The baseline does not meet the target; the "
+                  "network (method pssn) is what it is set for. Client wall time includes sending 2048 points as "
+                  "JSON and reading the answer."]
+    command = "python benchmarks/service.py" + (f" --requests {requests}" if requests != 12 else "") + (
+        f" --timeout-ms {timeout_ms}" if timeout_ms != 5000 else "")
+    write_section("Service", command, "\n".join(table))
 
 
 if __name__ == "__main__":
