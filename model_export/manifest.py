@@ -10,26 +10,18 @@ not measured).
 from __future__ import annotations
 
 import datetime as dt
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
 import unigrasp
+from unigrasp.inference.sessions import sha256_file
 
 FORMAT = 1
 
 
-def sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with Path(path).open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def model_entry(path: Path, name: str, role: str, **facts: Any) -> dict[str, Any]:
-    digest = sha256(path)
+    digest = sha256_file(path)
     return {"name": name, "role": role, "file": path.name, "sha256": digest, "bytes": path.stat().st_size,
             "version": f"{unigrasp.__version__}+{digest[:12]}", **facts}
 

@@ -14,6 +14,7 @@ from typing import Any, TypeVar
 
 import yaml
 
+from training.data.config import find_config
 from training.models.config import AutoencoderConfig, PSSNConfig
 
 
@@ -69,14 +70,8 @@ CONFIG_DIR = Path(__file__).with_name("configs")
 
 
 def config_path(name_or_path: str | Path) -> Path:
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    shipped = CONFIG_DIR / f"{name_or_path}.yaml"
-    if shipped.is_file():
-        return shipped
-    names = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
-    raise ValueError(f"no training config {str(name_or_path)!r}: give a YAML file or one of {names}")
+    """A shipped training config by name or any YAML file by path."""
+    return find_config(name_or_path, CONFIG_DIR, "training")
 
 
 def _build(cls: type[C], data: dict[str, Any], where: str) -> C:

@@ -98,16 +98,21 @@ def _coerce(cfg_field: dataclasses.Field[Any], text: str) -> Any:
 CONFIG_DIR = Path(__file__).with_name("configs")
 
 
-def config_path(name_or_path: str | Path) -> Path:
-    """A shipped config by name (``tiny``, ``cpu``, ``full``) or any YAML file by path."""
+def find_config(name_or_path: str | Path, folder: Path, what: str) -> Path:
+    """A YAML file by path, or a shipped one of ``folder`` by its stem."""
     path = Path(name_or_path)
     if path.is_file():
         return path
-    shipped = CONFIG_DIR / f"{name_or_path}.yaml"
+    shipped = folder / f"{name_or_path}.yaml"
     if shipped.is_file():
         return shipped
-    names = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
-    raise ValueError(f"no dataset config {str(name_or_path)!r}: give a YAML file or one of {names}")
+    names = sorted(p.stem for p in folder.glob("*.yaml"))
+    raise ValueError(f"no {what} config {str(name_or_path)!r}: give a YAML file or one of {names}")
+
+
+def config_path(name_or_path: str | Path) -> Path:
+    """A shipped dataset config by name (``tiny``, ``cpu``, ``full``) or any YAML file by path."""
+    return find_config(name_or_path, CONFIG_DIR, "dataset")
 
 
 def load_config(path: str | Path, overrides: dict[str, str] | None = None) -> DatasetConfig:
