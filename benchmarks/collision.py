@@ -24,7 +24,7 @@ from unigrasp.grasp.collision import collision_model, hand_collides
 from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud, validate
-from unigrasp.hands.catalog import catalog, load_catalog_hand
+from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
 CANDIDATES = 256  # force-closure candidates per object, as benchmarks/grasp.py's oracle row
 

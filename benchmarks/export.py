@@ -14,9 +14,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import write_json, write_section
 
-from unigrasp.hands.catalog import catalog, load_catalog_hand
-from unigrasp.hands.export import export_options, export_zip
-from unigrasp.hands.loader import load_hand, options_from_api
+from unigrasp.hands.model.export import export_options, export_zip
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.model.options import options_from_api
+from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
 
 def main() -> None:

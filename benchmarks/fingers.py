@@ -16,10 +16,11 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import write_json, write_section
 
-from unigrasp.hands.catalog import catalog, catalog_bundle
-from unigrasp.hands.linkage import generate_linkage_gripper
-from unigrasp.hands.loader import HandOptions, load_hand
-from unigrasp.hands.procedural import generate_gripper, sample_spec
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.model.options import HandOptions
+from unigrasp.hands.sources.catalog import catalog, catalog_bundle
+from unigrasp.hands.sources.linkage import generate_linkage_gripper
+from unigrasp.hands.sources.procedural import generate_gripper, sample_spec
 
 N_PROCEDURAL, N_LINKAGE = 2000, 200
 

@@ -44,8 +44,8 @@ from unigrasp.grasp.ik import (
     solve_ik,
 )
 from unigrasp.grasp.oracle import Cloud, validate
-from unigrasp.hands.catalog import catalog, load_catalog_hand
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
 B_IK = 256
 IK_TARGET_MS = 50.0  # DESIGN section 9, 3 fingers

@@ -26,10 +26,10 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import time_call, write_json, write_section
 
-from unigrasp.hands.catalog import catalog, catalog_bundle
-from unigrasp.hands.hand import Hand
-from unigrasp.hands.loader import load_hand
-from unigrasp.hands.meshes import clear_cache
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.sources.catalog import catalog, catalog_bundle
+from unigrasp.hands.upload.meshes import clear_cache
 
 TARGET_MS = 5.0  # DESIGN section 9: B = 1024, 16-DoF hand
 #: Issue 8: a 16-DoF hand with 20 k faces per link registers in at most this long.

@@ -1,7 +1,7 @@
 """Registration cost of one hand, measured in a fresh process: load time and peak memory.
 
 Run: ``python benchmarks/load_cost.py HAND`` with HAND a catalog name or ``high-poly:FACES`` (the
-generated 16-DoF hand of :mod:`unigrasp.hands.highpoly`, FACES per link); prints one JSON line.
+generated 16-DoF hand of :mod:`unigrasp.hands.sources.highpoly`, FACES per link); prints one JSON line.
 ``benchmarks/kinematics.py`` runs it per hand (optionally on an older source tree, for before/after).
 
 Stages timed: load = open the bundle + :func:`load_hand` (fingers, pads); samples = the surface samples
@@ -30,12 +30,12 @@ def _status_kb(key: str) -> int:
 
 def main(spec: str) -> dict[str, object]:
     from unigrasp.grasp.collision import collision_model
-    from unigrasp.hands.catalog import catalog, catalog_bundle
-    from unigrasp.hands.loader import load_hand
+    from unigrasp.hands.model.loader import load_hand
+    from unigrasp.hands.sources.catalog import catalog, catalog_bundle
 
     tmp = tempfile.TemporaryDirectory()
     if spec.startswith("high-poly:"):
-        from unigrasp.hands.highpoly import write_high_poly_hand
+        from unigrasp.hands.sources.highpoly import write_high_poly_hand
 
         source: object = write_high_poly_hand(Path(tmp.name), faces_per_link=int(spec.split(":")[1]))
     elif spec not in catalog():

@@ -30,8 +30,8 @@ import numpy as np
 from common import ROOT, write_json, write_section
 
 from unigrasp.clouds.objects.instances import iter_instances
-from unigrasp.hands.catalog import catalog, load_catalog_hand
-from unigrasp.hands.export import export_options, export_zip
+from unigrasp.hands.model.export import export_options, export_zip
+from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
 #: The hands of the latency table: fingers -> catalog name.
 LATENCY_HANDS = {2: "panda-hand", 3: "allegro-3f", 5: "shadow"}

@@ -18,8 +18,8 @@ from unigrasp.client import UniGraspClient
 from unigrasp.clouds.objects.instances import object_instance
 from unigrasp.grasp.render import render_grasps
 from unigrasp.grasp.response import Grasp, pose_from_json
-from unigrasp.hands.catalog import load_catalog_hand
-from unigrasp.hands.export import export_options, export_zip
+from unigrasp.hands.model.export import export_options, export_zip
+from unigrasp.hands.sources.catalog import load_catalog_hand
 
 
 def main() -> None:

@@ -40,8 +40,8 @@ CALIBRATION_GRIPPERS = 8
 
 def _fixture_hand_clouds(count: int = CALIBRATION_GRIPPERS) -> list[np.ndarray]:
     """Surface clouds (C, L, 3) of procedural grippers 0 .. count - 1 at their configurations."""
-    from unigrasp.hands.loader import load_hand
-    from unigrasp.hands.procedural import generate_grippers
+    from unigrasp.hands.model.loader import load_hand
+    from unigrasp.hands.sources.procedural import generate_grippers
 
     out = []
     for name, urdf in generate_grippers(count):

@@ -14,7 +14,7 @@ from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from unigrasp.constants import MAX_CLOUD_POINTS
-from unigrasp.hands.bundle import BundleLimits
+from unigrasp.hands.upload.limits import BundleLimits
 
 MiB = 1024 * 1024
 

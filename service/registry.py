@@ -27,9 +27,11 @@ from service.errors import ServiceError
 from service.metrics import Metrics
 from service.schemas import HandOptions as HandOptionsIn
 from service.store.base import HandRecord, HandStore
-from unigrasp.hands.bundle import BundleLimits, open_bundle
-from unigrasp.hands.hand import Hand
-from unigrasp.hands.loader import ContactFrameSpec, HandOptions, load_hand
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.model.options import ContactFrameSpec, HandOptions
+from unigrasp.hands.upload.bundle import open_bundle
+from unigrasp.hands.upload.limits import BundleLimits
 from unigrasp.inference.hands import HandEmbedder, PreparedHand, prepare_hand
 
 ID_PREFIX = "h_"

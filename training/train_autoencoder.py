@@ -45,8 +45,8 @@ class Clouds:
 
 def make_clouds(cfg: AutoencoderTrainConfig, progress: bool = True) -> Clouds:
     """Surface clouds of ``cfg.grippers`` procedural grippers at ``cfg.configurations`` each, cached in out."""
-    from unigrasp.hands.loader import load_hand
-    from unigrasp.hands.procedural import generate_grippers
+    from unigrasp.hands.model.loader import load_hand
+    from unigrasp.hands.sources.procedural import generate_grippers
 
     out = Path(cfg.out)
     key = json.dumps({k: getattr(cfg, k) for k in ("grippers", "gripper_stream", "configurations", "held_out",

@@ -59,7 +59,7 @@ def _fail(message: str) -> typer.Exit:
 
 
 def _contact_frames(contact: list[str] | None):  # type: ignore[no-untyped-def]
-    from unigrasp.hands.loader import ContactFrameSpec
+    from unigrasp.hands.model.options import ContactFrameSpec
 
     out = {}
     for item in contact or []:
@@ -86,10 +86,11 @@ def _load(source: str, fingers: str | None = None, root_link: str | None = None,
     import os
 
     from unigrasp.errors import UniGraspError
-    from unigrasp.hands.bundle import open_bundle
-    from unigrasp.hands.catalog import catalog, catalog_bundle, load_catalog_hand
-    from unigrasp.hands.loader import HandOptions, load_hand, options_from_api
-    from unigrasp.hands.packages import package_resolver, split_search_path
+    from unigrasp.hands.model.loader import load_hand
+    from unigrasp.hands.model.options import HandOptions, options_from_api
+    from unigrasp.hands.sources.catalog import catalog, catalog_bundle, load_catalog_hand
+    from unigrasp.hands.sources.packages import package_resolver, split_search_path
+    from unigrasp.hands.upload.bundle import open_bundle
 
     try:
         base = HandOptions()
@@ -127,7 +128,7 @@ def _load(source: str, fingers: str | None = None, root_link: str | None = None,
 def hands_list() -> None:
     """The catalog of real hands, with their fingers and DoF (loaded from the installed packages)."""
     from unigrasp.errors import UniGraspError
-    from unigrasp.hands.catalog import catalog, load_catalog_hand
+    from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
     typer.echo(f"{'name':16s} {'fingers':>7s} {'dof':>4s}  {'source':24s} finger tips")
     for name, entry in catalog().items():
@@ -216,7 +217,7 @@ def hands_generate(
     """Write procedural grippers (primitive geometry, URDF) to a folder; reproducible for a seed."""
     from tqdm import tqdm
 
-    from unigrasp.hands.procedural import generate_grippers
+    from unigrasp.hands.sources.procedural import generate_grippers
 
     out.mkdir(parents=True, exist_ok=True)
     grippers = generate_grippers(count, seed=seed, linkage_share=linkage_share)
@@ -237,7 +238,7 @@ def hands_export(
 ) -> None:
     """Write the URDF the loader built (MJCF compiled, arm cut, couplings as <mimic>) with its meshes as STL,
     and the API options that reload the same hand (options.json; X.options.json beside X.zip)."""
-    from unigrasp.hands.export import write_export
+    from unigrasp.hands.model.export import write_export
 
     hand = _load(source, fingers, root_link, contact, options, package_path)
     for path in write_export(hand, out):

@@ -15,7 +15,7 @@ from unigrasp.clouds.io import write_cloud
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.baseline import plan_baseline
 from unigrasp.grasp.response import pose_from_json
-from unigrasp.hands.catalog import load_catalog_hand
+from unigrasp.hands.sources.catalog import load_catalog_hand
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 

@@ -13,8 +13,8 @@ import trimesh
 
 from unigrasp.grasp.collision import CONTACT_REGION_M, LINK_TOL_M, TIP_TOL_M, collision_model, hand_collides
 from unigrasp.grasp.convex import CONCAVITY_M, MAX_FACETS, MAX_HULL_POINTS, convex_pieces
-from unigrasp.hands.catalog import load_catalog_hand
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.sources.catalog import load_catalog_hand
 
 
 def _box_cloud(centre: np.ndarray, extents: tuple[float, float, float], n: int = 2000) -> np.ndarray:

@@ -7,8 +7,8 @@ import pytest
 
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.ik import _exp_so3, assignments, solve_ik
-from unigrasp.hands.catalog import catalog, load_catalog_hand
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
 
 def _reachable_targets(hand: Hand, B: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

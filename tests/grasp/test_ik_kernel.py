@@ -15,8 +15,8 @@ from unigrasp.grasp.ik import (
     solve_ik,
 )
 from unigrasp.grasp.ik_kernel import kabsch_centred
-from unigrasp.hands.catalog import load_catalog_hand
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.sources.catalog import load_catalog_hand
 
 
 def _problems(hand: Hand, B: int, seed: int) -> tuple[np.ndarray, ...]:

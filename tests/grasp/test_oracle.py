@@ -10,7 +10,7 @@ import trimesh
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
 from unigrasp.grasp.collision import CONTACT_REGION_M, LINK_TOL_M, TIP_TOL_M, distal_links
 from unigrasp.grasp.oracle import Cloud, validate
-from unigrasp.hands.catalog import load_catalog_hand
+from unigrasp.hands.sources.catalog import load_catalog_hand
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 

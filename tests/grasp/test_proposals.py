@@ -11,7 +11,7 @@ from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import COS_TOL, DIST_TOL_M, _edge_cosines, hand_shapes, propose
-from unigrasp.hands.catalog import load_catalog_hand
+from unigrasp.hands.sources.catalog import load_catalog_hand
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 

@@ -20,9 +20,11 @@ from unigrasp.errors import (
     UnsafeBundleError,
     UnsupportedFormatError,
 )
-from unigrasp.hands.bundle import Bundle, BundleLimits, copy_capped, open_bundle
-from unigrasp.hands.meshes import clear_cache, load_mesh
-from unigrasp.hands.xml_safety import check_xml, detect_format, file_references, parse_xml
+from unigrasp.hands.upload.archives import copy_capped
+from unigrasp.hands.upload.bundle import Bundle, open_bundle
+from unigrasp.hands.upload.limits import BundleLimits
+from unigrasp.hands.upload.meshes import clear_cache, load_mesh
+from unigrasp.hands.upload.xml_safety import check_xml, detect_format, file_references, parse_xml
 
 MiB = 1024 * 1024
 

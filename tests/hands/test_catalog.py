@@ -10,15 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from unigrasp.hands import catalog as cat
-from unigrasp.hands.catalog import (
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.sources import catalog as cat
+from unigrasp.hands.sources.catalog import (
     MissingPackageError,
     catalog,
     catalog_bundle,
     load_catalog_hand,
     sdf_to_urdf,
 )
-from unigrasp.hands.hand import Hand
 
 #: name -> (DoF, finger names in contact order, tip links). Written out here, not read from the
 #: catalog, so that a changed entry fails a test.

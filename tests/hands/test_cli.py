@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 
 from unigrasp.cli import app
 from unigrasp.clouds.io import write_cloud
-from unigrasp.hands.catalog import MissingPackageError, load_catalog_hand
-from unigrasp.hands.procedural import generate_gripper, sample_spec
+from unigrasp.hands.sources.catalog import MissingPackageError, load_catalog_hand
+from unigrasp.hands.sources.procedural import generate_gripper, sample_spec
 
 LINK = '<link name="{n}"><collision><geometry>{g}</geometry></collision></link>'
 JOINT = """<joint name="{j}" type="revolute"><parent link="palm"/><child link="{n}"/><origin xyz="{x} 0 0.02"/>

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from unigrasp.errors import HandFormatError
-from unigrasp.hands.loader import HandOptions, load_hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.model.options import HandOptions
 
 LINK = '<link name="{n}"><collision><geometry><box size="0.01 0.01 0.04"/></geometry></collision></link>'
 JOINT = """<joint name="{j}" type="revolute"><parent link="palm"/><child link="{n}"/><origin xyz="{x} 0 0.02"/>

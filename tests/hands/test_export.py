@@ -13,11 +13,12 @@ import pinocchio as pin
 import pytest
 from lxml import etree
 
-from unigrasp.hands.catalog import MissingPackageError, catalog, load_catalog_hand
-from unigrasp.hands.export import URDF_NAME, export_hand, export_options, export_zip, write_export
-from unigrasp.hands.hand import Hand
-from unigrasp.hands.loader import HandOptions, load_hand, options_from_api
-from unigrasp.hands.procedural import generate_gripper
+from unigrasp.hands.model.export import URDF_NAME, export_hand, export_options, export_zip, write_export
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.model.options import HandOptions, options_from_api
+from unigrasp.hands.sources.catalog import MissingPackageError, catalog, load_catalog_hand
+from unigrasp.hands.sources.procedural import generate_gripper
 
 PROCEDURAL = (0, 3, 7, 11, 42)
 

@@ -11,8 +11,9 @@ import trimesh
 
 from unigrasp.constants import N_POINTS
 from unigrasp.errors import HandFormatError
-from unigrasp.hands.catalog import catalog_bundle, load_catalog_hand
-from unigrasp.hands.loader import ContactFrameSpec, HandOptions, load_hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.model.options import ContactFrameSpec, HandOptions
+from unigrasp.hands.sources.catalog import catalog_bundle, load_catalog_hand
 
 INERTIAL = '<inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
 

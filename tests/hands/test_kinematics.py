@@ -6,10 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from unigrasp.hands.catalog import catalog, load_catalog_hand
-from unigrasp.hands.hand import Hand
-from unigrasp.hands.loader import load_hand
-from unigrasp.hands.procedural import generate_gripper, generate_grippers
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
+from unigrasp.hands.sources.procedural import generate_gripper, generate_grippers
 
 CATALOG = list(catalog())
 

@@ -10,11 +10,13 @@ import hashlib
 import numpy as np
 import pytest
 
-from unigrasp.hands import loader
-from unigrasp.hands.catalog import MissingPackageError, catalog, catalog_bundle
-from unigrasp.hands.linkage import generate_linkage_gripper, sample_linkage_spec
-from unigrasp.hands.loader import HandOptions, load_hand
-from unigrasp.hands.procedural import generate_gripper, generate_grippers
+from unigrasp.hands.model import fingers as finger_rule
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.model.options import HandOptions
+from unigrasp.hands.sources.catalog import MissingPackageError, catalog, catalog_bundle
+from unigrasp.hands.sources.linkage import generate_linkage_gripper, sample_linkage_spec
+from unigrasp.hands.sources.procedural import generate_gripper, generate_grippers
 
 LINKAGE_SEEDS = range(12)
 #: sha256 over (name, URDF) of procedural grippers 0..299 of stream 0, recorded before linkage grippers
@@ -22,7 +24,7 @@ LINKAGE_SEEDS = range(12)
 DIGEST_300 = "46f2a007866720b68b469faf00c5e6b812a7f62c0b47974aa11e7e3058586f86"
 
 
-def _linkage_hand(seed: int) -> loader.Hand:
+def _linkage_hand(seed: int) -> Hand:
     name, urdf = generate_linkage_gripper(seed)
     return load_hand(urdf.encode(), HandOptions(name=name), filename=f"{name}.urdf")
 
@@ -60,7 +62,7 @@ def test_the_inner_knuckle_stays_pinned_to_the_jaw(seed: int) -> None:
 
 
 def test_without_the_linkage_rule_the_knuckles_were_fingers(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(loader, "linkage_links", lambda *a: set())
+    monkeypatch.setattr(finger_rule, "linkage_links", lambda *a: set())
     tips = {f.tip_link for f in _linkage_hand(0).fingers}
     assert tips == {"left_jaw", "right_jaw", "left_inner_knuckle", "right_inner_knuckle"}
 

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from unigrasp.hands import loader
-from unigrasp.hands.highpoly import write_high_poly_hand
-from unigrasp.hands.loader import load_hand
-from unigrasp.hands.meshes import nearest_surface_point
+from unigrasp.hands.model import pads
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.sources.highpoly import write_high_poly_hand
+from unigrasp.hands.upload.meshes import nearest_surface_point
 
 #: The stated bound (docs/design-notes.md): registering a 16-DoF hand with 20 k faces on each of its 17
 #: links raises the resident set by at most this much (measured: about 150 MB; the code before this
@@ -48,12 +48,12 @@ def test_blocked_clear_test_equals_all_pairs(monkeypatch: pytest.MonkeyPatch) ->
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     finger = rng.uniform(-0.08, 0.08, (40, 3))
     d = finger[None] - centres[:, None]
-    near = np.linalg.norm(d, axis=2) < loader.PAD_CLEAR_RADIUS_M
+    near = np.linalg.norm(d, axis=2) < pads.PAD_CLEAR_RADIUS_M
     out = np.einsum("fvi,fi->fv", d, normals)
-    expected = ~np.any(near & (out > loader.PAD_CLEAR_TOL_M), axis=1)
+    expected = ~np.any(near & (out > pads.PAD_CLEAR_TOL_M), axis=1)
     assert 0 < expected.sum() < len(expected)  # both outcomes occur
-    monkeypatch.setattr(loader, "PAD_BLOCK_PAIRS", 7 * 40)  # blocks of 7 faces, the last one short
-    assert np.array_equal(loader._clear_faces(centres, normals, finger), expected)
+    monkeypatch.setattr(pads, "PAD_BLOCK_PAIRS", 7 * 40)  # blocks of 7 faces, the last one short
+    assert np.array_equal(pads._clear_faces(centres, normals, finger), expected)
 
 
 def test_pad_on_a_decimated_tip_is_on_the_raw_surface(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -61,13 +61,13 @@ def test_pad_on_a_decimated_tip_is_on_the_raw_surface(monkeypatch: pytest.Monkey
     unbounded search on the raw mesh finds the same pad to a fraction of a millimetre."""
     tip = trimesh.creation.icosphere(subdivisions=5, radius=0.01)
     tip.apply_scale((1.0, 0.6, 2.0))
-    assert len(tip.faces) > loader.PAD_MAX_FACES
+    assert len(tip.faces) > pads.PAD_MAX_FACES
     centre = np.array([0.04, 0.01, 0.005])
     finger = np.array([[0.0, 0.0, -0.03], [0.012, 0.0, -0.018]])
-    p, n = loader._nearest_facing_point(tip, centre, finger)
+    p, n = pads._nearest_facing_point(tip, centre, finger)
     assert nearest_surface_point(tip, p)[0] == pytest.approx(p, abs=1e-12)
-    monkeypatch.setattr(loader, "PAD_MAX_FACES", 10**9)
-    p_raw, n_raw = loader._nearest_facing_point(tip, centre, finger)
+    monkeypatch.setattr(pads, "PAD_MAX_FACES", 10**9)
+    p_raw, n_raw = pads._nearest_facing_point(tip, centre, finger)
     assert np.linalg.norm(p - p_raw) < 5e-4
     assert np.degrees(np.arccos(np.clip(n @ n_raw, -1, 1))) < 5.0
 

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from unigrasp.hands.hand import Hand
-from unigrasp.hands.loader import HandOptions, load_hand
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.model.options import HandOptions
 
 PALM = '<body name="palm"><geom type="box" size=".02 .02 .02"/>'
 

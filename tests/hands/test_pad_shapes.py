@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import unigrasp.hands.loader as loader
+import unigrasp.hands.model.loader as loader
+import unigrasp.hands.model.pads as pads
 
 R, PAD = 0.01, 0.003  # cylinder radius, pad thickness (m)
 TIP = f"""
@@ -34,7 +35,7 @@ def _protrusion(hand: object) -> float:
     for k, f in enumerate(hand.fingers):  # type: ignore[attr-defined]
         v = np.asarray(hand.link_meshes[f.tip_link].vertices)  # type: ignore[attr-defined]
         c, n = hand.tip_offsets[k], hand.tip_normals[k]  # type: ignore[attr-defined]
-        near = np.linalg.norm(v - c, axis=1) < loader.PAD_CLEAR_RADIUS_M
+        near = np.linalg.norm(v - c, axis=1) < pads.PAD_CLEAR_RADIUS_M
         worst = max(worst, float(((v[near] - c) @ n).max()))
     return worst
 
@@ -49,7 +50,7 @@ def test_the_pad_box_is_the_contact() -> None:
 def test_as_one_shape_the_tip_would_press_with_the_cylinder(monkeypatch: pytest.MonkeyPatch) -> None:
     """What the rule prevents (and what the test above would catch): the cylinder point nearest the grasp
     centre, with the pad box 2.5 mm proud of it."""
-    monkeypatch.setattr(loader, "_shape_labels", lambda mesh: np.zeros(len(mesh.faces), dtype=int))
+    monkeypatch.setattr(pads, "_shape_labels", lambda mesh: np.zeros(len(mesh.faces), dtype=int))
     hand = loader.load_hand(URDF.encode(), filename="padded.urdf")
     assert np.all(hand.tip_offsets[:, 0] < R + 1e-3)
-    assert _protrusion(hand) > loader.PAD_CLEAR_TOL_M
+    assert _protrusion(hand) > pads.PAD_CLEAR_TOL_M

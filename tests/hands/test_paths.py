@@ -12,9 +12,9 @@ import pytest
 import trimesh
 
 from unigrasp.errors import HandFormatError, UnsafeBundleError
-from unigrasp.hands.bundle import open_bundle
-from unigrasp.hands.loader import load_hand
-from unigrasp.hands.packages import package_resolver, split_search_path
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.sources.packages import package_resolver, split_search_path
+from unigrasp.hands.upload.bundle import open_bundle
 
 mujoco = pytest.importorskip("mujoco")
 

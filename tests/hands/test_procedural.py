@@ -11,20 +11,16 @@ import pytest
 import trimesh
 from lxml import etree
 
-from unigrasp.hands.procedural import (
+from unigrasp.hands.sources.procedural import generate_gripper, generate_grippers, gripper_name, sample_spec, to_urdf
+from unigrasp.hands.sources.procedural_spec import (
     CLOSED_GAP_MAX,
     DIAMETER_RANGE,
     MAX_JOINTS,
     GripperSpec,
     closed_configuration,
-    generate_gripper,
-    generate_grippers,
-    gripper_name,
     open_configuration,
     open_span,
     pad_contacts,
-    sample_spec,
-    to_urdf,
 )
 
 N_ALL = 2000
@@ -235,7 +231,7 @@ def test_mimic_limits_consistent(texts: list[str]) -> None:
 
 def test_all_2000_load_through_the_hand_loader() -> None:
     """Every training gripper becomes a Hand with the fingers and independent joints its spec says."""
-    from unigrasp.hands.loader import load_hand
+    from unigrasp.hands.model.loader import load_hand
 
     bad = []
     for i, (name, urdf) in enumerate(generate_grippers(2000)):

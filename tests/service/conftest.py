@@ -16,9 +16,9 @@ from servers import Redis, Server
 
 from unigrasp.client import UniGraspClient
 from unigrasp.clouds.render import render_cloud
-from unigrasp.hands.catalog import load_catalog_hand
-from unigrasp.hands.export import export_options, export_zip
-from unigrasp.hands.procedural import generate_grippers
+from unigrasp.hands.model.export import export_options, export_zip
+from unigrasp.hands.sources.catalog import load_catalog_hand
+from unigrasp.hands.sources.procedural import generate_grippers
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 

@@ -89,8 +89,8 @@ HIDE_TORCH = textwrap.dedent("""
         import trimesh
         from unigrasp.clouds.render import render_cloud
         from unigrasp.grasp.oracle import Cloud
-        from unigrasp.hands.loader import load_hand
-        from unigrasp.hands.procedural import generate_gripper
+        from unigrasp.hands.model.loader import load_hand
+        from unigrasp.hands.sources.procedural import generate_gripper
         from unigrasp.inference.hands import prepare_hand
 
         models = service.models.load_models(Path(sys.argv[1]))

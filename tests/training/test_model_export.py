@@ -93,8 +93,8 @@ def test_onnx_equals_torch_on_another_cloud_batch_and_size(models: Path) -> None
 
 def test_onnx_ranker_and_embedder(models: Path) -> None:
     from unigrasp.grasp.oracle import Cloud
-    from unigrasp.hands.loader import load_hand
-    from unigrasp.hands.procedural import generate_gripper
+    from unigrasp.hands.model.loader import load_hand
+    from unigrasp.hands.sources.procedural import generate_gripper
     from unigrasp.inference.hands import prepare_hand
     from unigrasp.inference.pssn import OnnxHandEmbedder, PSSNNetwork, PSSNRanker
 

@@ -16,14 +16,14 @@ import numpy as np
 
 from unigrasp.constants import HAND_SEED
 from unigrasp.grasp.ik import assignments
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 _PROCEDURAL = re.compile(r"^proc(\d*)_(\d+)$")
 
 
 def procedural_names(count: int, stream: int = 0) -> list[str]:
     """Names of procedural grippers 0 .. count - 1 of a stream (``proc_00042``)."""
-    from unigrasp.hands.procedural import gripper_name
+    from unigrasp.hands.sources.procedural import gripper_name
 
     return [gripper_name(i, stream) for i in range(count)]
 
@@ -33,14 +33,14 @@ def load_dataset_hand(name: str) -> Hand:
     """A catalog hand (``panda-hand``) or a procedural gripper (``proc_00042``, ``proc7_00042``), cached per process."""
     m = _PROCEDURAL.match(name)
     if m:
-        from unigrasp.hands.loader import load_hand
-        from unigrasp.hands.procedural import generate_gripper
+        from unigrasp.hands.model.loader import load_hand
+        from unigrasp.hands.sources.procedural import generate_gripper
 
         stream, seed = int(m.group(1) or 0), int(m.group(2))
         gname, urdf = generate_gripper(seed, stream)
         hand = load_hand(urdf.encode(), filename=gname + ".urdf")
     else:
-        from unigrasp.hands.catalog import catalog, load_catalog_hand
+        from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
         if name not in catalog():
             raise ValueError(f"unknown hand {name!r}: neither a catalog hand ({', '.join(catalog())}) nor proc_NNNNN")

@@ -19,7 +19,7 @@ from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.response import Grasp
 from unigrasp.grasp.verify import BATCH, VerifyStats, closure_of, verify_ranked
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 #: The paper's time budget per object.
 TIMEOUT_S = 10.0

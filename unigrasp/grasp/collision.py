@@ -29,7 +29,7 @@ import numpy as np
 
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.convex import convex_pieces
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 #: Penetration allowed near a contact point, for the finger's distal phalanx (its pad is on the surface).
 TIP_TOL_M = CONTACT_TOL_M

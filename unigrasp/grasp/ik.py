@@ -30,7 +30,7 @@ import numpy as np
 
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
 from unigrasp.grasp.ik_kernel import as_tuple, kabsch_centred, kernel_data, lm_kernel
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 #: Weight of the normal residual: metres of position error per unit of normal-vector error.
 W_N = 0.02

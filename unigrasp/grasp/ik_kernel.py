@@ -10,7 +10,7 @@ of floating-point sums differs, so both give the same solutions to rounding
 
 Why compiled: the reference evaluates the whole batch per iteration in numpy, ~1-2 ms of call overhead
 per iteration whatever the batch; here one iteration of a 3-finger, 12-joint problem is a few
-microseconds. The kinematics are the hand's :class:`~unigrasp.hands.kinematics.KinematicTree`,
+microseconds. The kinematics are the hand's :class:`~unigrasp.hands.model.kinematics.KinematicTree`,
 flattened once per hand by :func:`kernel_data` (cached on the hand). The kernels release the GIL
 (``nogil``): a running IK does not stall the service's other threads.
 
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 from unigrasp.grasp.collision import hand_collides
 from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.ik import IKResult, solve_ik
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 #: Rounds of re-solving colliding IK solutions from new random seeds, and seeds per round.
 COLLISION_RETRIES = 2

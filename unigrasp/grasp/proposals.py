@@ -18,7 +18,7 @@ import numpy as np
 
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.constants import CONTACT_TOL_M
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 #: Cloud points searched (an FPS subset); their spacing is about 4 mm on a 10 cm object.
 SEARCH_POINTS = 512

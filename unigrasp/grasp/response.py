@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 
 @dataclass

@@ -18,7 +18,7 @@ import numpy as np
 from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.response import Grasp
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 #: Candidates handed to the oracle per batch (IK cost is mostly per iteration, not per candidate).
 BATCH = 64

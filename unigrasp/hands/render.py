@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 from unigrasp.viz import pyplot, save_figure, set_axes_equal
 
 #: Drawn length of a contact normal, metres.

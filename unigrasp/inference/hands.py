@@ -13,7 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from unigrasp.grasp.collision import collision_model
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 
 class HandEmbedder(Protocol):

@@ -171,8 +171,8 @@ def predict(
 def warm_up() -> float:
     """Run one small grasp request end to end (a generated 2-finger gripper, a box) so that the compiled
     kernels are built (or loaded from numba's cache) before the first real request. Returns seconds."""
-    from unigrasp.hands.loader import load_hand
-    from unigrasp.hands.procedural import generate_grippers
+    from unigrasp.hands.model.loader import load_hand
+    from unigrasp.hands.sources.procedural import generate_grippers
     from unigrasp.inference.hands import prepare_hand
 
     t0 = time.perf_counter()

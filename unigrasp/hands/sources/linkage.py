@@ -7,9 +7,9 @@ URDF is a tree, so the loop stays open: the inner knuckle is a leaf whose end is
 touch at every configuration, as in the real mechanism). The inner knuckle and the right finger's
 joints mimic the left outer knuckle: one independent joint. The pad is on the jaw's inner face.
 
-Frames follow :mod:`unigrasp.hands.procedural`: root ``palm`` (its top at z = palm height), fingers
+Frames follow :mod:`unigrasp.hands.sources.procedural`: root ``palm`` (its top at z = palm height), fingers
 along +z, each finger frame's x pointing at the grasp axis, closing for increasing joint values.
-:func:`unigrasp.hands.procedural.generate_grippers` mixes these in with ``linkage_share`` (default 0:
+:func:`unigrasp.hands.sources.procedural.generate_grippers` mixes these in with ``linkage_share`` (default 0:
 the historical grippers, byte for byte).
 """
 
@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from unigrasp.hands.procedural import DIAMETER_RANGE, _f, _inertial, _v
+from unigrasp.hands.sources.procedural_spec import DIAMETER_RANGE
+from unigrasp.hands.sources.urdf_text import inertial, num, vec
 
 _MAX_TRIES = 200
 
@@ -57,7 +58,7 @@ class LinkageSpec:
 
 def sample_linkage_spec(seed: int, stream: int = 0) -> LinkageSpec:
     """Linkage gripper ``seed`` of ``stream``: seeded by ``SeedSequence(entropy=stream, spawn_key=(seed, 1))``
-    (the 1 keeps it apart from :func:`unigrasp.hands.procedural.sample_spec`'s stream)."""
+    (the 1 keeps it apart from :func:`unigrasp.hands.sources.procedural.sample_spec`'s stream)."""
     if seed < 0 or stream < 0:
         raise ValueError(f"seed and stream must be non-negative, got seed={seed}, stream={stream}")
     rng = np.random.default_rng(np.random.SeedSequence(entropy=stream, spawn_key=(seed, 1)))
@@ -77,7 +78,7 @@ def sample_linkage_spec(seed: int, stream: int = 0) -> LinkageSpec:
 
 
 def _box(size: tuple[float, float, float], centre: tuple[float, float, float]) -> str:
-    body = f'<origin xyz="{_v(centre)}" rpy="0 0 0"/><geometry><box size="{_v(size)}"/></geometry>'
+    body = f'<origin xyz="{vec(centre)}" rpy="0 0 0"/><geometry><box size="{vec(size)}"/></geometry>'
     return f"    <visual>{body}</visual>\n    <collision>{body}</collision>\n"
 
 
@@ -111,14 +112,14 @@ def linkage_to_urdf(spec: LinkageSpec, name: str) -> str:
         links[f"{side}_jaw"] = [bridge, plate, pad]
     for link, geoms in links.items():
         prim = [("box", size, centre) for size, centre in geoms]
-        lines.append(f'  <link name="{link}">\n    {_inertial(prim)}\n'
+        lines.append(f'  <link name="{link}">\n    {inertial(prim)}\n'
                      + "".join(_box(size, centre) for size, centre in geoms) + "  </link>")
     for jname, parent, child, xyz, yaw, leader, mult in joints:
         lo, hi = (spec.lower, spec.upper) if mult > 0 else (-spec.upper, -spec.lower)
-        mimic = f'\n    <mimic joint="{leader}" multiplier="{_f(mult)}" offset="0"/>' if leader else ""
+        mimic = f'\n    <mimic joint="{leader}" multiplier="{num(mult)}" offset="0"/>' if leader else ""
         lines.append(f'  <joint name="{jname}" type="revolute">\n    <parent link="{parent}"/><child link="{child}"/>\n'
-                     f'    <origin xyz="{_v(xyz)}" rpy="0 0 {_f(yaw)}"/><axis xyz="0 1 0"/>\n'
-                     f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="10" velocity="1"/>{mimic}\n  </joint>')
+                     f'    <origin xyz="{vec(xyz)}" rpy="0 0 {num(yaw)}"/><axis xyz="0 1 0"/>\n'
+                     f'    <limit lower="{num(lo)}" upper="{num(hi)}" effort="10" velocity="1"/>{mimic}\n  </joint>')
     lines.append("</robot>")
     return "\n".join(lines) + "\n"
 

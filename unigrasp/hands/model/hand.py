@@ -1,6 +1,6 @@
 """The hand model: kinematics, contact fingers and their tip frames, configurations, surface clouds.
 
-A :class:`Hand` is built by :func:`unigrasp.hands.loader.load_hand`; everything here is derived
+A :class:`Hand` is built by :func:`unigrasp.hands.model.loader.load_hand`; everything here is derived
 once and then evaluated in batch.
 
 Frames: every point and pose is in the hand root link frame, in metres.
@@ -18,7 +18,7 @@ import trimesh
 
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.constants import HAND_SEED, MAX_BOUNDARY_CONFIGS, N_POINTS
-from unigrasp.hands.kinematics import KinematicTree
+from unigrasp.hands.model.kinematics import KinematicTree
 
 #: Surface samples drawn once per hand (area weighted over all links) before FPS to N_POINTS.
 N_SURFACE_SAMPLES = 4096
@@ -56,7 +56,7 @@ class Hand:
         joints : every movable joint with its limits and mimic coupling.
         palm_link : the root link (the hand frame).
         urdf : the URDF tree the loader built (after the cut, drops and locks; for MJCF, MuJoCo's compiled
-            body tree), geometry as in the source; :func:`unigrasp.hands.export.export_hand` writes it out.
+            body tree), geometry as in the source; :func:`unigrasp.hands.model.export.export_hand` writes it out.
         info : facts for users, e.g. ``info["warnings"]``: list of str, what the loader fixed or ignored.
     """
 

@@ -1,6 +1,6 @@
 """A hand description in one form for both input formats: URDF text for pinocchio plus link geometry.
 
-URDF is parsed directly (after :func:`unigrasp.hands.xml_safety.check_xml`). MJCF is compiled by
+URDF is parsed directly (after :func:`unigrasp.hands.upload.xml_safety.check_xml`). MJCF is compiled by
 MuJoCo itself -- the reference semantics of MJCF (defaults, classes, includes, angle units, mesh
 re-centring) -- from an in-memory asset table, so MuJoCo never opens a file the bundle did not
 vouch for; its compiled body tree is then written out as URDF text. Pinocchio builds the kinematics
@@ -27,7 +27,7 @@ from unigrasp.errors import HandFormatError, UnsupportedFormatError
 from unigrasp.geometry import axis_angle_matrix, homogeneous, matrix_rpy, quat_wxyz_matrix, rpy_matrix
 
 if TYPE_CHECKING:
-    from unigrasp.hands.bundle import Bundle
+    from unigrasp.hands.upload.bundle import Bundle
 
 log = logging.getLogger(__name__)
 
@@ -135,7 +135,7 @@ def _origin(el: etree._Element | None, what: str) -> np.ndarray:
 
 # ------------------------------------------------------------------------- URDF
 def _urdf_geometry(el: etree._Element, link: str, bundle: Bundle, collision: bool) -> Geometry | None:
-    from unigrasp.hands.meshes import load_mesh
+    from unigrasp.hands.upload.meshes import load_mesh
 
     what = f"link {link!r} {'collision' if collision else 'visual'}"
     T = _origin(el.find("origin"), what)
@@ -171,7 +171,7 @@ def _yourdfpy_geometry(el: etree._Element, link: str, bundle: Bundle, collision:
     hardened XML gate."""
     from yourdfpy import URDF
 
-    from unigrasp.hands.meshes import load_mesh
+    from unigrasp.hands.upload.meshes import load_mesh
 
     what = f"link {link!r} {'collision' if collision else 'visual'}"
     g = el.find("geometry")
@@ -230,7 +230,7 @@ def parse_urdf(bundle: Bundle) -> Description:
     """
     from yourdfpy import URDF
 
-    from unigrasp.hands.xml_safety import parse_xml
+    from unigrasp.hands.upload.xml_safety import parse_xml
 
     root = parse_xml(bundle.text)
     links = {el.get("name"): el for el in root.findall("link")}
@@ -317,9 +317,9 @@ def _flatten_mjcf(bundle: Bundle) -> tuple[str, dict[str, bytes]]:
     then removed. Textures are dropped (they do not change geometry). Mesh caps are checked on the
     file headers before MuJoCo parses them.
     """
-    from unigrasp.hands.bundle import strip_path
-    from unigrasp.hands.meshes import check_mesh_bytes
-    from unigrasp.hands.xml_safety import check_xml, parse_xml
+    from unigrasp.hands.upload.bundle import strip_path
+    from unigrasp.hands.upload.meshes import check_mesh_bytes
+    from unigrasp.hands.upload.xml_safety import check_xml, parse_xml
 
     model_dir = bundle.description.parent
     root = parse_xml(bundle.text)

@@ -2,9 +2,8 @@
 
 Uploads are hostile until proven otherwise (DESIGN.md section 8). :func:`open_bundle` takes a single
 description or a .zip / .tar.gz / .tar, checks its size before reading it, unpacks archives member by
-member (no absolute paths, no ``..``, no links or devices, bounded member count, bytes counted as they
-are written, bounded compression ratio), finds the one description, passes it through the hardened XML
-gate (:mod:`unigrasp.hands.xml_safety`) and checks that every file it references resolves inside the
+member (:mod:`unigrasp.hands.upload.archives`), finds the one description, passes it through the hardened XML
+gate (:mod:`unigrasp.hands.upload.xml_safety`) and checks that every file it references resolves inside the
 bundle. :meth:`Bundle.resolve` is the only way a reference becomes a path; nothing outside
 ``Bundle.root`` is ever read.
 """
@@ -16,25 +15,23 @@ import os
 import re
 import shutil
 import stat
-import tarfile
 import tempfile
-import zipfile
-import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import IO, NamedTuple, Protocol
+from typing import IO, NamedTuple
 
 from lxml import etree
 
 from unigrasp.errors import (
-    BundleLimitError,
     HandFormatError,
     UnsafeBundleError,
     UnsupportedFormatError,
 )
-from unigrasp.hands.xml_safety import (
+from unigrasp.hands.upload.archives import DRIVE_RE, Extractor, extract_tar, extract_zip
+from unigrasp.hands.upload.limits import BundleLimits, check_upload_size
+from unigrasp.hands.upload.xml_safety import (
     HandFormat,
     check_xml,
     detect_format,
@@ -43,11 +40,6 @@ from unigrasp.hands.xml_safety import (
     root_tag,
 )
 
-MiB = 1024 * 1024
-#: Members (and archives) smaller than this are not ratio-checked: tiny text files compress very well.
-RATIO_MIN_BYTES = 1 * MiB
-#: Copy buffer for extraction.
-CHUNK = 64 * 1024
 #: Deepest chain of MJCF ``<include>`` files followed.
 MAX_INCLUDE_DEPTH = 8
 
@@ -57,20 +49,7 @@ OPTIONAL_KINDS = frozenset({"texture"})
 DIR_KINDS = frozenset({"meshdir", "assetdir", "texturedir"})
 
 _SCHEME_RE = re.compile(r"^([A-Za-z][A-Za-z0-9+.\-]*):")
-_DRIVE_RE = re.compile(r"^[A-Za-z]:")
 _DESCRIPTION_SUFFIXES = (".urdf", ".xml")
-
-
-@dataclass(frozen=True)
-class BundleLimits:
-    """Caps on uploads (API.md "Limits"). Sizes in bytes; ratio = uncompressed / compressed."""
-
-    max_upload_bytes: int = 50 * MiB
-    max_files: int = 500
-    max_unpacked_bytes: int = 200 * MiB
-    max_ratio: float = 100.0
-    max_mesh_faces: int = 500_000
-    max_mesh_vertices: int = 500_000
 
 
 #: Maps a ROS-style package name to its folder (None when unknown).
@@ -114,7 +93,7 @@ def _ref_parts(ref: str, folder: bool = False) -> tuple[bool, list[str]]:
     rest = ref[len("package://") :] if is_package else ref
     rest = rest.replace("\\", "/")
     if not is_package:
-        if _DRIVE_RE.match(rest):
+        if DRIVE_RE.match(rest):
             raise UnsafeBundleError(
                 f"Reference {ref!r} is a Windows drive path; use a path relative to the description."
             )
@@ -442,225 +421,6 @@ def _safe_filename(name: str, default: str) -> str:
     return base[:200] or default
 
 
-def _member_parts(name: str) -> list[str]:
-    """The path components of an archive member; refuse absolute paths, drives, ``..`` and NULs."""
-    if "\x00" in name:
-        raise UnsafeBundleError(f"Archive member {name!r} has a NUL character in its name.")
-    norm = name.replace("\\", "/")
-    if norm.startswith("/") or _DRIVE_RE.match(norm):
-        raise UnsafeBundleError(f"Archive member {name!r} has an absolute path; archive relative paths only.")
-    parts = [p for p in norm.split("/") if p not in ("", ".")]
-    if ".." in parts:
-        raise UnsafeBundleError(
-            f"Archive member {name!r} contains '..'; it would be written outside the bundle."
-        )
-    return parts
-
-
-def _bomb(what: str, limits: BundleLimits) -> UnsafeBundleError:
-    return UnsafeBundleError(
-        f"{what} expands more than {limits.max_ratio:g}x (compression ratio); compression bombs are refused."
-    )
-
-
-class Readable(Protocol):
-    """Anything with ``read(n) -> bytes`` (an archive member stream)."""
-
-    def read(self, size: int = ..., /) -> bytes: ...
-
-
-def copy_capped(
-    src: Readable,
-    out: IO[bytes],
-    *,
-    name: str,
-    declared: int,
-    compressed: int | None,
-    budget: int,
-    limits: BundleLimits,
-    before: int = 0,
-    archive_bytes: int | None = None,
-) -> int:
-    """Copy ``src`` to ``out`` in chunks, counting the bytes actually written; return that count.
-
-    Aborts with :class:`BundleLimitError` once more than ``budget`` bytes (what is left of
-    ``max_unpacked_bytes``) are written, and with :class:`UnsafeBundleError` when the member outgrows
-    its declared size or, past :data:`RATIO_MIN_BYTES`, its compression ratio exceeds ``max_ratio``
-    (``compressed``: the member's compressed size; ``archive_bytes``: the whole archive's, with
-    ``before`` bytes already unpacked from it).
-    """
-    n = 0
-    while True:
-        chunk = src.read(CHUNK)
-        if not chunk:
-            return n
-        n += len(chunk)
-        if n > budget:
-            raise BundleLimitError(
-                f"The archive unpacks to more than {limits.max_unpacked_bytes // MiB} MiB "
-                f"(at member {name!r}); make it smaller."
-            )
-        if n > declared:
-            raise UnsafeBundleError(
-                f"Archive member {name!r} is larger than its header says ({declared} bytes)."
-            )
-        if compressed is not None and n > RATIO_MIN_BYTES and n > limits.max_ratio * max(compressed, 1):
-            raise _bomb(f"Archive member {name!r}", limits)
-        total = before + n
-        if (
-            archive_bytes is not None
-            and total > RATIO_MIN_BYTES
-            and total > limits.max_ratio * max(archive_bytes, 1)
-        ):
-            raise _bomb("The archive", limits)
-        out.write(chunk)
-
-
-class _Extractor:
-    """Writes archive members under ``dest`` with every check of the module docstring."""
-
-    def __init__(self, dest: Path, limits: BundleLimits, archive_bytes: int) -> None:
-        self.dest = dest
-        self.limits = limits
-        self.archive_bytes = archive_bytes
-        self.members = 0
-        self.declared = 0
-        self.written = 0
-
-    def count(self, name: str, declared: int) -> None:
-        self.members += 1
-        if self.members > self.limits.max_files:
-            raise BundleLimitError(
-                f"The archive holds more than {self.limits.max_files} members; pack only the description and "
-                "its meshes."
-            )
-        self.declared += max(declared, 0)
-        if self.declared > self.limits.max_unpacked_bytes:
-            raise BundleLimitError(
-                f"The archive declares more than {self.limits.max_unpacked_bytes // MiB} MiB unpacked "
-                f"(at member {name!r}); make it smaller."
-            )
-
-    def target(self, name: str) -> Path | None:
-        """Where a member goes, or ``None`` for members skipped (the archive root, macOS metadata)."""
-        parts = _member_parts(name)
-        if not parts or parts[0] == "__MACOSX" or parts[-1].startswith("._"):
-            return None
-        target = Path(os.path.normpath(self.dest.joinpath(*parts)))
-        if not target.is_relative_to(self.dest):
-            raise UnsafeBundleError(f"Archive member {name!r} would be written outside the bundle.")
-        return target
-
-    def mkdir(self, target: Path, name: str) -> None:
-        try:
-            target.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise HandFormatError(f"Archive member {name!r} cannot be unpacked: {e.strerror}.") from None
-
-    def write(self, target: Path, src: IO[bytes], name: str, declared: int, compressed: int | None) -> None:
-        self.mkdir(target.parent, name)
-        try:
-            fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
-        except FileExistsError:
-            raise UnsafeBundleError(
-                f"Archive member {name!r} appears twice; each path may appear once."
-            ) from None
-        except OSError as e:
-            raise HandFormatError(f"Archive member {name!r} cannot be unpacked: {e.strerror}.") from None
-        with os.fdopen(fd, "wb") as out:
-            self.written += copy_capped(
-                src,
-                out,
-                name=name,
-                declared=declared,
-                compressed=compressed,
-                budget=self.limits.max_unpacked_bytes - self.written,
-                limits=self.limits,
-                before=self.written,
-                archive_bytes=self.archive_bytes,
-            )
-        self.check_total_ratio(self.written)
-
-    def check_total_ratio(self, total: int) -> None:
-        if total > RATIO_MIN_BYTES and total > self.limits.max_ratio * max(self.archive_bytes, 1):
-            raise _bomb("The archive", self.limits)
-
-
-def _extract_zip(fileobj: IO[bytes], ex: _Extractor) -> None:
-    try:
-        zf = zipfile.ZipFile(fileobj)
-    except (zipfile.BadZipFile, OSError, EOFError):
-        raise HandFormatError("The .zip file is damaged or not a zip archive.") from None
-    with zf:
-        infos = zf.infolist()
-        if len(infos) > ex.limits.max_files:
-            raise BundleLimitError(
-                f"The archive holds {len(infos)} members, more than {ex.limits.max_files}; pack only the "
-                "description and its meshes."
-            )
-        for info in infos:  # every check before the first byte is written
-            mode = info.external_attr >> 16
-            ftype = stat.S_IFMT(mode)
-            if stat.S_ISLNK(mode):
-                raise UnsafeBundleError(f"Archive member {info.filename!r} is a symlink; links are refused.")
-            if ftype and ftype not in (stat.S_IFREG, stat.S_IFDIR):
-                raise UnsafeBundleError(f"Archive member {info.filename!r} is not a regular file or folder.")
-            if info.flag_bits & 0x1:
-                raise HandFormatError(
-                    f"Archive member {info.filename!r} is encrypted; upload it unencrypted."
-                )
-            ex.target(info.filename)
-            ex.count(info.filename, info.file_size)
-            if info.file_size > RATIO_MIN_BYTES and info.file_size > ex.limits.max_ratio * max(
-                info.compress_size, 1
-            ):
-                raise _bomb(f"Archive member {info.filename!r}", ex.limits)
-        ex.check_total_ratio(ex.declared)
-        for info in infos:
-            target = ex.target(info.filename)
-            if target is None:
-                continue
-            if info.is_dir():
-                ex.mkdir(target, info.filename)
-                continue
-            try:
-                with zf.open(info) as src:
-                    ex.write(target, src, info.filename, info.file_size, info.compress_size)
-            except (zipfile.BadZipFile, zlib.error, EOFError, NotImplementedError, RuntimeError) as e:
-                raise HandFormatError(f"Archive member {info.filename!r} cannot be read: {e}.") from None
-
-
-def _extract_tar(fileobj: IO[bytes], ex: _Extractor) -> None:
-    # Stream mode: members are checked and written one by one, so a bomb is stopped at the cap
-    # without first decompressing the whole archive to list it.
-    try:
-        with tarfile.open(fileobj=fileobj, mode="r|*") as tf:
-            for member in tf:
-                name = member.name
-                target = ex.target(name)
-                if member.issym() or member.islnk():
-                    raise UnsafeBundleError(f"Archive member {name!r} is a link; links are refused.")
-                if not (member.isreg() or member.isdir()):
-                    raise UnsafeBundleError(f"Archive member {name!r} is not a regular file or folder.")
-                if member.issparse():
-                    raise UnsafeBundleError(
-                        f"Archive member {name!r} is a sparse file; sparse files are refused."
-                    )
-                ex.count(name, member.size)
-                if target is None:
-                    continue
-                if member.isdir():
-                    ex.mkdir(target, name)
-                    continue
-                src = tf.extractfile(member)
-                if src is None:
-                    raise HandFormatError(f"Archive member {name!r} cannot be read.")
-                with src:
-                    ex.write(target, src, name, member.size, None)
-    except (tarfile.TarError, EOFError, zlib.error, OSError) as e:
-        raise HandFormatError(f"The archive is damaged or not a tar archive: {e}.") from None
-
-
 def _xml_root_tag(path: Path) -> str | None:
     """The root tag of an XML file, read with the hardened settings and stopping at the first element."""
     try:
@@ -745,7 +505,7 @@ def open_bundle(
         raise HandFormatError(f"No file at {path}.") from None
     if not stat.S_ISREG(st.st_mode):
         raise UnsupportedFormatError(f"{path} is not a regular file.")
-    _check_upload_size(st.st_size, limits)
+    check_upload_size(st.st_size, limits)
     with path.open("rb") as fh:
         kind = _kind_of(filename or path.name, fh.read(8))
         if kind != "xml":
@@ -762,13 +522,6 @@ def open_bundle(
     return bundle
 
 
-def _check_upload_size(size: int, limits: BundleLimits) -> None:
-    if size > limits.max_upload_bytes:
-        raise BundleLimitError(
-            f"The upload is {size / MiB:.1f} MiB, more than the {limits.max_upload_bytes / MiB:g} MiB limit."
-        )
-
-
 def _new_dest(workdir: Path | None) -> Path:
     if workdir is not None:
         Path(workdir).mkdir(parents=True, exist_ok=True)
@@ -776,7 +529,7 @@ def _new_dest(workdir: Path | None) -> Path:
 
 
 def _open_bytes(data: bytes, name: str, limits: BundleLimits, workdir: Path | None) -> Bundle:
-    _check_upload_size(len(data), limits)
+    check_upload_size(len(data), limits)
     kind = _kind_of(name, data[:8])
     if kind != "xml":
         return _open_archive(io.BytesIO(data), kind, len(data), name, limits, workdir)
@@ -803,11 +556,11 @@ def _open_archive(
     """Unpack an archive stream into a new folder, find its description, check every reference."""
     dest = _new_dest(workdir)
     try:
-        ex = _Extractor(dest, limits, size)
+        ex = Extractor(dest, limits, size)
         if kind == "zip":
-            _extract_zip(fh, ex)
+            extract_zip(fh, ex)
         else:
-            _extract_tar(fh, ex)
+            extract_tar(fh, ex)
         desc = _find_description(dest)
         text = check_xml(desc.read_bytes(), what=_what(desc.name))
         fmt = detect_format(parse_xml(text, what=_what(desc.name)), what=_what(desc.name))

@@ -22,8 +22,8 @@ import numpy as np
 import trimesh
 
 from unigrasp.errors import HandFormatError, MeshLimitError, UnsafeBundleError, UnsupportedFormatError
-from unigrasp.hands.bundle import BundleLimits
-from unigrasp.hands.xml_safety import refuse_dtd
+from unigrasp.hands.upload.limits import BundleLimits
+from unigrasp.hands.upload.xml_safety import refuse_dtd
 
 #: Mesh file suffixes we read -> trimesh file type.
 MESH_TYPES = {".stl": "stl", ".obj": "obj", ".dae": "dae", ".ply": "ply"}

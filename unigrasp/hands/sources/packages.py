@@ -3,7 +3,7 @@
 A URDF written for ROS names its meshes ``package://<pkg>/meshes/x.stl``. A bundle resolves such a
 reference inside itself first (:meth:`Bundle.resolve`); on the command line the user may also point at
 their ROS workspace or at installed packages, like ``ROS_PACKAGE_PATH``. :func:`package_resolver` builds
-the name -> folder function the CLI hands to :func:`unigrasp.hands.bundle.open_bundle`. The service never
+the name -> folder function the CLI hands to :func:`unigrasp.hands.upload.bundle.open_bundle`. The service never
 builds one: uploads stay confined to their bundle.
 
 This module reads no environment variable: the CLI reads ``UNIGRASP_PACKAGE_PATH`` and passes its
@@ -21,7 +21,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from unigrasp.hands.bundle import PackageResolver
+from unigrasp.hands.upload.bundle import PackageResolver
 
 #: Folders this deep below a search-path entry are looked at for a package (a workspace's ``src/a/b/pkg``).
 MAX_DEPTH = 3

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from unigrasp.hands.hand import Hand
+from unigrasp.hands.model.hand import Hand
 
 #: Names of the files inside an exported bundle.
 URDF_NAME = "hand.urdf"
