@@ -279,6 +279,17 @@ def _plan(hand, cloud: Path, top_k: int, support_plane: str | None, timeout: flo
     return hand, points, normals, result
 
 
+def _report(hand, points, result, top_k: int, support_plane: str | None, timeout: float) -> None:  # type: ignore[no-untyped-def]
+    """The stage counts of a plan (API ``stats``, with how many sets were checked) and, when it returned
+    fewer than ``top_k`` grasps or the cloud is not in metres, why (:func:`unigrasp.grasp.explain.explain`)."""
+    from unigrasp.grasp.explain import explain, stage_counts
+
+    typer.echo("stages: " + stage_counts(result.stats, result.candidates_evaluated, len(result.grasps)))
+    for hint in explain(result.stats, returned=len(result.grasps), top_k=top_k, evaluated=result.candidates_evaluated,
+                        points=points, support_plane=_plane(support_plane), hand=hand, timeout_s=timeout):
+        typer.echo(f"hint ({hint.code}): {hint.message}")
+
+
 @grasp_app.command("plan")
 def grasp_plan(
     hand: Annotated[str, typer.Argument(help="a catalog hand or a URDF/MJCF file or bundle")],
@@ -306,16 +317,21 @@ def grasp_plan(
     out.write_text(json.dumps(body, indent=2) + "\n")
     typer.echo(f"{len(result.grasps)} grasp(s), {result.candidates_evaluated} candidates checked, "
                f"{result.timing_ms['total']:.0f} ms -> {out}")
+    _report(h, points, result, top_k, support_plane, timeout)
 
 
 @grasp_app.command("render")
 def grasp_render(
     hand: Annotated[str, typer.Argument(help="a catalog hand or a URDF/MJCF file or bundle")],
     cloud: Annotated[Path, typer.Argument(help="object cloud file")],
-    out: Annotated[Path, typer.Option("-o", "--out", help="PNG to write")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="PNG to write (a .glb name writes the 3-D scene instead)")],
     grasps: Annotated[Path | None, typer.Option(help="grasps JSON from `grasp plan` (else plan now)")] = None,
-    top_k: Annotated[int, typer.Option(min=1, max=100)] = 4,
+    glb: Annotated[Path | None, typer.Option(help="also write the scene as binary glTF: hand at each grasp, "
+                                             "cloud, contacts and normals, for any 3-D viewer")] = None,
+    columns: Annotated[int | None, typer.Option(min=1, help="grasps per row of the picture (default up to 4)")] = None,
+    top_k: Annotated[int, typer.Option(min=1, max=100, help="grasps to plan when --grasps is not given")] = 4,
     support_plane: Annotated[str | None, typer.Option(help="nx,ny,nz,offset")] = None,
+    timeout: Annotated[float, typer.Option(help="seconds before giving up, when planning")] = 10.0,
     seed: Annotated[int, typer.Option()] = 0,
     fingers: FingersOpt = None,
     root_link: RootLinkOpt = None,
@@ -323,15 +339,17 @@ def grasp_render(
     options: OptionsOpt = None,
     package_path: PackagePathOpt = None,
 ) -> None:
-    """PNG of the cloud with the contacts and the hand drawn at its IK pose (same hand options as plan)."""
+    """Every grasp given (or planned): a PNG grid of the cloud, contacts and the hand's shaded meshes at its
+    IK pose, and/or a GLB scene (same hand options as plan)."""
     import numpy as np
 
-    from unigrasp.grasp.render import render_grasps
+    from unigrasp.grasp.render import render_grasps, write_glb
     from unigrasp.grasp.response import Grasp, pose_from_json
 
     loaded = _load(hand, fingers, root_link, contact, options, package_path)
     if grasps is None:
-        h, points, normals, result = _plan(loaded, cloud, top_k, support_plane, 10.0, seed)
+        h, points, normals, result = _plan(loaded, cloud, top_k, support_plane, timeout, seed)
+        _report(h, points, result, top_k, support_plane, timeout)
         found = result.grasps
     else:
         from unigrasp.clouds.io import read_cloud
@@ -346,12 +364,20 @@ def grasp_render(
                     normals[c["index"]] = c["normal"]
         found = []
         for g in body["grasps"]:
-            R, t = pose_from_json(g["hand_pose"])
             q = g["joint_positions"]
+            if g["hand_pose"] is None or q is None:  # a grasp without IK: its contacts only
+                found.append(Grasp(np.array([c["index"] for c in g["contacts"]]), None, None, None, g["quality"],
+                                   g["score"], None))
+                continue
+            R, t = pose_from_json(g["hand_pose"])
             x = np.array([q[j] for j in h.tree.independent])
             found.append(Grasp(np.array([c["index"] for c in g["contacts"]]), R, t, x, g["quality"], g["score"],
-                               g["ik_error_mm"] / 1e3))
-    typer.echo(str(render_grasps(h, points, normals, found, out)))
+                               (g["ik_error_mm"] or 0.0) / 1e3))
+    scenes = [p for p in (out if out.suffix.lower() == ".glb" else None, glb) if p is not None]
+    if out.suffix.lower() != ".glb":
+        typer.echo(str(render_grasps(h, points, normals, found, out, columns=columns)))
+    for path in dict.fromkeys(scenes):
+        typer.echo(str(write_glb(h, points, normals, found, path)))
 
 
 clouds_app = typer.Typer(help="Object clouds: render them from the project's objects.", no_args_is_help=True)

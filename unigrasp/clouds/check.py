@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from unigrasp.constants import MAX_CLOUD_POINTS, MIN_CLOUD_POINTS
-from unigrasp.errors import CloudFormatError
+from unigrasp.errors import CloudFormatError, ImplausibleCloudError
 
 #: A text header (PLY, PCD) longer than this, or with more lines, is refused.
 MAX_HEADER_BYTES = 64 * 1024
@@ -17,6 +17,11 @@ MAX_HEADER_LINES = 256
 
 #: Bytes allowed per point in a file (generous: an ASCII PCD with colour, curvature and labels fits).
 MAX_BYTES_PER_POINT = 512
+
+#: A cloud wider than this is not an object in metres (millimetres, almost certainly).
+MAX_SPAN_M = 2.0
+#: A cloud narrower than this is not a graspable object in metres either (kilometres? a single point?).
+MIN_SPAN_M = 0.005
 
 
 def max_file_bytes(max_points: int) -> int:
@@ -67,6 +72,31 @@ def check_cloud(
     if zero.size:
         raise CloudFormatError(f"{zero.size} normals have zero length, the first is normal {int(zero[0])}")
     return P, N / length[:, None]
+
+
+def units_problem(points: np.ndarray) -> str | None:
+    """Why a well-formed cloud (N, 3) cannot be an object in metres (its span), or None when it can.
+
+    The one units check: the service refuses such a cloud (:func:`check_units`), the planner's
+    command line says it in its hint (:mod:`unigrasp.grasp.explain`).
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    span = float(np.ptp(P, axis=0).max()) if len(P) else 0.0
+    if span > MAX_SPAN_M:
+        return (f"the cloud spans {span:.3g} units; objects are sent in metres and this one would be "
+                f"{span:.3g} m across (more than {MAX_SPAN_M:g} m): it is almost certainly in millimetres, "
+                "divide the points by 1000")
+    if span < MIN_SPAN_M:
+        return (f"the cloud spans only {span:.3g} units; in metres that is smaller than {MIN_SPAN_M * 1e3:g} mm, "
+                "too small to grasp: send points in metres (if they are in another unit, convert them)")
+    return None
+
+
+def check_units(points: np.ndarray) -> None:
+    """Raise :class:`~unigrasp.errors.ImplausibleCloudError` when the cloud cannot be an object in metres."""
+    problem = units_problem(points)
+    if problem is not None:
+        raise ImplausibleCloudError(problem)
 
 
 def parse_rows(lines: list[str], n_cols: int, what: str) -> np.ndarray:

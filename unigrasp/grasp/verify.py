@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.response import Grasp
@@ -30,6 +31,9 @@ class VerifyStats:
 
     candidates : ranked sets; force_closure : of them, in force closure; ik_solved, collision_free :
     of the sets the oracle reached before stopping; timed_out : the time budget ran out first.
+    below_support : of the sets in force closure, those with a contact more than CONTACT_TOL_M below
+    the support plane (no hand reaches it without entering the table); not part of API.md ``stats``,
+    it feeds the hints of :mod:`unigrasp.grasp.explain`.
     """
 
     candidates: int = 0
@@ -37,9 +41,25 @@ class VerifyStats:
     ik_solved: int = 0
     collision_free: int = 0
     timed_out: bool = False
+    below_support: int = 0
 
     def as_dict(self) -> dict[str, int | bool]:
-        return asdict(self)
+        """The API's ``stats`` object (API.md): exactly its five keys."""
+        return {k: v for k, v in asdict(self).items() if k in API_STATS}
+
+
+#: The keys of API.md ``stats``.
+API_STATS = ("candidates", "force_closure", "ik_solved", "collision_free", "timed_out")
+
+
+def below_support(cloud: Cloud, sets: np.ndarray, support_plane: tuple[np.ndarray, float] | None) -> np.ndarray:
+    """(K,) bool: the (K, k) index sets with a contact more than CONTACT_TOL_M below the support plane."""
+    if support_plane is None or not len(sets):
+        return np.zeros(len(sets), dtype=bool)
+    normal = np.asarray(support_plane[0], dtype=float)
+    scale = max(float(np.linalg.norm(normal)), 1e-12)
+    height = (cloud.points[sets] @ normal - float(support_plane[1])) / scale  # (K, k)
+    return (height < -CONTACT_TOL_M).any(axis=1)
 
 
 @dataclass
@@ -84,6 +104,7 @@ def verify_ranked(
     fc, quality = closure if closure is not None else closure_of(cloud, sets)
     stats = VerifyStats(candidates=len(sets), force_closure=int(np.count_nonzero(fc)))
     todo = np.flatnonzero(fc)  # rank order is kept: flatnonzero is ascending
+    stats.below_support = int(np.count_nonzero(below_support(cloud, sets[todo], support_plane)))
     grasps: list[Grasp] = []
     order: list[int] = []
     evaluated = 0

@@ -16,21 +16,15 @@ from typing import Protocol
 import numpy as np
 
 import unigrasp
-from unigrasp.clouds.check import check_cloud
+from unigrasp.clouds.check import check_cloud, check_units
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
-from unigrasp.errors import ImplausibleCloudError
 from unigrasp.grasp.baseline import Ranking, rank_baseline
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.response import Grasp
 from unigrasp.grasp.verify import VerifyStats, closure_of, unverified, verify_ranked
 from unigrasp.inference.hands import PreparedHand
-
-#: A cloud wider than this is not an object in metres (millimetres, almost certainly).
-MAX_SPAN_M = 2.0
-#: A cloud narrower than this is not a graspable object in metres either (kilometres? a single point?).
-MIN_SPAN_M = 0.005
 
 
 class Ranker(Protocol):
@@ -87,16 +81,7 @@ def preprocess(points: object, normals: object | None = None, *, n_points: int =
     ImplausibleCloudError (well formed but not an object in metres).
     """
     P, N = check_cloud(points, normals, max_points=max_points)
-    span = float(np.ptp(P, axis=0).max())
-    if span > MAX_SPAN_M:
-        raise ImplausibleCloudError(
-            f"the cloud spans {span:.3g} units; objects are sent in metres and this one would be "
-            f"{span:.3g} m across (more than {MAX_SPAN_M:g} m): it is almost certainly in millimetres, "
-            "divide the points by 1000")
-    if span < MIN_SPAN_M:
-        raise ImplausibleCloudError(
-            f"the cloud spans only {span:.3g} units; in metres that is smaller than {MIN_SPAN_M * 1e3:g} mm, "
-            "too small to grasp: send points in metres (if they are in another unit, convert them)")
+    check_units(P)
     index = np.arange(len(P))
     if len(P) > n_points:
         index = np.sort(farthest_point_sample(P, n_points))
