@@ -12,8 +12,10 @@ from typer.testing import CliRunner
 
 from unigrasp.cli import app
 from unigrasp.clouds.io import write_cloud
+from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.baseline import plan_baseline
+from unigrasp.grasp.proposals import propose
 from unigrasp.grasp.response import pose_from_json
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
@@ -35,8 +37,11 @@ def test_baseline_finds_valid_grasps_best_quality_first(name: str, box_cloud: tu
     res = plan_baseline(hand, pts, None, top_k=3, support_plane=TABLE, timeout_s=20)  # estimated normals
     assert len(res.grasps) == 3 and not res.timed_out
     assert res.candidates_evaluated >= 3 and res.candidates_in_closure >= res.candidates_evaluated
-    qualities = [g.quality for g in res.grasps]
-    assert qualities == sorted(qualities, reverse=True)
+    # Best first within each source (heuristic sets, the hand's proposals: interleaved, see rank_baseline).
+    prop = {tuple(np.sort(s)) for s in propose(hand, pts, estimate_normals(pts))}
+    for source in (True, False):
+        q = [g.quality for g in res.grasps if (tuple(np.sort(g.indices)) in prop) == source]
+        assert q == sorted(q, reverse=True)
     for g in res.grasps:
         p, _ = hand.tip_frames(g.x)
         err = np.linalg.norm(p[0] @ g.R.T + g.t - pts[g.indices], axis=1)

@@ -1,10 +1,15 @@
 """The paper's analytic baseline (its "B" rows): no learning.
 
-Normals are estimated (PCA of 30 neighbours, oriented away from the centroid) unless given; candidate
-sets pass the paper's heuristics (:mod:`unigrasp.grasp.heuristics`; for 4 and 5 fingers, which the
-paper does not cover, uniformly drawn sets); those in force closure are sorted by quality, best
-first, and checked by the validity oracle in batches, in that order, until ``top_k`` are valid or the
-time runs out (10 s, as in the paper).
+Normals are estimated (PCA of 30 neighbours, oriented away from the centroid) unless given. Candidate
+sets come from two sources: the paper's heuristics on the object (:mod:`unigrasp.grasp.heuristics`; for 4
+and 5 fingers, which the paper does not cover, uniformly drawn sets) and the hand's own tip shapes
+(:func:`unigrasp.grasp.proposals.propose`, 2 to 5 fingers), which are what makes hands with few joints
+(Robotiq 3-finger, Jaco) reachable at all. They are merged (a heuristic set that is a proposal's points
+is dropped: the proposal keeps its finger order), filtered by force closure and ranked: each source by
+quality, best first, the two interleaved one for one (a quality-only order would put the hand's sets
+behind thousands of heuristic ones of higher quality that the hand cannot reach). The validity oracle
+then checks them in batches, in that order, until ``top_k`` are valid or the time runs out (10 s, as in
+the paper).
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import numpy as np
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.proposals import MAX_FINGERS, MIN_FINGERS, propose
 from unigrasp.grasp.response import Grasp
 from unigrasp.grasp.verify import BATCH, VerifyStats, closure_of, verify_ranked
 from unigrasp.hands.model.hand import Hand
@@ -25,6 +31,8 @@ from unigrasp.hands.model.hand import Hand
 TIMEOUT_S = 10.0
 #: Candidate sets enumerated per cloud.
 MAX_CANDIDATES = 20_000
+#: Hand-driven proposals per cloud, at most (and at most ``max_candidates``).
+MAX_PROPOSALS = 2000
 
 
 @dataclass
@@ -58,18 +66,41 @@ def _draw_sets(L: int, k: int, n: int, seed: int) -> np.ndarray:
     return sets[rng.permutation(len(sets))[:n]]
 
 
-def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES) -> Ranking:
-    """The baseline's ranking: sets that pass the heuristics and are in force closure, by quality, best first.
+def _interleave(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """first[0], second[0], first[1], second[1], ... then the rest of the longer one (1-D index arrays)."""
+    rank = np.concatenate([2 * np.arange(len(first)), 2 * np.arange(len(second)) + 1])
+    return np.concatenate([first, second])[np.argsort(rank, kind="stable")]
 
-    ``enumerated`` counts the sets that passed the heuristics (API ``stats.candidates``).
+
+def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Proposals (P, k) then the heuristic sets (H, k) whose points are not a proposal's, and the source of
+    each row (True = proposal). Proposals keep their finger order; duplicates among them are dropped too."""
+    k = heuristic.shape[1] if heuristic.ndim == 2 else proposed.shape[1]
+    sets = np.concatenate([proposed.reshape(-1, k), heuristic.reshape(-1, k)]).astype(np.int64)
+    src = np.r_[np.ones(len(proposed), dtype=bool), np.zeros(len(heuristic), dtype=bool)]
+    _, first = np.unique(np.sort(sets, axis=1), axis=0, return_index=True)
+    keep = np.sort(first)  # the first occurrence of each point set: proposals come first
+    return sets[keep], src[keep]
+
+
+def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES,
+                  proposals: bool = True) -> Ranking:
+    """The baseline's ranking: heuristic sets and the hand's proposals in force closure, each by quality,
+    interleaved (see the module docstring). ``proposals=False``: the heuristics alone, by quality.
+
+    ``enumerated`` counts the sets of both sources after the merge (API ``stats.candidates``).
     """
     k = hand.n_fingers
     # Draw chunks sized to the need: a small candidate budget is met by one small chunk of draws.
     chunk = int(min(250_000, max(50_000, 50 * max_candidates)))
-    sets = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
+    heur = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
                                  chunk=chunk) if k <= 3 else _draw_sets(len(cloud.points), k, max_candidates, seed))
+    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=min(MAX_PROPOSALS, max_candidates))
+            if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
+    sets, from_hand = merge_candidates(prop, heur)
     fc, quality = closure_of(cloud, sets)
-    order = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
+    by_quality = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
+    order = _interleave(by_quality[from_hand[by_quality]], by_quality[~from_hand[by_quality]])
     return Ranking(sets[order], quality[order], fc[order], quality[order], len(sets))
 
 

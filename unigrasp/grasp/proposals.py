@@ -1,18 +1,32 @@
-"""Hand-driven contact proposals: contact sets of a cloud shaped like the hand's own fingertip triangles.
+"""Hand-driven contact proposals: contact sets of a cloud shaped like the hand's own fingertips, 2 to 5 fingers.
 
-Random force-closure triplets almost never fit a hand with few joints (each fingertip of the Robotiq
+Random force-closure sets almost never fit a hand with few joints (each fingertip of the Robotiq
 3-finger moves on a curve): the oracle then rejects nearly all of them. Here the hand proposes.
-For S sampled configurations, its tips form a triangle with side lengths d_ij and pad normals n_i;
-rigid motions keep the lengths and the cosines c_ij = n_i . (t_j - t_i) / d_ij. On the cloud (FPS to
-SEARCH_POINTS, normals m outward, so a pad pressing at point i has normal -m_i) the same quantities form
-matrices D and E, and an object triplet (i, j, k) matches configuration s when every side and every
-cosine agree within tolerances. Per configuration, the pairs that match each side are boolean matrices;
-one matrix product counts, for every (i, j), the k that close the triangle. No loop over candidates.
+
+Shapes. At a configuration the k tips have pairwise distances d_ab and pad-edge cosines
+c_ab = n_a . (t_b - t_a) / d_ab (n_a the pad normal); rigid motions keep both. A pool of the central
+configuration, the boundary corners and seeded uniform ones is reduced to ``CONFIGS`` shapes by
+farthest-point sampling in the space of (d / DIST_TOL_M, c / COS_TOL): the shapes kept cover the pool
+in units of the matching tolerance, so few configurations stand for many (:func:`hand_shapes`).
+
+Matching. On the cloud (FPS to ``SEARCH_POINTS``, outward normals m, so a pad pressing at point i has
+normal -m_i) the same quantities form float32 matrices D and E. Per configuration s and finger pair
+(a, b) the boolean matrix A_ab[i, j] says that points i, j can take fingers a, b: the side and both
+cosines agree within tolerances. Sets grow finger by finger: the pairs of A_01 (for 3+ fingers only
+those that some third point closes into a triangle, one matrix product A_02 @ A_12^T), then for each
+next finger f the rows of A_af of every finger already placed are gathered and AND-ed, (N, L) per
+step, and a random admissible point (a few for the inner fingers, to keep alternatives) extends each
+partial set; partial sets without one are dropped and the rest capped at random. The loops run over
+configurations and fingers, never over candidates. Sets are kept in finger order (column a is touched
+by finger a), deduplicated up to the cyclic shifts the IK tries, and capped.
 
 Proposals are candidates, not grasps: the validity oracle still decides.
 """
 
 from __future__ import annotations
+
+import weakref
+from typing import Any
 
 import numpy as np
 
@@ -20,16 +34,28 @@ from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.hands.model.hand import Hand
 
-#: Cloud points searched (an FPS subset); their spacing is about 4 mm on a 10 cm object.
-SEARCH_POINTS = 512
-#: Hand configurations whose tip shapes are matched.
+#: Cloud points searched (an FPS subset); their spacing is about 6 mm on a 10 cm object (the side
+#: tolerance is 1 cm, so the search loses little by it).
+SEARCH_POINTS = 256
+#: Hand shapes (configurations) matched, chosen by coverage from a pool of POOL_CONFIGS.
 CONFIGS = 96
+POOL_CONFIGS = 4096
 #: Side lengths match within this (twice the contact tolerance: both ends may be off by 5 mm).
 DIST_TOL_M = 2 * CONTACT_TOL_M
 #: Normal-edge cosines match within this.
 COS_TOL = 0.3
 #: Proposals kept per configuration, at most.
 PER_CONFIG = 64
+#: Finger-0/1 pairs tried per configuration (3+ fingers), and partial sets carried from one finger to the
+#: next, at most.
+PAIR_CAP = 4096
+PARTIAL_CAP = 256
+#: Points tried per partial set for each inner finger (the last finger takes one).
+BRANCH = 2
+_SHAPES: dict[int, tuple[Any, ...]] = {}  # id(hand) -> (weakref, key, shapes): the last hands' shapes
+_SHAPES_MAX = 64
+#: Fingers supported.
+MIN_FINGERS, MAX_FINGERS = 2, 5
 
 
 def _edge_cosines(p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -40,57 +66,153 @@ def _edge_cosines(p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return D, E
 
 
-def hand_shapes(hand: Hand, n: int = CONFIGS, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Tip distances (n, k, k) and pad cosines (n, k, k) of n configurations: central, the corners and
-    seeded random ones (the hand's fingertip triangles, up to rigid motion)."""
+def _coverage_order(F: np.ndarray, n: int) -> np.ndarray:
+    """n rows of F (N, f) by farthest-point sampling (Euclidean), starting at row 0, in pick order."""
+    n = min(n, len(F))
+    idx = np.zeros(n, dtype=np.int64)
+    d = np.linalg.norm(F - F[0], axis=1)
+    for i in range(1, n):  # a loop over picks (n <= CONFIGS), each vectorised over the pool
+        idx[i] = int(np.argmax(d))
+        d = np.minimum(d, np.linalg.norm(F - F[idx[i]], axis=1))
+    return idx
+
+
+def hand_shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIGS
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Tip distances (n, k, k) and pad cosines (n, k, k) of the hand's n covering configurations (see
+    :func:`_shapes`). Cached per hand object: the arrays are shared, do not change them."""
+    shape = _shapes(hand, n, seed, pool)
+    return shape["D"], shape["E"]
+
+
+def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIGS) -> dict[str, np.ndarray]:
+    """The n covering configurations X (n, d), their tip points and pad normals (n, k, 3), tip distances D
+    and pad cosines E (n, k, k), cached per hand object.
+
+    The configurations are chosen by coverage (the central one first) from the central, the corners and
+    seeded uniform ones. Shapes whose pads all face each other within COS_TOL (every cosine > -COS_TOL)
+    come first: on a convex surface every cosine is >= 0, so the others can match only concave regions
+    (of a random 5-finger Shadow configuration 2 % qualify). The rest fill up when there are fewer than n.
+    """
+    key = (n, seed, pool, hand.tip_offsets.tobytes(), hand.tip_normals.tobytes(), hand.lower.tobytes(),
+           hand.upper.tobytes())
+    hit = _SHAPES.get(id(hand))
+    if hit is not None and hit[0]() is hand and hit[1] == key:
+        return hit[2]
     rng = np.random.default_rng(seed)
     C = hand.configurations()
-    X = np.vstack([C, rng.uniform(hand.lower, hand.upper, size=(max(n - len(C), 0), hand.dof))])[:n]
+    X = np.vstack([C, rng.uniform(hand.lower, hand.upper, size=(max(pool - len(C), 0), hand.dof))])
     p, pad = hand.tip_frames(X)
-    return _edge_cosines(p, pad)
+    D, E = _edge_cosines(p, pad)
+    k = hand.n_fingers
+    iu = np.triu_indices(k, 1)
+    off = ~np.eye(k, dtype=bool)
+    F = np.concatenate([D[:, iu[0], iu[1]] / DIST_TOL_M, E[:, off] / COS_TOL], axis=1)
+    worst = E[:, off].min(axis=1)
+    facing = np.flatnonzero(worst > -COS_TOL)
+    rest = np.setdiff1d(np.arange(len(X)), facing)
+    rest = rest[np.argsort(-worst[rest], kind="stable")]
+    pick = facing[_coverage_order(F[facing], n)] if len(facing) else np.zeros(0, np.int64)
+    pick = np.concatenate([pick, rest[: n - len(pick)]])
+    shape = {"X": X[pick], "tips": p[pick], "pads": pad[pick], "D": D[pick], "E": E[pick]}
+    for v in shape.values():
+        v.flags.writeable = False
+    if len(_SHAPES) >= _SHAPES_MAX:
+        _SHAPES.pop(next(iter(_SHAPES)))
+    _SHAPES[id(hand)] = (weakref.ref(hand), key, shape)
+    return shape
+
+
+def _canonical(sets: np.ndarray) -> np.ndarray:
+    """Each row cyclically shifted to start at its smallest index (the IK tries every cyclic shift)."""
+    k = sets.shape[1]
+    shift = np.argmin(sets, axis=1)
+    return np.take_along_axis(sets, (np.arange(k)[None] + shift[:, None]) % k, axis=1)
+
+
+def _pick(mask: np.ndarray, branch: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Up to ``branch`` random True columns per row of mask (N, L): (rows, columns) of the picks."""
+    score = rng.random(mask.shape, dtype=np.float32) * mask  # 0 where not admissible
+    rows, cols = [], []
+    ar = np.arange(len(mask))
+    for _ in range(branch):  # picks per row (1 or BRANCH), each one argmax over all rows
+        col = np.argmax(score, axis=1)
+        ok = score[ar, col] > 0
+        rows.append(ar[ok])
+        cols.append(col[ok])
+        score[ar, col] = 0.0
+    return np.concatenate(rows), np.concatenate(cols)
+
+
+def _cap(rows: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    return rows if len(rows) <= n else rows[rng.choice(len(rows), n, replace=False)]
+
+
+def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.ndarray,
+          rng: np.random.Generator) -> np.ndarray:
+    """Sets (<= PER_CONFIG, k) of search-point indices in finger order matching one shape Dh, Eh (k, k)."""
+    k = len(Dh)
+    cache: dict[tuple[int, int], np.ndarray] = {}
+
+    def side(a: int, b: int) -> np.ndarray:
+        """(L, L) bool: point pairs (i, j) that can take fingers (a, b), a < b."""
+        if (a, b) not in cache:
+            cache[a, b] = ((np.abs(D - Dh[a, b]) < DIST_TOL_M) & (np.abs(E - Eh[a, b]) < COS_TOL)
+                           & (np.abs(ET - Eh[b, a]) < COS_TOL))
+        return cache[a, b]
+
+    i, j = np.nonzero(side(0, 1))
+    i, j = i[i != j], j[i != j]
+    rows = _cap(np.stack([i, j], axis=1), PAIR_CAP if k > 2 else PER_CONFIG, rng)
+    for f in range(2, k):  # fingers, not candidates
+        if not len(rows):
+            break
+        mask = side(0, f)[rows[:, 0]]
+        for a in range(1, f):
+            mask &= side(a, f)[rows[:, a]]
+        for a in range(f):  # distinct points
+            mask[np.arange(len(rows)), rows[:, a]] = False
+        live = np.flatnonzero(mask.any(axis=1))  # partial sets that some point extends
+        keep = _cap(live, PARTIAL_CAP if f < k - 1 else PER_CONFIG, rng)
+        r, c = _pick(mask[keep], 1 if f == k - 1 else BRANCH, rng)
+        rows = np.concatenate([rows[keep][r], c[:, None]], axis=1)
+    return rows.reshape(-1, k)
 
 
 def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 0,
-            max_sets: int = 2000) -> np.ndarray:
-    """Contact sets (M, k) of cloud indices, in finger order, shaped like the hand's tips; k = 2 or 3.
+            max_sets: int = 2000, configs: int = CONFIGS, search_points: int = SEARCH_POINTS) -> np.ndarray:
+    """Contact sets (M, k) of cloud indices, in finger order, shaped like the hand's tips; k = 2 .. 5.
 
-    points, normals : (P, 3), normals outward. Returns at most ``max_sets`` distinct sets (seeded).
+    points, normals : (P, 3), normals outward. Returns at most ``max_sets`` distinct sets (seeded; distinct
+    up to cyclic shifts). Configurations are matched in coverage order and the search stops once
+    2 x ``max_sets`` sets are found.
     """
     k = hand.n_fingers
-    if k not in (2, 3):
-        raise ValueError(f"proposals are made for 2 and 3 fingers, this hand has {k}")
+    if not MIN_FINGERS <= k <= MAX_FINGERS:
+        raise ValueError(f"proposals are made for {MIN_FINGERS} to {MAX_FINGERS} fingers, this hand has {k}")
     pts = np.asarray(points, dtype=float)
     nrm = np.asarray(normals, dtype=float)
-    sub = farthest_point_sample(pts, min(SEARCH_POINTS, len(pts)))
-    D, E = _edge_cosines(pts[sub], -nrm[sub])  # a pad at i presses along -m_i
-    Dh, Eh = hand_shapes(hand, seed=seed)
-    rng = np.random.default_rng(seed)
-
-    def side(s: int, a: int, b: int) -> np.ndarray:
-        """(L, L) bool: point pairs (i, j) that can take fingers (a, b) of configuration s."""
-        return ((np.abs(D - Dh[s, a, b]) < DIST_TOL_M) & (np.abs(E - Eh[s, a, b]) < COS_TOL)
-                & (np.abs(E.T - Eh[s, b, a]) < COS_TOL))
-
-    found = []
-    for s in range(len(Dh)):  # configurations, not candidates: tens of matrix passes
-        A01 = side(s, 0, 1)
-        if k == 2:
-            i, j = np.nonzero(A01)
-            pick = rng.permutation(len(i))[:PER_CONFIG]
-            found.append(np.stack([i[pick], j[pick]], axis=1))
-            continue
-        A02 = side(s, 0, 2).astype(np.float32)
-        A12 = side(s, 1, 2).astype(np.float32)
-        closes = A01 & ((A02 @ A12.T) > 0)  # some k closes (i, j) into a triangle
-        i, j = np.nonzero(closes)
-        if not len(i):
-            continue
-        pick = rng.permutation(len(i))[:PER_CONFIG]
-        i, j = i[pick], j[pick]
-        third = (A02[i] * A12[j]) * rng.random((len(i), A02.shape[1]))  # a random valid k per (i, j)
-        found.append(np.stack([i, j, np.argmax(third, axis=1)], axis=1))
-    if not found:
+    if len(pts) < k:
         return np.zeros((0, k), dtype=np.int64)
-    sets = np.unique(np.concatenate(found), axis=0)
-    sets = sets[rng.permutation(len(sets))[:max_sets]]
+    sub = farthest_point_sample(pts, min(search_points, len(pts)))
+    D, E = _edge_cosines(pts[sub], -nrm[sub])  # a pad at i presses along -m_i
+    D, E = D.astype(np.float32), E.astype(np.float32)
+    ET = np.ascontiguousarray(E.T)
+    shape = _shapes(hand, n=configs, seed=seed)
+    Dh, Eh = shape["D"], shape["E"]
+    rng = np.random.default_rng(seed)
+    found: list[np.ndarray] = []
+    total = 0
+    for s in range(len(Dh)):  # configurations, not candidates
+        rows = _grow(D, E, ET, Dh[s].astype(np.float32), Eh[s].astype(np.float32), rng)
+        found.append(rows)
+        total += len(rows)
+        if total >= 2 * max_sets:
+            break
+    sets = np.concatenate(found) if found else np.zeros((0, k), dtype=np.int64)
+    if not len(sets):
+        return np.zeros((0, k), dtype=np.int64)
+    _, first = np.unique(_canonical(sets), axis=0, return_index=True)
+    sets = sets[np.sort(first)]
+    sets = sets[np.sort(rng.permutation(len(sets))[:max_sets])]
     return sub[sets].astype(np.int64)

@@ -1,0 +1,62 @@
+"""The baseline draws candidates from the hand's own tip shapes (unigrasp.grasp.proposals) as well as from the
+object heuristics, for 2 to 5 fingers: merged, deduplicated, force-closure filtered, interleaved."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import trimesh
+
+from unigrasp.grasp.baseline import _interleave, merge_candidates, rank_baseline
+from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.proposals import propose
+from unigrasp.grasp.verify import verify_ranked
+from unigrasp.hands.sources.catalog import load_catalog_hand
+
+
+@pytest.fixture(scope="module")
+def box() -> Cloud:
+    mesh = trimesh.creation.box(extents=(0.05, 0.04, 0.08))
+    mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])
+    pts, face = trimesh.sample.sample_surface_even(mesh, 2048, seed=0)
+    return Cloud(np.asarray(pts), mesh.face_normals[face])
+
+
+def test_merge_keeps_proposals_first_in_finger_order_and_drops_duplicates() -> None:
+    prop = np.array([[5, 1, 3], [7, 8, 9], [1, 3, 5]])  # the third is the first's points again
+    heur = np.array([[1, 3, 5], [2, 4, 6], [2, 4, 6], [7, 8, 9]])
+    sets, from_hand = merge_candidates(prop, heur)
+    assert sets.tolist() == [[5, 1, 3], [7, 8, 9], [2, 4, 6]]
+    assert from_hand.tolist() == [True, True, False]
+    assert _interleave(np.array([10, 11, 12]), np.array([20])).tolist() == [10, 20, 11, 12]
+
+
+def _plan(hand, cloud: Cloud, proposals: bool) -> tuple[int, np.ndarray]:
+    r = rank_baseline(hand, cloud, max_candidates=2000, proposals=proposals)
+    done = verify_ranked(hand, cloud, r.sets, r.scores, top_k=1, deadline=time.perf_counter() + 30,
+                         closure=(r.fc, r.quality))
+    return len(done.grasps), r.sets
+
+
+def test_robotiq_3f_finds_grasps_only_with_its_proposals(box: Cloud) -> None:
+    """Measured: on this box (no table) the heuristic triplets alone give 0 IK solutions for the
+    Robotiq 3-finger; with its proposals interleaved the oracle finds valid grasps."""
+    hand = load_catalog_hand("robotiq-3f")
+    n_heur, _ = _plan(hand, box, proposals=False)
+    n_prop, sets = _plan(hand, box, proposals=True)
+    assert n_heur == 0 and n_prop >= 1
+    prop = propose(hand, box.points, box.normals, max_sets=2000)
+    assert tuple(sets[0]) in {tuple(s) for s in prop}  # the ranking leads with the hand's best proposal
+
+
+@pytest.mark.parametrize("name", ["allegro", "shadow"])
+def test_many_finger_rankings_hold_the_hands_proposals(name: str, box: Cloud) -> None:
+    hand = load_catalog_hand(name)
+    r = rank_baseline(hand, box, max_candidates=300)
+    prop = {tuple(s) for s in propose(hand, box.points, box.normals, max_sets=300)}
+    from_hand = np.array([tuple(s) in prop for s in r.sets])
+    assert r.sets.shape[1] == hand.n_fingers and r.fc.all()
+    assert from_hand.any() and (~from_hand).any()  # both sources, in force closure
+    assert from_hand[0] and not from_hand[1]  # interleaved: the best proposal leads, then the best drawn set
