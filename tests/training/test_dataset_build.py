@@ -1,4 +1,5 @@
-"""The tiny config end to end: through Ray (local), resumed after an interruption, re-checked by the oracle."""
+"""The tiny config end to end: through Ray (local), resumed after an interruption, re-checked by the oracle,
+and the schema 2 fields (per-hand proposals, origin, verified flags, relaxation witnesses)."""
 
 from __future__ import annotations
 
@@ -12,10 +13,20 @@ import pytest
 from training.data.build import build, plan
 from training.data.card import write_card
 from training.data.config import load_config
-from training.data.generate import SOURCE_ORACLE, SOURCE_RELAXED, TABLE, instance_key, pair_key
+from training.data.generate import (
+    ORIGIN_HEURISTIC,
+    ORIGIN_PROPOSAL,
+    SOURCE_ORACLE,
+    SOURCE_RELAXED,
+    TABLE,
+    instance_key,
+    pair_key,
+)
 from training.data.hands import load_dataset_hand
-from training.data.shards import read_shard, shard_problem
+from training.data.samples import candidate_sets, index_samples, load_sample
+from training.data.shards import SCHEMA_VERSION, read_shard, shard_problem
 from unigrasp.constants import CONTACT_TOL_M, N_POINTS
+from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.oracle import Cloud, validate
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -130,8 +141,9 @@ def test_every_stored_valid_set_passes_the_oracle_again(ray_built):
         for name in pair["hands"]:
             h, hand = pair[name], load_dataset_hand(name)
             v = h["valid"]
-            assert len(inst["points"]) == N_POINTS and h["label"].shape == (len(inst["fc"][f"k{h['k']}"]["sets"]),)
-            np.testing.assert_array_equal(inst["fc"][f"k{h['k']}"]["sets"][v["rows"]], v["sets"])
+            sets = candidate_sets(inst["fc"][f"k{h['k']}"]["sets"], h, h["k"])
+            assert len(inst["points"]) == N_POINTS and h["label"].shape == (len(sets),) == (h["n_candidates"],)
+            np.testing.assert_array_equal(sets[v["rows"]], v["sets"])
             assert (h["label"][v["rows"]] == 1).all() and (h["source"][v["rows"]] == SOURCE_ORACLE).all()
             if not len(v["sets"]):
                 continue
@@ -159,12 +171,67 @@ def test_relaxed_labels_agree_with_the_oracle(ray_built):
             if not len(rows):
                 continue
             rows = np.sort(rng.choice(rows, min(6, len(rows)), replace=False))
-            sets = inst["fc"][f"k{h['k']}"]["sets"][rows]
+            sets = candidate_sets(inst["fc"][f"k{h['k']}"]["sets"], h, h["k"])[rows]
             v = validate(load_dataset_hand(name), cloud, sets, support_plane=TABLE, seed=1)
             agree += int((v.valid == h["label"][rows].astype(bool)).sum())
             total += len(rows)
     print(f"\nrelaxation vs oracle on {total} unchecked candidates: {100 * agree / total:.1f} % agree")
     assert total >= 40 and agree / total >= 0.7
+
+
+def test_schema_2_round_trip(ray_built):
+    """Per hand: the instance's heuristic rows then the hand's proposals; origin, label, source, verified for
+    every row; nothing the oracle did not check is marked verified; relaxation positives name their witness."""
+    cfg, _ = ray_built
+    checked_proposals = valid_proposals = relaxed_positives = 0
+    for inst, pair in _pair_shards(cfg):
+        assert pair["schema_version"] == SCHEMA_VERSION == 2
+        cloud = Cloud(inst["points"], inst["normals"])
+        for name in pair["hands"]:
+            h, k = pair[name], pair[name]["k"]
+            heur = inst["fc"][f"k{k}"]["sets"]
+            sets = candidate_sets(heur, h, k)
+            n = len(sets)
+            assert h["n_heuristic"] == len(heur) and h["n_proposals"] == len(h["extra"]["sets"])
+            assert h["n_candidates"] == n == h["n_heuristic"] + h["n_proposals"]
+            for field in ("origin", "label", "source", "verified"):
+                assert h[field].shape == (n,) and h[field].dtype == np.uint8, field
+            assert (h["origin"][: len(heur)] == ORIGIN_HEURISTIC).all()
+            assert (h["origin"][len(heur):] == ORIGIN_PROPOSAL).all()
+            extra = h["extra"]["sets"]
+            if len(extra):  # the proposals are in force closure and none is a heuristic row
+                ok, _ = force_closure(cloud.points[extra], cloud.normals[extra], centroid=cloud.centroid,
+                                      radius=cloud.radius)
+                assert ok.all() and h["extra"]["quality"].shape == (len(extra),)
+                assert not {tuple(r) for r in np.sort(extra, axis=1)} & {tuple(r) for r in heur}
+            np.testing.assert_array_equal(h["verified"], h["source"] == SOURCE_ORACLE)
+            is_prop = h["origin"] == ORIGIN_PROPOSAL
+            checked = h["source"] == SOURCE_ORACLE
+            assert h["n_checked_proposals"] == int((checked & is_prop).sum())
+            assert h["n_valid_checked_proposals"] == int((checked & is_prop & (h["label"] == 1)).sum())
+            checked_proposals += h["n_checked_proposals"]
+            valid_proposals += h["n_valid_checked_proposals"]
+            # relaxation positives: label 1, not verified, each within 5 mm of the stored valid set it names
+            rp = h["relaxed_positive"]
+            relaxed = (h["label"] == 1) & (h["source"] == SOURCE_RELAXED)
+            np.testing.assert_array_equal(rp["rows"], np.flatnonzero(relaxed))
+            assert (h["verified"][rp["rows"]] == 0).all()
+            if len(rp["rows"]):
+                P, V = cloud.points[sets[rp["rows"]]], cloud.points[h["valid"]["sets"][rp["witness"]]]
+                d = np.linalg.norm(P[:, :, None] - V[:, None], axis=-1)  # (R, k, k): any point matching
+                assert (d.min(axis=2).max(axis=1) <= cfg.relax_tol_m + 1e-9).all()
+                relaxed_positives += len(rp["rows"])
+    assert checked_proposals > 10 and valid_proposals > 0
+    print(f"\nproposals: {valid_proposals} valid of {checked_proposals} checked; {relaxed_positives} relaxation "
+          "positives (unverified)")
+    # The reader: every positive, or only those the oracle verified
+    refs = index_samples(Path(cfg.out), "train")
+    assert refs
+    for ref in refs[:4]:
+        full, strict = load_sample(ref), load_sample(ref, verified_only=True)
+        assert [p.shape[1] for p in full.positives] == [p.shape[1] for p in strict.positives]
+        for a, b in zip(full.positives[1:], strict.positives[1:], strict=True):
+            assert {tuple(r) for r in b} <= {tuple(r) for r in a}  # verified positives are among all positives
 
 
 def test_cli_card_and_render(ray_built, tmp_path):

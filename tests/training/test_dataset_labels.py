@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from training.data.hands import load_dataset_hand, tip_distance_filter, tip_distance_ranges
-from training.data.labels import relaxed_match, spread_sample, stage_labels
+from training.data.labels import relaxed_match, relaxed_witness, spread_sample, stage_labels
 from unigrasp.constants import CONTACT_TOL_M
 
 
@@ -20,6 +20,8 @@ def test_relaxed_match_tolerance_and_order():
     got = relaxed_match(np.concatenate([near, far, shuffled]), V)
     assert got.tolist() == [True, False, True]
     assert not relaxed_match(near, V[:0]).any()
+    # the witness is the stored set that matched (the nearest one), -1 where none is within the tolerance
+    assert relaxed_witness(np.concatenate([near, far, shuffled]), V).tolist() == [2, -1, 2]
     with pytest.raises(ValueError):
         relaxed_match(near[:, :2], V)
 

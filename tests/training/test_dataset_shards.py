@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import h5py
 import numpy as np
+import pytest
 
+from training.data.samples import SampleRef, index_samples, load_sample
 from training.data.shards import SCHEMA_VERSION, read_shard, shard_problem, stale_temporaries, write_shard
 
 
@@ -57,3 +59,22 @@ def test_a_failed_write_leaves_nothing(tmp_path):
     else:
         raise AssertionError("an object must not be stored")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_schema_1_is_refused_with_what_to_do(tmp_path):
+    """A dataset written before schema 2 fails on read, naming its version and the rebuild; the build redoes it."""
+    assert SCHEMA_VERSION == 2
+    inst = write_shard(tmp_path / "instances" / "train" / "o@1.h5", "instance", "k",
+                       {"points": np.zeros((8, 3), np.float32), "normals": np.zeros((8, 3), np.float32)})
+    pair = write_shard(tmp_path / "pairs" / "train" / "o@1" / "g000.h5", "pair", "k",
+                       {"hands": ["h"], "h": {"k": 2, "stage1_points": np.ones(8, np.uint8),
+                                              "stage2_pairs": np.array([[0, 1]], np.int32)}})
+    assert len(index_samples(tmp_path, "train")) == 1  # schema 2 reads
+    for p in (pair, inst):
+        with h5py.File(p, "a") as f:
+            f.attrs["schema_version"] = 1
+    assert shard_problem(pair, "pair", "k") == "schema version 1 != 2"  # so `dataset build` recomputes it
+    with pytest.raises(ValueError, match=r"schema version 1.*version 2 only.*Rebuild.*unigrasp dataset build"):
+        index_samples(tmp_path, "train")
+    with pytest.raises(ValueError, match=r"schema version 1.*Rebuild"):
+        load_sample(SampleRef(str(pair), "h", str(inst), "o@1", 2))

@@ -16,7 +16,7 @@ from training.data.build import MANIFEST
 from training.data.shards import _h5py
 
 _COUNTS = ("n_candidates", "n_filter_pass", "n_checked", "n_valid_checked", "n_stored", "n_relaxed",
-           "n_relaxed_positive")
+           "n_relaxed_positive", "n_proposals", "n_checked_proposals", "n_valid_checked_proposals")
 
 
 def _hand_kind(name: str, k: int) -> str:
@@ -53,7 +53,7 @@ def collect(root: Path) -> dict[str, Any]:
                 row["pairs"] += 1
                 row["seconds"] += float(g.attrs["seconds"])
                 for c in _COUNTS:
-                    row[c] += int(g.attrs[c])
+                    row[c] += int(g.attrs.get(c, 0))
                 label = g["label"][()]
                 row["positives"] += int(label.sum())
                 row["stage1"] += int(g["stage1_points"][()].sum())
@@ -136,6 +136,9 @@ def card_markdown(c: dict[str, Any]) -> str:
     hands = [
         [r["split"], r["hand"], r["hands"], r["k"], r["pairs"], r["n_candidates"],
          _pct(r["n_filter_pass"], r["n_candidates"]), r["n_checked"], _pct(r["n_valid_checked"], r["n_checked"]),
+         r["n_proposals"], r["n_checked_proposals"],
+         _pct(r["n_valid_checked_proposals"], r["n_checked_proposals"]),
+         _pct(r["n_valid_checked"] - r["n_valid_checked_proposals"], r["n_checked"] - r["n_checked_proposals"]),
          r["n_stored"], r["positives"], r["n_relaxed_positive"], _mean(r, "stage1"), _mean(r, "stage2"),
          _mean(r, "stage3") if r["k"] == 3 else "-", f"{r['pairs'] and r['seconds'] / r['pairs']:.2f}"]
         for r in sorted(c["hands"], key=lambda r: (r["split"], r["hand"].startswith("procedural"), r["hand"]))]
@@ -164,17 +167,23 @@ relaxation label).
 {_table(["what", "value"], relax, 2)}
 
 Relaxation negatives are the weak labels (a set far from every *stored* valid set may still be valid);
-`<hand>/source` in each shard tells oracle labels (1) from relaxation labels (2), so training can
-weight or drop them.
+`<hand>/source` in each shard tells oracle labels (1) from relaxation labels (2), and `<hand>/verified`
+is 0 for every label the oracle did not check (schema 2): a relaxation positive has no pose or joints
+of its own (`<hand>/relaxed_positive/witness` names the stored valid set within 5 mm that labelled it),
+so training can weight or drop them (`load_sample(..., verified_only=True)`).
 
 ## Positives per hand and stage
 
 Stage 1: points in some positive set; stage 2: pairs (first, second contact) contained in a positive
 set; stage 3: positive triplets; all means per (instance, hand). Procedural grippers are pooled by
-finger count.
+finger count. Candidates are the instance's heuristic force-closure sets plus the hand's own proposals
+(`proposals`: in force closure and not among the heuristic sets; up to `proposal_check_share` =
+{cfg.get('proposal_check_share')} of the oracle's checks go to them); the valid rates of the checked sets
+are given per source.
 
 {_table(["split", "hand", "hands", "k", "pairs", "candidates", "pass filter", "checked", "valid (checked)",
-         "stored", "positives", "of which relaxed", "stage 1", "stage 2", "stage 3", "s / pair"], hands, 2)}
+         "proposals", "checked proposals", "valid (proposals)", "valid (heuristic)", "stored", "positives",
+         "of which relaxed", "stage 1", "stage 2", "stage 3", "s / pair"], hands, 2)}
 
 ## Runs
 

@@ -27,7 +27,9 @@ class DatasetConfig:
     instance gets ``held_out_hands`` (and ``train_hands`` when ``test_with_train_hands``).
     Per (instance, hand) the oracle checks ``checks_per_pair`` candidates that pass the tip-distance
     filter, keeps at most ``valid_cap`` valid sets (spread out), and audits ``audit_per_pair`` unchecked
-    ones to measure how well the 5 mm relaxation agrees with the oracle.
+    ones to measure how well the 5 mm relaxation agrees with the oracle. Per (instance, hand) up to
+    ``proposals_per_pair`` of the hand's own tip-shaped sets (:func:`unigrasp.grasp.proposals.propose`)
+    join the instance's heuristic sets, and up to ``proposal_check_share`` of the oracle's checks go to them.
     """
 
     name: str
@@ -47,6 +49,8 @@ class DatasetConfig:
     checks_per_pair: int = 128
     valid_cap: int = 128
     audit_per_pair: int = 16
+    proposals_per_pair: int = 256
+    proposal_check_share: float = 0.5
     hands_per_unit: int = 4
     range_samples: int = 2000
     range_margin_m: float = 2 * CONTACT_TOL_M
@@ -65,8 +69,10 @@ class DatasetConfig:
                   "range_samples"):
             if getattr(self, f) < 1:
                 raise ValueError(f"{f} must be positive, got {getattr(self, f)}")
-        if self.audit_per_pair < 0 or self.procedural_count < 0:
-            raise ValueError("audit_per_pair and procedural_count must be >= 0")
+        if self.audit_per_pair < 0 or self.procedural_count < 0 or self.proposals_per_pair < 0:
+            raise ValueError("audit_per_pair, procedural_count and proposals_per_pair must be >= 0")
+        if not 0.0 <= self.proposal_check_share <= 1.0:
+            raise ValueError(f"proposal_check_share must be in [0, 1], got {self.proposal_check_share}")
         if self.workers is not None and self.workers < 0:
             raise ValueError(f"workers must be >= 0 (0 = serial, no Ray), got {self.workers}")
         dup = set(self.train_hands) & set(self.held_out_hands)

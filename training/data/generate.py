@@ -19,7 +19,7 @@ import numpy as np
 
 from training.data.config import DatasetConfig
 from training.data.hands import load_dataset_hand, tip_distance_filter, tip_distance_ranges
-from training.data.labels import relaxed_match, spread_sample, stage_labels
+from training.data.labels import relaxed_witness, spread_sample, stage_labels
 from training.data.shards import SCHEMA_VERSION, Tree, read_shard, shard_problem, write_shard
 from unigrasp.constants import N_POINTS, OBJECT_SCALES_M, OBJECT_SEED
 from unigrasp.grasp.oracle import Cloud, validate
@@ -29,10 +29,13 @@ TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 
 #: Label sources (pair shards, ``<hand>/source``).
 SOURCE_FILTER, SOURCE_ORACLE, SOURCE_RELAXED = 0, 1, 2
+#: Where a candidate set comes from (pair shards, ``<hand>/origin``): the instance's heuristic sets, the
+#: hand's own proposals, uniformly drawn sets (reserved for hands beyond the heuristics' 2 and 3 fingers).
+ORIGIN_HEURISTIC, ORIGIN_PROPOSAL, ORIGIN_RANDOM = 0, 1, 2
 
 _INSTANCE_FIELDS = ("seed", "max_pairs", "max_triplets")
 _PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pair", "range_samples",
-                "range_margin_m", "relax_tol_m", "oracle_batch")
+                "range_margin_m", "relax_tol_m", "oracle_batch", "proposals_per_pair", "proposal_check_share")
 
 
 def stable_seed(*parts: object) -> int:
@@ -153,19 +156,61 @@ def _check(hand: Any, cloud: Cloud, sets: np.ndarray, batch: int, seed: int
     return valid, sol
 
 
+def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
+                    ) -> tuple[np.ndarray, Tree]:
+    """All candidate sets of one (instance, hand) (M + N, k): the instance's heuristic sets (M, sorted rows of
+    ``fc/k<k>/sets``) then the hand's proposals in force closure that are not among them (N, finger order),
+    and the ``extra`` subtree that stores the N (sets, quality)."""
+    from unigrasp.grasp.force_closure import force_closure
+    from unigrasp.grasp.proposals import propose
+
+    cloud = Cloud(inst["points"], inst["normals"])
+    heur = np.asarray(inst["fc"][f"k{k}"]["sets"], dtype=np.int64).reshape(-1, k)
+    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=cfg.proposals_per_pair)
+            if cfg.proposals_per_pair else np.zeros((0, k), np.int64))
+    if len(prop):
+        ok, q = force_closure(cloud.points[prop], cloud.normals[prop], centroid=cloud.centroid, radius=cloud.radius)
+        prop, q = prop[ok], q[ok]
+        L = len(cloud.points)
+
+        def code(a: np.ndarray) -> np.ndarray:
+            return np.ravel_multi_index(np.sort(a, axis=1).T, (L,) * k) if len(a) else np.zeros(0, np.int64)
+
+        new = ~np.isin(code(prop), code(heur))  # a proposal that is a heuristic row is labelled there
+        prop, q = prop[new], q[new]
+    else:
+        q = np.zeros(0)
+    extra = {"sets": prop.astype(np.int32).reshape(-1, k), "quality": q.astype(np.float32)}
+    return np.concatenate([heur, prop.reshape(-1, k)]), extra
+
+
+def _choose_checks(rng: np.random.Generator, passing: np.ndarray, origin: np.ndarray, n: int, share: float
+                   ) -> np.ndarray:
+    """n of the passing rows for the oracle, sorted: up to ``share`` of them among the proposals, the rest among
+    the other rows (either side fills what the other cannot)."""
+    prop, other = passing[origin[passing] == ORIGIN_PROPOSAL], passing[origin[passing] != ORIGIN_PROPOSAL]
+    n = min(n, len(passing))
+    n_prop = min(len(prop), max(round(share * n), n - len(other)))
+    return np.sort(np.concatenate([rng.choice(prop, n_prop, replace=False),
+                                   rng.choice(other, n - n_prop, replace=False)]))
+
+
 def hand_tree(cfg: DatasetConfig, inst: Tree, name: str) -> Tree:
-    """Labels of one (instance, hand): filter, oracle on a sample, spread valid sets, relaxation, audit."""
+    """Labels of one (instance, hand): candidates (heuristic + proposals), filter, oracle on a sample, spread
+    valid sets, relaxation, audit (schema 2, see shards.py)."""
     t0 = time.perf_counter()
     hand = load_dataset_hand(name)
     k = hand.n_fingers
     ranges = _ranges(name, cfg.range_samples, cfg.range_margin_m)
     cloud = Cloud(inst["points"], inst["normals"])
-    sets = np.asarray(inst["fc"][f"k{k}"]["sets"], dtype=np.int64)
+    seed = stable_seed(cfg.seed, inst["instance_id"], name)
+    sets, extra = hand_candidates(inst, hand, k, cfg, stable_seed(seed, "proposals"))
+    n_heur = len(sets) - len(extra["sets"])
+    origin = np.r_[np.full(n_heur, ORIGIN_HEURISTIC, np.uint8), np.full(len(extra["sets"]), ORIGIN_PROPOSAL, np.uint8)]
     P = cloud.points[sets]
     passing = np.flatnonzero(tip_distance_filter(ranges, P)) if len(sets) else np.zeros(0, np.int64)
-    seed = stable_seed(cfg.seed, inst["instance_id"], name)
     rng = np.random.default_rng(seed)
-    check = np.sort(rng.choice(passing, min(cfg.checks_per_pair, len(passing)), replace=False))
+    check = _choose_checks(rng, passing, origin, cfg.checks_per_pair, cfg.proposal_check_share)
     valid, sol = _check(hand, cloud, sets[check], cfg.oracle_batch, seed)
     valid_rows = check[valid]
     keep = spread_sample(P[valid_rows], cfg.valid_cap)
@@ -174,7 +219,8 @@ def hand_tree(cfg: DatasetConfig, inst: Tree, name: str) -> Tree:
     source = np.full(len(sets), SOURCE_FILTER, np.uint8)
     label[check], source[check] = valid, SOURCE_ORACLE
     unchecked = np.setdiff1d(passing, check)
-    relaxed = relaxed_match(P[unchecked], P[stored], cfg.relax_tol_m)
+    witness = relaxed_witness(P[unchecked], P[stored], cfg.relax_tol_m)
+    relaxed = witness >= 0
     label[unchecked], source[unchecked] = relaxed, SOURCE_RELAXED
     # Audit: re-check unchecked sets with the oracle, half of them among the relaxation's positives.
     pos, neg = unchecked[relaxed], unchecked[~relaxed]
@@ -182,14 +228,18 @@ def hand_tree(cfg: DatasetConfig, inst: Tree, name: str) -> Tree:
     n_neg = min(len(neg), cfg.audit_per_pair - n_pos)
     audit = np.sort(np.concatenate([rng.choice(pos, n_pos, replace=False), rng.choice(neg, n_neg, replace=False)]))
     audit_ok, _ = _check(hand, cloud, sets[audit], cfg.oracle_batch, stable_seed(seed, "audit"))
+    is_prop = origin[check] == ORIGIN_PROPOSAL
     return {
         "k": k, "dof": hand.dof, "oracle_seed": seed,
-        "n_candidates": len(sets), "n_filter_pass": len(passing), "n_checked": len(check),
-        "n_valid_checked": int(valid.sum()), "n_stored": len(stored), "n_relaxed": len(unchecked),
-        "n_relaxed_positive": int(relaxed.sum()),
-        "label": label, "source": source, "ranges": ranges,
+        "n_candidates": len(sets), "n_heuristic": n_heur, "n_proposals": len(extra["sets"]),
+        "n_filter_pass": len(passing), "n_checked": len(check), "n_checked_proposals": int(is_prop.sum()),
+        "n_valid_checked": int(valid.sum()), "n_valid_checked_proposals": int(valid[is_prop].sum()),
+        "n_stored": len(stored), "n_relaxed": len(unchecked), "n_relaxed_positive": int(relaxed.sum()),
+        "extra": extra, "origin": origin, "label": label, "source": source,
+        "verified": (source == SOURCE_ORACLE).astype(np.uint8), "ranges": ranges,
         "valid": {"rows": stored.astype(np.int32), "sets": sets[stored].astype(np.int32),
                   **{n: v[valid][keep] for n, v in sol.items()}},
+        "relaxed_positive": {"rows": pos.astype(np.int32), "witness": witness[relaxed].astype(np.int32)},
         **stage_labels(sets[label == 1].reshape(-1, k), len(cloud.points)),
         "audit": {"rows": audit.astype(np.int32), "oracle": audit_ok.astype(np.uint8)},
         "seconds": time.perf_counter() - t0,

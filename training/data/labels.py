@@ -1,6 +1,7 @@
 """Labels of contact sets: the 5 mm relaxation, the spread sample of valid sets, the per-stage arrays.
 
-Conventions: a contact set is a row of k cloud indices (sorted, as ``enumerate_candidates`` makes them);
+Conventions: a contact set is a row of k cloud indices (sorted, as ``enumerate_candidates`` makes them, or in
+finger order for the hand's proposals);
 ``P`` are their points (M, k, 3). Every positive label comes from the oracle (``unigrasp.grasp.oracle``),
 directly for the checked sets or through the relaxation for the others: an unchecked set is positive
 iff a stored valid set lies within ``tol`` of it point by point (under some matching of its points,
@@ -20,18 +21,27 @@ _CHUNK = 4096
 
 def relaxed_match(P: np.ndarray, V: np.ndarray, tol: float = CONTACT_TOL_M) -> np.ndarray:
     """match : (M,) bool, True where some set of V : (S, k, 3) is within ``tol`` of P : (M, k, 3) point by point."""
+    return relaxed_witness(P, V, tol) >= 0
+
+
+def relaxed_witness(P: np.ndarray, V: np.ndarray, tol: float = CONTACT_TOL_M) -> np.ndarray:
+    """witness : (M,) int64, for each set of P : (M, k, 3) the index of the set of V : (S, k, 3) nearest to it
+    (worst point under the best matching of its points) if that is within ``tol``, else -1."""
     if P.ndim != 3 or V.ndim != 3 or P.shape[1:] != V.shape[1:]:
         raise ValueError(f"P and V must be (M, k, 3) and (S, k, 3) alike, got {P.shape} and {V.shape}")
-    out = np.zeros(len(P), dtype=bool)
+    out = np.full(len(P), -1, dtype=np.int64)
     if not len(P) or not len(V):
         return out
     k = P.shape[1]
     for s in range(0, len(P), _CHUNK):
         c = P[s:s + _CHUNK]
+        best = np.full((len(c), len(V)), np.inf)
         for perm in permutations(range(k)):
             # worst point of the matching c[:, perm[i]] <-> V[:, i]: (m, S)
-            d = np.linalg.norm(c[:, None, list(perm)] - V[None], axis=-1).max(-1)
-            out[s:s + _CHUNK] |= (d <= tol).any(1)
+            best = np.minimum(best, np.linalg.norm(c[:, None, list(perm)] - V[None], axis=-1).max(-1))
+        j = np.argmin(best, axis=1)
+        ok = best[np.arange(len(c)), j] <= tol
+        out[s:s + _CHUNK] = np.where(ok, j, -1)
     return out
 
 

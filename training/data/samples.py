@@ -2,8 +2,9 @@
 
 A sample is one (object instance, hand): the cloud with its ground-truth normals and, per PSSN stage,
 the positive sets (stage 1: points in some valid set; stage 2: pairs in some valid set; stage 3: the
-valid triplets). Schema 1 (training/data/shards.py) is read now; schema 2 (the corrected dataset) gets its
-branch in :func:`_read_positives` and nowhere else.
+valid triplets). Schema 2 (training/data/shards.py: per-hand proposals, ``origin`` and ``verified`` per
+set) is read; a schema 1 shard is refused with what to do (rebuild). ``verified_only`` keeps only the
+positives the oracle itself checked (the relaxation's are not).
 """
 
 from __future__ import annotations
@@ -14,10 +15,14 @@ from typing import Any
 
 import numpy as np
 
+from training.data.labels import stage_labels
 from training.data.shards import _attr, _h5py
 
 #: Shard schema versions this reader understands.
-SUPPORTED_SCHEMAS = (1,)
+SUPPORTED_SCHEMAS = (2,)
+#: Why older schemas are refused, and what to do.
+_OLD_SCHEMAS = {1: "schema 1 has neither the hands' proposals nor a verified flag (relaxation positives would "
+                   "pass as checked grasps)"}
 
 
 @dataclass(frozen=True)
@@ -44,7 +49,11 @@ class GraspSample:
 def _check_schema(f: Any, path: Path) -> int:
     version = _attr(f.attrs.get("schema_version"))
     if version not in SUPPORTED_SCHEMAS:
-        raise ValueError(f"{path}: shard schema {version!r}; this reader knows {SUPPORTED_SCHEMAS}")
+        why = _OLD_SCHEMAS.get(version, "an unknown schema") if isinstance(version, int) else "no schema version"
+        raise ValueError(
+            f"{path}: dataset shard schema version {version!r}, this reader reads version "
+            f"{', '.join(map(str, SUPPORTED_SCHEMAS))} only ({why}). Rebuild the dataset with this code: "
+            "`unigrasp dataset build --config <name>` recomputes every shard of another schema in place")
     if not f.attrs.get("complete"):
         raise ValueError(f"{path}: an unfinished shard")
     return int(version)
@@ -69,26 +78,52 @@ def index_samples(root: str | Path, split: str = "train", n_fingers: int | None 
     return refs
 
 
-def _read_positives(g: Any, version: int, k: int) -> list[np.ndarray]:
-    """The positive sets per stage from a hand group of a pair shard (schema ``version``)."""
-    pts = np.flatnonzero(g["stage1_points"][()]).astype(np.int64)[:, None]
-    pos = [pts, g["stage2_pairs"][()].astype(np.int64).reshape(-1, 2)]
+def candidate_sets(instance_sets: np.ndarray, g: Any, k: int) -> np.ndarray:
+    """A hand's candidate rows (M + N, k) (schema 2): the instance's ``fc/k<k>/sets`` then ``<hand>/extra/sets``."""
+    heur = np.asarray(instance_sets, dtype=np.int64).reshape(-1, k)
+    extra = g["extra"]["sets"][()].astype(np.int64).reshape(-1, k) if "extra" in g else np.zeros((0, k), np.int64)
+    return np.concatenate([heur, extra])
+
+
+def _read_positives(g: Any, version: int, k: int, sets: np.ndarray | None = None) -> list[np.ndarray]:
+    """The positive sets per stage from a hand group of a pair shard (schema ``version``). With ``sets`` (the
+    hand's candidate rows), only the oracle-verified positives, with the stage arrays made from them."""
+    valid: np.ndarray | None
+    if sets is not None:
+        rows = np.flatnonzero((g["label"][()] == 1) & (g["verified"][()] == 1))
+        st = stage_labels(sets[rows].reshape(-1, k), len(g["stage1_points"]))
+        stage1, stage2 = st["stage1_points"], st["stage2_pairs"]
+        stage3 = st.get("stage3_triplets", np.zeros((0, 3), np.int32))
+        valid = sets[rows]
+    else:
+        stage1, stage2 = g["stage1_points"][()], g["stage2_pairs"][()]
+        stage3 = g["stage3_triplets"][()] if "stage3_triplets" in g else np.zeros((0, 3), np.int32)
+        valid = g["valid"]["sets"][()] if k >= 4 else None
+    pts = np.flatnonzero(stage1).astype(np.int64)[:, None]
+    pos = [pts, np.asarray(stage2).astype(np.int64).reshape(-1, 2)]
     if k >= 3:
-        pos.append(g["stage3_triplets"][()].astype(np.int64).reshape(-1, 3))
-    if k >= 4:  # schema 1 labels 2- and 3-finger hands only: the valid sets are the last stage's list
-        valid = g["valid"]["sets"][()].astype(np.int64)
-        pos += [np.zeros((0, n), dtype=np.int64) for n in range(4, k)] + [valid]
+        pos.append(np.asarray(stage3).astype(np.int64).reshape(-1, 3))
+    if k >= 4:  # 2- and 3-finger hands only have stage arrays: the valid sets are the last stage's list
+        assert valid is not None
+        pos += [np.zeros((0, n), dtype=np.int64) for n in range(4, k)] + [np.asarray(valid).astype(np.int64)]
     return pos
 
 
-def load_sample(ref: SampleRef) -> GraspSample:
-    """Read one sample (points and ground-truth normals from the instance shard, labels from the pair shard)."""
+def load_sample(ref: SampleRef, *, verified_only: bool = False) -> GraspSample:
+    """Read one sample (points and ground-truth normals from the instance shard, labels from the pair shard).
+
+    ``verified_only``: the positives are the sets the oracle checked and found valid (no relaxation labels).
+    """
     h5py = _h5py()
     with h5py.File(ref.instance_path, "r") as f:
         _check_schema(f, Path(ref.instance_path))
         points = f["points"][()].astype(np.float32)
         normals = f["normals"][()].astype(np.float32)
+        key = f"fc/k{ref.n_fingers}/sets"
+        instance_sets = f[key][()] if verified_only and key in f else np.zeros((0, ref.n_fingers), np.int64)
     with h5py.File(ref.pair_path, "r") as f:
         version = _check_schema(f, Path(ref.pair_path))
-        positives = _read_positives(f[ref.hand], version, ref.n_fingers)
+        g = f[ref.hand]
+        sets = candidate_sets(instance_sets, g, ref.n_fingers) if verified_only else None
+        positives = _read_positives(g, version, ref.n_fingers, sets)
     return GraspSample(ref, points, normals, positives)

@@ -16,18 +16,34 @@ Instance shard ``instances/<split>/<object>@<scale>.h5`` (hand independent)::
     fc/k3/sets (M3, 3) i4, fc/k3/quality (M3,) f4, attr mu = 0.65   force-closure triplets
     attrs: instance_id, object_id, scale_index, scale_m, split, seconds (or skipped = reason, nothing else)
 
-Pair shard ``pairs/<split>/<object>@<scale>/<group>.h5`` (one instance, a group of hands)::
+Pair shard ``pairs/<split>/<object>@<scale>/<group>.h5`` (one instance, a group of hands), schema 2::
 
     attrs: instance_id, hands (list), seconds
-    <hand>/label (Mk,) u1        aligned with fc/k<k>/sets of the instance: 1 = valid (oracle or relaxation)
-    <hand>/source (Mk,) u1       0 = rejected by the tip-distance filter, 1 = oracle, 2 = 5 mm relaxation
+    <hand>/extra/{sets (N, k) i4, quality (N,) f4}   the hand's own candidate sets: its proposals
+                                 (unigrasp.grasp.proposals, finger order) in force closure that are not
+                                 rows of the instance's fc/k<k>/sets
+    The hand's candidate rows are the instance's M = |fc/k<k>/sets| rows, then the N extra rows; every
+    per-row array below has M + N rows and every ``rows`` array indexes them.
+    <hand>/origin (M+N,) u1      0 = heuristic (instance row), 1 = proposal (extra row), 2 = random (reserved)
+    <hand>/label (M+N,) u1       1 = valid (oracle or relaxation)
+    <hand>/source (M+N,) u1      0 = rejected by the tip-distance filter, 1 = oracle, 2 = 5 mm relaxation
+    <hand>/verified (M+N,) u1    1 = the label is the oracle's own verdict on this set (source 1); 0 = it is
+                                 not (filter or relaxation): a relaxation positive is NOT a checked grasp
     <hand>/ranges (k, k, 2) f8   tip-distance ranges of the filter
     <hand>/valid/{rows (S,) i4, sets (S, k) i4, R (S, 3, 3) f8, t (S, 3) f8, x (S, d) f8,
                   assignment (S, k) i4, residual (S,) f8}   the stored (spread, capped) valid sets + IK
+    <hand>/relaxed_positive/{rows (R,) i4, witness (R,) i4}   the relaxation's positives (verified 0) and
+                                 for each the index into valid/ of the stored set within 5 mm that labelled
+                                 it (its pose and joints are the witness's, not checked on this set)
     <hand>/stage1_points (L,) u1, stage2_pairs (Q, 2) i4, stage3_triplets (T, 3) i4 (3 fingers)
     <hand>/audit/{rows (A,) i4, oracle (A,) u1}   unchecked sets re-checked by the oracle (not used as labels)
-    <hand> attrs: k, dof, n_candidates, n_filter_pass, n_checked, n_valid_checked, n_stored, n_relaxed,
-                  n_relaxed_positive, seconds
+    <hand> attrs: k, dof, oracle_seed, n_candidates (M + N), n_heuristic (M), n_proposals (N), n_filter_pass,
+                  n_checked, n_checked_proposals, n_valid_checked, n_valid_checked_proposals, n_stored,
+                  n_relaxed, n_relaxed_positive, seconds
+
+Schema 1 (before 2026-12-17) had no extra/, origin, verified or relaxed_positive: only the instance's rows.
+Readers of schema 2 refuse it (training/data/samples.py); ``unigrasp dataset build`` recomputes every
+shard of another schema, so rebuilding in place is the migration.
 """
 
 from __future__ import annotations
@@ -39,7 +55,7 @@ from typing import Any
 
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 TMP_PREFIX = "."
 TMP_MARK = ".tmp-"
 

@@ -19,6 +19,8 @@ max_triplets: 12000
 checks_per_pair: 96
 valid_cap: 64
 audit_per_pair: 16
+proposals_per_pair: 384
+proposal_check_share: 0.5
 hands_per_unit: 4
 range_samples: 2000
 oracle_batch: 256

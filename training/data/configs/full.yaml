@@ -18,6 +18,8 @@ max_triplets: 50000
 checks_per_pair: 256
 valid_cap: 256
 audit_per_pair: 32
+proposals_per_pair: 1024
+proposal_check_share: 0.5
 hands_per_unit: 8
 range_samples: 4000
 oracle_batch: 256

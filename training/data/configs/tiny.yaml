@@ -16,6 +16,8 @@ max_triplets: 3000
 checks_per_pair: 24
 valid_cap: 16
 audit_per_pair: 8
+proposals_per_pair: 48
+proposal_check_share: 0.5
 hands_per_unit: 2
 range_samples: 500
 oracle_batch: 256
