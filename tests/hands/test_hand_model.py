@@ -13,6 +13,7 @@ from unigrasp.constants import N_POINTS
 from unigrasp.errors import HandFormatError
 from unigrasp.hands.model.loader import load_hand
 from unigrasp.hands.model.options import ContactFrameSpec, HandOptions
+from unigrasp.hands.model.pads import pad_mesh
 from unigrasp.hands.sources.catalog import catalog_bundle, load_catalog_hand
 
 INERTIAL = '<inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
@@ -197,14 +198,42 @@ def test_hand_from_zip_bundle_with_mesh(tmp_path: Path) -> None:
                                   "robotiq-2f-140", "robotiq-3f", "jaco-3f", "kinova-2f", "sawyer-gripper",
                                   "shadow", "shadow-3f"])
 def test_catalog_contact_frames_sit_on_pads_and_face_the_grasp(name: str) -> None:
-    """Each contact point is on its tip's surface; each normal faces the other tips (two-finger: head on)."""
+    """Each contact point is on its tip's surface. Two fingers: the pads face each other head on. More:
+    each pad faces the way its contact moves when the hand closes (finite differences of FK on the
+    spread of the contacts, not the loader's Jacobian rule), within 35 degrees."""
     hand = load_catalog_hand(name)
     p, n = hand.tip_frames(hand.central)
     meshes = hand.meshes_at(hand.central)
     for k, f in enumerate(hand.fingers):
         _, d, _ = trimesh.proximity.closest_point(meshes[f.tip_link], p[0, k][None])
         assert d[0] < 5e-4, f"{f.name} contact is {d[0] * 1e3:.2f} mm off its tip surface"
-    centre = p[0].mean(0)
-    to_centre = centre - p[0]
-    cos = np.einsum("ki,ki->k", n[0], to_centre) / np.linalg.norm(to_centre, axis=1)
-    assert np.all(cos > (0.95 if hand.n_fingers == 2 else 0.5)), cos
+    if hand.n_fingers == 2:
+        to_centre = p[0].mean(0) - p[0]
+        cos = np.einsum("ki,ki->k", n[0], to_centre) / np.linalg.norm(to_centre, axis=1)
+        assert np.all(cos > 0.95), cos
+        return
+
+    # The grasp centre of the rule: the mean of the tips' centroids, each a point fixed on its tip link.
+    tips = [hand.link_meshes[f.tip_link] for f in hand.fingers]
+    local = np.stack([pad_mesh(m).center_mass if pad_mesh(m).is_watertight else pad_mesh(m).triangles_center.mean(0)
+                      for m in tips])
+
+    def centroids(x: np.ndarray) -> np.ndarray:
+        R, t = hand.link_poses(x)
+        return np.einsum("bkij,kj->bki", R[:, hand.tip_links], local) + t[:, hand.tip_links]
+
+    x0, h, off = hand.central, 1e-6, []
+    centre = centroids(x0)[0].mean(0)
+    for k in range(hand.n_fingers):
+        def dist(x: np.ndarray, k: int = k) -> np.ndarray:
+            return np.linalg.norm(centroids(x)[:, k] - centre, axis=1)
+
+        grad = (dist(x0 + h * np.eye(hand.dof)) - dist(x0 - h * np.eye(hand.dof))) / (2 * h)
+        x1 = x0 - 1e-4 * grad / np.linalg.norm(grad)  # this finger closing on the centre, by finite differences
+        moved = centroids(x1)[0, k] - centroids(x0)[0, k]
+        turned = np.degrees(np.arccos(np.clip(hand.tip_frames(x1)[1][0, k] @ n[0, k], -1.0, 1.0)))
+        # A tip that keeps its orientation while closing meets the object head on; one that turns leads
+        # with the face its motion points to.
+        want = centre - centroids(x0)[0, k] if turned < 1e-3 else moved
+        off.append(float(np.degrees(np.arccos(n[0, k] @ want / np.linalg.norm(want)))))
+    assert max(off) < 35.0, off

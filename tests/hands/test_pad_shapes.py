@@ -1,5 +1,5 @@
-"""The pad rule counts every shape of the tip link: a finger whose tip is a cylinder carrying a pad box
-presses with the box, not with the cylinder face the box sticks out past."""
+"""The pad rule: a finger whose tip is a cylinder carrying a pad box presses with the box, not with the
+cylinder face the box sticks out past; curling fingers press with the pads they were built with."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ import pytest
 
 import unigrasp.hands.model.loader as loader
 import unigrasp.hands.model.pads as pads
+from unigrasp.hands.sources.procedural import generate_gripper, sample_spec
+from unigrasp.hands.sources.procedural_spec import pad_contacts
 
 R, PAD = 0.01, 0.003  # cylinder radius, pad thickness (m)
 TIP = f"""
@@ -47,10 +49,33 @@ def test_the_pad_box_is_the_contact() -> None:
     assert _protrusion(hand) <= 1e-6
 
 
-def test_as_one_shape_the_tip_would_press_with_the_cylinder(monkeypatch: pytest.MonkeyPatch) -> None:
-    """What the rule prevents (and what the test above would catch): the cylinder point nearest the grasp
-    centre, with the pad box 2.5 mm proud of it."""
+def test_the_box_leads_even_when_the_tip_is_one_shape(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without the per-shape clear test (the whole tip one shape), the pad is still the box: of the faces
+    that face the closing direction it is the patch that leads (the old rule, nearest point to the grasp
+    centre, took the cylinder with the box 2.5 mm proud of it)."""
     monkeypatch.setattr(pads, "_shape_labels", lambda mesh: np.zeros(len(mesh.faces), dtype=int))
     hand = loader.load_hand(URDF.encode(), filename="padded.urdf")
-    assert np.all(hand.tip_offsets[:, 0] < R + 1e-3)
-    assert _protrusion(hand) > pads.PAD_CLEAR_TOL_M
+    assert np.allclose(hand.tip_offsets[:, 0], R + PAD, atol=1e-6)
+    assert _protrusion(hand) <= 1e-6
+
+
+def _curling(step: int) -> list[int]:
+    return [i for i in range(0, 2000, step) if sample_spec(i).family == "revolute"]
+
+
+@pytest.mark.parametrize("seed", _curling(50))
+def test_pads_of_curling_fingers_are_the_generators_pads(seed: int) -> None:
+    """Procedural grippers with curling fingers know their pads: the automatic rule finds them. A box pad
+    exactly (its face's middle, its normal); a sphere pad where it faces the closing motion, at most 20
+    degrees and 4 mm from the generator's +x point (the rule the closing motion replaced, nearest point
+    to the grasp centre at the central configuration, missed by up to 90 degrees and 9 cm)."""
+    spec = sample_spec(seed)
+    name, urdf = generate_gripper(seed)
+    hand = loader.load_hand(urdf.encode(), filename=f"{name}.urdf")
+    points, normals = pad_contacts(spec)
+    angle = np.degrees(np.arccos(np.clip(np.einsum("ki,ki->k", hand.tip_normals, normals), -1.0, 1.0)))
+    dist = np.linalg.norm(hand.tip_offsets - points, axis=1)
+    if spec.pad_shape == "box":
+        assert angle.max() < 1.0 and dist.max() < 5e-4, (angle, dist)
+    else:
+        assert angle.max() < 20.0 and dist.max() < 4e-3, (angle, dist)

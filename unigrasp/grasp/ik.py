@@ -48,9 +48,12 @@ STALL_ITERATIONS = 6
 #: Extra random joint seeds tried, in a second round, for the candidates the central seed did not solve.
 RETRY_SEEDS = 3
 #: Retry rounds; round r uses r * RETRY_SEEDS new seeds, on the candidates still unsolved.
-#: With 3+ fingers they try only the RETRY_ASSIGNMENTS best-ranked finger-to-contact assignments.
+#: With 3+ fingers they try only the RETRY_ASSIGNMENTS best-ranked finger-to-contact assignments: 6 (all of
+#: a 3-finger hand's) since the pads follow the closing motion; with 2, Shadow's reachable targets
+#: were 98.4 % (3 fingers) and 99.1 % (5) solved, with 6 100 %, at no measurable cost (retries are
+#: for the few unsolved).
 RETRY_ROUNDS = 2
-RETRY_ASSIGNMENTS = 2
+RETRY_ASSIGNMENTS = 6
 #: Weight (metres) of the normals in the two-finger seed axes: decides them for contacts closer than ~1 cm.
 NORMAL_AXIS_M = 0.01
 #: Length (metres) at which pad and surface normals count in the fit that ranks finger-to-contact assignments.

@@ -13,9 +13,17 @@ from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.hands.model.kinematics import KinematicTree
 from unigrasp.hands.upload.meshes import nearest_surface_point, simplify
 
-#: A tip face counts as "facing the grasp centre" when its normal is within this angle of the
-#: direction to the centre; the second angle is tried when no such face is clear of the finger.
+#: A tip face counts as "facing" when its normal is within this angle of the tip's pad direction
+#: (:func:`pad_directions`);
+#: the second angle is tried when no such face is clear of the finger.
 FACING_DEG, WIDE_FACING_DEG = 30.0, 60.0
+#: A tip that turns by less than TURN_RAD while it travels TURN_TRAVEL_M closing keeps its orientation
+#: (a jaw, a parallelogram finger: it turns about no joint nearer than 1 m).
+TURN_RAD, TURN_TRAVEL_M = 0.05, 0.05
+#: The pad patch keeps the faces within this angle of its best aligned with the pad direction.
+ALIGNED_DEG = 10.0
+#: The pad normal averages the patch's face normals within this of the contact.
+PATCH_NORMAL_RADIUS_M = 0.005
 #: A pad face is "clear" when no other link of its finger within PAD_CLEAR_RADIUS_M sticks out past its
 #: plane by more than PAD_CLEAR_TOL_M (else pressing the pad on a surface pushes that link into it).
 PAD_CLEAR_RADIUS_M, PAD_CLEAR_TOL_M = 0.03, 0.002
@@ -64,19 +72,18 @@ def pad_mesh(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 
 
 def _nearest_facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray | None = None,
-                          pad: trimesh.Trimesh | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Point of ``mesh`` nearest ``centre`` among the faces that face it, and that face's normal.
-
-    The plain nearest point often lands on an edge of a pad (the normal then points diagonally); the
-    faces whose outward normal looks at the centre are the pad. ``finger`` (V, 3): vertices of the
-    finger's other links; faces whose plane they cross nearby are skipped (FACING_DEG, then
-    WIDE_FACING_DEG), then the plain facing rule, then the nearest point of the whole mesh, normal
-    towards the centre. All in the mesh frame; centre : (3,). Cost is bounded: the search runs on
-    ``pad`` (default :func:`pad_mesh`), and a point found on a decimated pad mesh is moved onto the
-    nearest point of ``mesh``, its normal kept.
-    """
+                          pad: trimesh.Trimesh | None = None, direction: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """The pad of a tip: a point of ``mesh`` and its outward normal, in the mesh frame (see
+    :func:`_facing_point`; ``direction`` defaults to the direction towards ``centre``). ``finger`` (V, 3):
+    vertices of the finger's other links. Cost is bounded: the search runs on ``pad`` (default
+    :func:`pad_mesh`), and a point found on a decimated pad mesh is moved onto the nearest point of
+    ``mesh``, its normal kept."""
     pad = pad_mesh(mesh) if pad is None else pad
-    point, normal = _facing_point(pad, centre, _finger_points(finger, pad))
+    if direction is None:
+        direction = centre - pad.triangles_center.mean(0)
+    direction = np.asarray(direction, dtype=float) / max(float(np.linalg.norm(direction)), 1e-12)
+    point, normal = _facing_point(pad, centre, _finger_points(finger, pad), direction)
     if pad is not mesh:
         point = nearest_surface_point(mesh, point)[0]
     return point, normal
@@ -95,11 +102,15 @@ def _shape_labels(mesh: trimesh.Trimesh) -> np.ndarray:
     return labels.astype(int)
 
 
-def _facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray | None
+def _facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray | None, direction: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
-    to_c = centre - mesh.triangles_center
-    dist = np.linalg.norm(to_c, axis=1)
-    cos = np.einsum("fi,fi->f", mesh.face_normals, to_c) / np.maximum(dist, 1e-12)
+    """The pad: among the faces whose outward normal is within FACING_DEG of the pad direction and
+    that are clear (:func:`_clear_faces`; the tip's own other shapes count), the patch around the
+    foremost one along that direction (what touches first when the finger closes on a surface facing
+    it); the contact sits in the middle of that patch, not on its edge (:func:`_patch_point`). Tried with
+    FACING_DEG, then WIDE_FACING_DEG, then without the clear test; when no face faces the pad
+    direction at all, the point nearest ``centre``, normal towards it."""
+    cos = mesh.face_normals @ direction
     clear = np.ones(len(cos), dtype=bool)
     wide = np.flatnonzero(cos > np.cos(np.deg2rad(WIDE_FACING_DEG)))  # the only faces the test decides
     # The tip's own other shapes count as much as the finger's other links: a capsule carrying a pad box
@@ -115,11 +126,7 @@ def _facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray 
     for deg, need_clear in ((FACING_DEG, True), (WIDE_FACING_DEG, True), (FACING_DEG, False)):
         facing = np.flatnonzero((cos > np.cos(np.deg2rad(deg))) & (clear | (not need_clear)))
         if len(facing):
-            # trimesh's query (its r-tree costs O(F log F) on at most PAD_MAX_FACES faces): on an edge
-            # it picks among the faces that share it in its own order, which the catalog's pads keep
-            sub: trimesh.Trimesh = mesh.submesh([facing], append=True)  # type: ignore[assignment]
-            closest, _, tri = trimesh.proximity.closest_point(sub, centre[None])
-            return closest[0], sub.face_normals[tri[0]]
+            return _patch_point(mesh, facing, direction)
     closest, _, tri = trimesh.proximity.closest_point(mesh, centre[None])
     n = centre - closest[0]
     if np.linalg.norm(n) < 1e-9:  # the centre lies on the tip: use the face normal there
@@ -127,20 +134,87 @@ def _facing_point(mesh: trimesh.Trimesh, centre: np.ndarray, finger: np.ndarray 
     return closest[0], n / np.linalg.norm(n)
 
 
+def _patch_point(mesh: trimesh.Trimesh, facing: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Point and normal in the middle of the pad patch: the ``facing`` faces connected (edge to edge, through
+    facing faces) to the foremost one along ``direction``, and of those the ones within ALIGNED_DEG of the
+    best aligned with ``direction``. The point is their nearest to their area-weighted centroid; the
+    normal, their area-weighted mean normal within PATCH_NORMAL_RADIUS_M of it (a tessellated sphere
+    pad's faces each tilt by their facet angle)."""
+    is_facing = np.zeros(len(mesh.faces), dtype=bool)
+    is_facing[facing] = True
+    adj = np.asarray(mesh.face_adjacency).reshape(-1, 2)
+    edges = adj[is_facing[adj[:, 0]] & is_facing[adj[:, 1]]]
+    labels = np.asarray(trimesh.graph.connected_component_labels(edges, node_count=len(mesh.faces)))
+    top = facing[int(np.argmax(mesh.triangles_center[facing] @ direction))]
+    patch = facing[labels[facing] == labels[top]]
+    # Within the patch, the faces best aligned with the pad direction (all of a flat pad, the pole of a
+    # round one, the crest of a curved phalanx).
+    angle = np.arccos(np.clip(mesh.face_normals[patch] @ direction, -1.0, 1.0))
+    patch = patch[angle <= angle.min() + np.deg2rad(ALIGNED_DEG)]
+    area = mesh.area_faces[patch]
+    middle = (area @ mesh.triangles_center[patch]) / max(float(area.sum()), 1e-18)
+    # trimesh's query (its r-tree costs O(F log F) on at most PAD_MAX_FACES faces)
+    sub: trimesh.Trimesh = mesh.submesh([patch], append=True)  # type: ignore[assignment]
+    closest, _, _ = trimesh.proximity.closest_point(sub, middle[None])
+    point = closest[0]
+    near = np.linalg.norm(mesh.triangles_center[patch] - point, axis=1) < PATCH_NORMAL_RADIUS_M
+    near |= np.linalg.norm(mesh.triangles_center[patch] - point, axis=1) <= np.linalg.norm(
+        mesh.triangles_center[patch] - point, axis=1).min()  # at least the nearest face
+    normal = area[near] @ mesh.face_normals[patch[near]]
+    return point, normal / max(float(np.linalg.norm(normal)), 1e-12)
+
+
+def closing_directions(tree: KinematicTree, links: np.ndarray, points: np.ndarray, centre: np.ndarray,
+                       x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How the fingers' tips move when they close, at x0: (k, 3) unit linear directions in the root frame
+    and (k,) turns. For a point ``points[k]`` (its link frame) on link ``links[k]`` the closing motion
+    is u = J^T (centre - p), the joint motion that brings it towards ``centre`` fastest (J: its Jacobian,
+    linear rows Jv, angular Jw); the direction is Jv u (a curling finger's tip moves across the
+    phalanx, not towards the centre), and the turn |Jw u| TURN_TRAVEL_M / |Jv u| the angle (rad) the tip
+    turns while it travels TURN_TRAVEL_M: 0 for jaws and parallelogram fingers, about 1 for a finger
+    curling about a joint 5 cm away. Where the joints cannot move the point (|Jv u| below 1e-9), the
+    direction to the centre and turn 0."""
+    p, _, J = tree.point_jacobians(x0[None], links, points)
+    p, Jv, Jw = p[0], J[0, :, :3, :], J[0, :, 3:, :]
+    to_c = centre - p
+    u = np.einsum("kid,ki->kd", Jv, to_c)
+    v, w = np.einsum("kid,kd->ki", Jv, u), np.einsum("kid,kd->ki", Jw, u)
+    speed = np.linalg.norm(v, axis=1)
+    moving = speed > 1e-9
+    d = np.where(moving[:, None], v / np.maximum(speed, 1e-12)[:, None], to_c)
+    turn = np.where(moving, np.linalg.norm(w, axis=1) * TURN_TRAVEL_M / np.maximum(speed, 1e-12), 0.0)
+    return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12), turn
+
+
+def pad_directions(tree: KinematicTree, links: np.ndarray, points: np.ndarray, centre: np.ndarray,
+                   x0: np.ndarray) -> np.ndarray:
+    """(k, 3) unit directions, root frame, that each tip's pad faces. A tip that turns as it closes (turn
+    of :func:`closing_directions` above TURN_RAD: a curling finger, a jaw with a joint on top) presses
+    with the face that leads its motion; a tip that keeps its orientation (jaws, parallelogram fingers)
+    meets an object head on, with the face that looks at the grasp centre, whatever arc it travels on."""
+    closing, turn = closing_directions(tree, links, points, centre, x0)
+    p, _, _ = tree.point_jacobians(x0[None], links, points)
+    to_c = centre - p[0]
+    to_c /= np.maximum(np.linalg.norm(to_c, axis=1, keepdims=True), 1e-12)
+    return np.where((turn > TURN_RAD)[:, None], closing, to_c)
+
+
 def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
                            x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """DESIGN section 3 default: at the central configuration x0, the point of each tip's surface nearest
-    the grasp centre (mean of the tips' surface centroids), normal towards it -- taken among the faces
-    that face the centre and that the finger's other links do not cross (the pad), see
-    :func:`_nearest_facing_point`. Returns (k, 3) offsets and normals in the tip link frames."""
+    """DESIGN section 3 default, from each tip's closing motion: at the central configuration x0, the
+    middle of the tip's pad patch facing :func:`pad_directions` (of the tip's centroid, the grasp centre
+    being the mean of the tips' centroids), among the faces that the finger's other links and the tip's
+    other shapes do not cross; see :func:`_facing_point`.
+    Returns (k, 3) offsets and normals in the tip link frames."""
     idx = np.array([tree.link_index(t) for t in tips])
     Ra, pa = tree.link_poses(x0[None])
     Ra, pa = Ra[0], pa[0]
     R, p = Ra[idx], pa[idx]
     pads = [pad_mesh(meshes[t]) for t in tips]  # bounded size: the raw tip only where it is small
-    centroids = np.stack([R[k] @ pad.triangles_center.mean(0) + p[k] if not pad.is_watertight
-                          else R[k] @ pad.center_mass + p[k] for k, pad in enumerate(pads)])
+    local = np.stack([pad.triangles_center.mean(0) if not pad.is_watertight else pad.center_mass for pad in pads])
+    centroids = np.einsum("kij,kj->ki", R, local) + p
     centre = centroids.mean(0)
+    facing = pad_directions(tree, idx, local, centre, x0)
     offsets, normals = [], []
     for k, t in enumerate(tips):
         chain = tree.ancestors(int(tree.link_joint[idx[k]]))
@@ -148,7 +222,8 @@ def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimes
                   and chain[tree.link_joint[tree.link_index(n)]]]
         world = [meshes[n].vertices @ Ra[tree.link_index(n)].T + pa[tree.link_index(n)] for n in others]
         finger = (np.vstack(world) - p[k]) @ R[k] if world else None  # into the tip frame
-        point, normal = _nearest_facing_point(meshes[t], R[k].T @ (centre - p[k]), finger, pads[k])
+        point, normal = _nearest_facing_point(meshes[t], R[k].T @ (centre - p[k]), finger, pads[k],
+                                              direction=R[k].T @ facing[k])
         offsets.append(point)
         normals.append(normal / np.linalg.norm(normal))
     return np.array(offsets), np.array(normals)
