@@ -192,7 +192,7 @@ def test_schema_2_round_trip(ray_built):
             heur = inst["fc"][f"k{k}"]["sets"]
             sets = candidate_sets(heur, h, k)
             n = len(sets)
-            assert h["n_heuristic"] == len(heur) and h["n_proposals"] == len(h["extra"]["sets"])
+            assert h["n_heuristic"] == len(heur) and h["n_proposals"] == len(h["extra"]["sets"])  # k <= 3
             assert h["n_candidates"] == n == h["n_heuristic"] + h["n_proposals"]
             for field in ("origin", "label", "source", "verified"):
                 assert h[field].shape == (n,) and h[field].dtype == np.uint8, field
@@ -232,6 +232,33 @@ def test_schema_2_round_trip(ray_built):
         assert [p.shape[1] for p in full.positives] == [p.shape[1] for p in strict.positives]
         for a, b in zip(full.positives[1:], strict.positives[1:], strict=True):
             assert {tuple(r) for r in b} <= {tuple(r) for r in a}  # verified positives are among all positives
+
+
+def test_four_fingers_get_proposals_and_drawn_sets(ray_built, tmp_path):
+    """Beyond the paper's heuristics (4 and 5 fingers) a hand's rows are its proposals and uniformly drawn sets
+    (origin 1 and 2), written and read back in schema 2."""
+    from training.data.generate import ORIGIN_RANDOM, hand_tree
+    from training.data.shards import write_shard
+
+    cfg, _ = ray_built
+    cfg = dataclasses.replace(cfg, max_triplets=300, checks_per_pair=8, audit_per_pair=4)
+    inst_path = sorted((Path(cfg.out) / "instances" / "test").glob("*.h5"))[0]
+    inst = read_shard(inst_path)
+    h = hand_tree(cfg, inst, "allegro")
+    assert h["k"] == 4 and h["n_heuristic"] == 0 and h["n_candidates"] == len(h["extra"]["sets"]) > 0
+    counts = np.bincount(h["origin"], minlength=3)
+    assert counts[ORIGIN_HEURISTIC] == 0 and counts[ORIGIN_PROPOSAL] == h["n_proposals"] > 0
+    assert counts[ORIGIN_RANDOM] > 0 and h["n_checked_proposals"] > 0
+    assert h["extra"]["sets"].shape[1] == 4 and (np.diff(np.sort(h["extra"]["sets"], 1), axis=1) > 0).all()
+    pair = write_shard(tmp_path / "pairs" / "test" / inst["instance_id"] / "g000.h5", "pair", "k",
+                       {"instance_id": inst["instance_id"], "hands": ["allegro"], "split": "test", "allegro": h})
+    (tmp_path / "instances" / "test").mkdir(parents=True)
+    (tmp_path / "instances" / "test" / inst_path.name).write_bytes(inst_path.read_bytes())
+    refs = index_samples(tmp_path, "test", 4)
+    if h["label"].any():  # a sample only when some set is positive
+        sample = load_sample(refs[0], verified_only=True)
+        assert [p.shape[1] for p in sample.positives] == [1, 2, 3, 4]
+    assert read_shard(pair)["allegro"]["origin"].tolist() == h["origin"].tolist()
 
 
 def test_cli_card_and_render(ray_built, tmp_path):

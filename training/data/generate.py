@@ -30,7 +30,7 @@ TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 #: Label sources (pair shards, ``<hand>/source``).
 SOURCE_FILTER, SOURCE_ORACLE, SOURCE_RELAXED = 0, 1, 2
 #: Where a candidate set comes from (pair shards, ``<hand>/origin``): the instance's heuristic sets, the
-#: hand's own proposals, uniformly drawn sets (reserved for hands beyond the heuristics' 2 and 3 fingers).
+#: hand's own proposals, uniformly drawn sets (4 and 5 fingers, beyond the paper's heuristics).
 ORIGIN_HEURISTIC, ORIGIN_PROPOSAL, ORIGIN_RANDOM = 0, 1, 2
 
 _INSTANCE_FIELDS = ("seed", "max_pairs", "max_triplets")
@@ -159,29 +159,41 @@ def _check(hand: Any, cloud: Cloud, sets: np.ndarray, batch: int, seed: int
 def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
                     ) -> tuple[np.ndarray, Tree]:
     """All candidate sets of one (instance, hand) (M + N, k): the instance's heuristic sets (M, sorted rows of
-    ``fc/k<k>/sets``) then the hand's proposals in force closure that are not among them (N, finger order),
-    and the ``extra`` subtree that stores the N (sets, quality)."""
+    ``fc/k<k>/sets``; none for 4 and 5 fingers) then the hand's own sets in force closure that are not among
+    them (N): its proposals (finger order) and, for 4 and 5 fingers, uniformly drawn sets (``max_triplets``
+    draws). Returns the rows and the ``extra`` subtree that stores the N (sets, quality, origin)."""
+    from unigrasp.grasp.baseline import draw_sets
     from unigrasp.grasp.force_closure import force_closure
     from unigrasp.grasp.proposals import propose
 
     cloud = Cloud(inst["points"], inst["normals"])
-    heur = np.asarray(inst["fc"][f"k{k}"]["sets"], dtype=np.int64).reshape(-1, k)
+    key = f"k{k}"
+    heur = np.asarray(inst["fc"][key]["sets"] if key in inst["fc"] else np.zeros((0, k)), dtype=np.int64)
+    heur = heur.reshape(-1, k)
     prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=cfg.proposals_per_pair)
             if cfg.proposals_per_pair else np.zeros((0, k), np.int64))
-    if len(prop):
-        ok, q = force_closure(cloud.points[prop], cloud.normals[prop], centroid=cloud.centroid, radius=cloud.radius)
-        prop, q = prop[ok], q[ok]
+    # 4 and 5 fingers: no heuristic sets (the paper has none), uniformly drawn ones instead, as the baseline
+    drawn = (draw_sets(len(cloud.points), k, cfg.max_triplets, stable_seed(seed, "random")) if key not in inst["fc"]
+             else np.zeros((0, k), np.int64))
+    sets = np.concatenate([prop.reshape(-1, k), drawn.reshape(-1, k)]).astype(np.int64)
+    origin = np.r_[np.full(len(prop), ORIGIN_PROPOSAL, np.uint8), np.full(len(drawn), ORIGIN_RANDOM, np.uint8)]
+    q = np.zeros(0)
+    if len(sets):
+        ok, q = force_closure(cloud.points[sets], cloud.normals[sets], centroid=cloud.centroid, radius=cloud.radius)
+        sets, q, origin = sets[ok], q[ok], origin[ok]
         L = len(cloud.points)
 
         def code(a: np.ndarray) -> np.ndarray:
             return np.ravel_multi_index(np.sort(a, axis=1).T, (L,) * k) if len(a) else np.zeros(0, np.int64)
 
-        new = ~np.isin(code(prop), code(heur))  # a proposal that is a heuristic row is labelled there
-        prop, q = prop[new], q[new]
-    else:
-        q = np.zeros(0)
-    extra = {"sets": prop.astype(np.int32).reshape(-1, k), "quality": q.astype(np.float32)}
-    return np.concatenate([heur, prop.reshape(-1, k)]), extra
+        c = code(sets)
+        _, first = np.unique(c, return_index=True)  # the first of each point set: proposals before draws
+        new = np.zeros(len(sets), dtype=bool)
+        new[first] = True
+        new &= ~np.isin(c, code(heur))  # a proposal that is a heuristic row is labelled there
+        sets, q, origin = sets[new], q[new], origin[new]
+    extra = {"sets": sets.astype(np.int32).reshape(-1, k), "quality": q.astype(np.float32), "origin": origin}
+    return np.concatenate([heur, sets.reshape(-1, k)]), extra
 
 
 def _choose_checks(rng: np.random.Generator, passing: np.ndarray, origin: np.ndarray, n: int, share: float
@@ -206,7 +218,7 @@ def hand_tree(cfg: DatasetConfig, inst: Tree, name: str) -> Tree:
     seed = stable_seed(cfg.seed, inst["instance_id"], name)
     sets, extra = hand_candidates(inst, hand, k, cfg, stable_seed(seed, "proposals"))
     n_heur = len(sets) - len(extra["sets"])
-    origin = np.r_[np.full(n_heur, ORIGIN_HEURISTIC, np.uint8), np.full(len(extra["sets"]), ORIGIN_PROPOSAL, np.uint8)]
+    origin = np.r_[np.full(n_heur, ORIGIN_HEURISTIC, np.uint8), extra.pop("origin")]
     P = cloud.points[sets]
     passing = np.flatnonzero(tip_distance_filter(ranges, P)) if len(sets) else np.zeros(0, np.int64)
     rng = np.random.default_rng(seed)
@@ -231,7 +243,7 @@ def hand_tree(cfg: DatasetConfig, inst: Tree, name: str) -> Tree:
     is_prop = origin[check] == ORIGIN_PROPOSAL
     return {
         "k": k, "dof": hand.dof, "oracle_seed": seed,
-        "n_candidates": len(sets), "n_heuristic": n_heur, "n_proposals": len(extra["sets"]),
+        "n_candidates": len(sets), "n_heuristic": n_heur, "n_proposals": int((origin == ORIGIN_PROPOSAL).sum()),
         "n_filter_pass": len(passing), "n_checked": len(check), "n_checked_proposals": int(is_prop.sum()),
         "n_valid_checked": int(valid.sum()), "n_valid_checked_proposals": int(valid[is_prop].sum()),
         "n_stored": len(stored), "n_relaxed": len(unchecked), "n_relaxed_positive": int(relaxed.sum()),

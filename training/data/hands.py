@@ -45,9 +45,8 @@ def load_dataset_hand(name: str) -> Hand:
         if name not in catalog():
             raise ValueError(f"unknown hand {name!r}: neither a catalog hand ({', '.join(catalog())}) nor proc_NNNNN")
         hand = load_catalog_hand(name)
-    if hand.n_fingers not in (2, 3):
-        raise ValueError(f"{name}: the dataset labels 2- and 3-finger hands (the paper's heuristics), "
-                         f"this one has {hand.n_fingers} fingers")
+    if not 2 <= hand.n_fingers <= 5:
+        raise ValueError(f"{name}: the dataset labels hands with 2 to 5 fingers, this one has {hand.n_fingers}")
     return hand
 
 

@@ -19,12 +19,13 @@ Instance shard ``instances/<split>/<object>@<scale>.h5`` (hand independent)::
 Pair shard ``pairs/<split>/<object>@<scale>/<group>.h5`` (one instance, a group of hands), schema 2::
 
     attrs: instance_id, hands (list), seconds
-    <hand>/extra/{sets (N, k) i4, quality (N,) f4}   the hand's own candidate sets: its proposals
-                                 (unigrasp.grasp.proposals, finger order) in force closure that are not
-                                 rows of the instance's fc/k<k>/sets
+    <hand>/extra/{sets (N, k) i4, quality (N,) f4}   the hand's own candidate sets, in force closure and
+                                 not rows of the instance's fc/k<k>/sets: its proposals (unigrasp.grasp.
+                                 proposals, finger order) and, for 4 and 5 fingers (no instance rows),
+                                 uniformly drawn sets
     The hand's candidate rows are the instance's M = |fc/k<k>/sets| rows, then the N extra rows; every
     per-row array below has M + N rows and every ``rows`` array indexes them.
-    <hand>/origin (M+N,) u1      0 = heuristic (instance row), 1 = proposal (extra row), 2 = random (reserved)
+    <hand>/origin (M+N,) u1      0 = heuristic (instance row), 1 = proposal, 2 = random draw (extra rows)
     <hand>/label (M+N,) u1       1 = valid (oracle or relaxation)
     <hand>/source (M+N,) u1      0 = rejected by the tip-distance filter, 1 = oracle, 2 = 5 mm relaxation
     <hand>/verified (M+N,) u1    1 = the label is the oracle's own verdict on this set (source 1); 0 = it is

@@ -58,7 +58,7 @@ class Ranking:
     enumerated: int
 
 
-def _draw_sets(L: int, k: int, n: int, seed: int) -> np.ndarray:
+def draw_sets(L: int, k: int, n: int, seed: int) -> np.ndarray:
     """n distinct-index k-sets drawn uniformly (for hands beyond the paper's heuristics)."""
     rng = np.random.default_rng(seed)
     sets = np.sort(rng.integers(0, L, size=(n * 2, k)), axis=1)
@@ -94,7 +94,7 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     # Draw chunks sized to the need: a small candidate budget is met by one small chunk of draws.
     chunk = int(min(250_000, max(50_000, 50 * max_candidates)))
     heur = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
-                                 chunk=chunk) if k <= 3 else _draw_sets(len(cloud.points), k, max_candidates, seed))
+                                 chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
     prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=min(MAX_PROPOSALS, max_candidates))
             if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
     sets, from_hand = merge_candidates(prop, heur)

@@ -4,21 +4,24 @@ Random force-closure sets almost never fit a hand with few joints (each fingerti
 3-finger moves on a curve): the oracle then rejects nearly all of them. Here the hand proposes.
 
 Shapes. At a configuration the k tips have pairwise distances d_ab and pad-edge cosines
-c_ab = n_a . (t_b - t_a) / d_ab (n_a the pad normal); rigid motions keep both. A pool of the central
-configuration, the boundary corners and seeded uniform ones is reduced to ``CONFIGS`` shapes by
+c_ab = n_a . (t_b - t_a) / d_ab (n_a the pad normal); rigid motions keep both. A pool of POOL_CONFIGS
+configurations (central, boundary corners, seeded uniform) is reduced to ``CONFIGS`` shapes by
 farthest-point sampling in the space of (d / DIST_TOL_M, c / COS_TOL): the shapes kept cover the pool
-in units of the matching tolerance, so few configurations stand for many (:func:`hand_shapes`).
+in units of the matching tolerance, so few configurations stand for many. Shapes whose pads all face
+each other come first (see :func:`_shapes`). They are computed once per hand and cached.
 
 Matching. On the cloud (FPS to ``SEARCH_POINTS``, outward normals m, so a pad pressing at point i has
 normal -m_i) the same quantities form float32 matrices D and E. Per configuration s and finger pair
 (a, b) the boolean matrix A_ab[i, j] says that points i, j can take fingers a, b: the side and both
-cosines agree within tolerances. Sets grow finger by finger: the pairs of A_01 (for 3+ fingers only
-those that some third point closes into a triangle, one matrix product A_02 @ A_12^T), then for each
-next finger f the rows of A_af of every finger already placed are gathered and AND-ed, (N, L) per
-step, and a random admissible point (a few for the inner fingers, to keep alternatives) extends each
-partial set; partial sets without one are dropped and the rest capped at random. The loops run over
-configurations and fingers, never over candidates. Sets are kept in finger order (column a is touched
-by finger a), deduplicated up to the cyclic shifts the IK tries, and capped.
+cosines agree within tolerances (computed once per configuration and pair, only when needed). Sets
+grow finger by finger: up to PAIR_CAP random pairs of A_01; then for each next finger f the rows of
+A_af of every finger already placed are gathered and AND-ed, (N, L) per step, partial sets that no
+point extends are dropped, the rest are capped at random (PARTIAL_CAP, PER_CONFIG for the last finger)
+and each is extended by a random admissible point (BRANCH of them for the inner fingers, to keep
+alternatives). The loops run over configurations and fingers, never over candidates, and stop once
+twice the wanted number of sets is found (configurations are taken in coverage order, so an early stop
+keeps the spread ones). Sets are kept in finger order (column a is touched by finger a), deduplicated
+up to the cyclic shifts the IK tries, and capped.
 
 Proposals are candidates, not grasps: the validity oracle still decides.
 """
