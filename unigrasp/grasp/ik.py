@@ -415,7 +415,8 @@ def solve_ik(
     """IK for B candidate contact sets at once.
 
     points, normals : (B, k, 3) contact points and OUTWARD unit surface normals, k = hand.n_fingers.
-    x_seeds : (J, d) joint seeds of the first round (default: the central configuration). Every
+    x_seeds : (J, d) joint seeds of the first round (default: the central configuration); joints that
+    move no contact tip (:attr:`Hand.free_joints`) are set to :attr:`Hand.held_away` in every seed. Every
     (assignment, roll, seed) combination is solved; candidates still unsolved get a second round with
     ``retry_seeds`` random joint seeds (seeded by ``seed``). The best per candidate is returned: among
     its successful solutions the one whose approach direction (``hand.approach`` in the world) is
@@ -429,6 +430,8 @@ def solve_ik(
     if c.ndim != 3 or c.shape != m.shape or c.shape[1] != hand.n_fingers or c.shape[2] != 3:
         raise ValueError(f"points and normals must be (B, {hand.n_fingers}, 3), got {c.shape} and {m.shape}")
     seeds = hand.central[None] if x_seeds is None else np.atleast_2d(np.asarray(x_seeds, dtype=float))
+    free = hand.free_joints
+    seeds = _hold(hand, seeds, free)
     B = len(c)
     pref = None if prefer is None else np.broadcast_to(np.asarray(prefer, dtype=float), (B, 3))
     k = c.shape[1]
@@ -449,12 +452,22 @@ def solve_ik(
         fail = np.flatnonzero(~res.success)
         if not len(fail):
             break
-        more = rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof))
+        more = _hold(hand, rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof)), free)
         retry_assign = None if k < 3 else all_assign[order[fail, :RETRY_ASSIGNMENTS]]
         again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail],
                              retry_assign, backend)
         _merge(res, again, fail)
     return res
+
+
+def _hold(hand: Hand, seeds: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """Seeds with the joints that move no contact tip at :attr:`Hand.held_away` (LM never moves them:
+    their Jacobian columns are zero), so the fingers that do not touch stay out of the way."""
+    if not free.any():
+        return seeds
+    out = np.array(seeds, dtype=float)
+    out[:, free] = hand.held_away[free]
+    return out
 
 
 def _merge(res: IKResult, again: IKResult, rows: np.ndarray) -> None:

@@ -128,6 +128,41 @@ class Hand:
         corners = np.where(self.corner_bits, self.tree.upper, self.tree.lower)
         return np.vstack([self.central[None], corners])
 
+    @cached_property
+    def free_joints(self) -> np.ndarray:
+        """(d,) bool: independent joints that move no contact finger's tip (the fingers not named, on a
+        5-finger hand given 3 fingers). IK leaves them at :attr:`held_away`."""
+        tips = self.tree.link_joint[self.tip_links]
+        drives_tip = np.zeros(self.dof, dtype=bool)
+        for j in tips[tips >= 0]:
+            chain = self.tree.ancestors(int(j))  # (n,) tree joints from the root to the tip's joint
+            drives_tip |= np.abs(self.tree.A[chain]).sum(0) > 0
+        return ~drives_tip
+
+    @cached_property
+    def held_away(self) -> np.ndarray:
+        """(d,) the configuration the free joints are held at: each, root to tip, at the limit (lower or
+        upper) that puts the links it moves farther on average from the contacts' centroid at the central
+        configuration, so a finger that does not touch stays out of the object's way. The contact
+        fingers' joints are central (they are solved, not held)."""
+        x = self.central.copy()
+        free = np.flatnonzero(self.free_joints)
+        if not len(free):
+            return x
+        centre = self.tip_frames(self.central)[0][0].mean(0)
+        pts, link = self.surface_samples
+        # (links, n): which tree joints move each link (one row per link, not per sample)
+        anc = np.stack([self.tree.ancestors(int(lj)) for lj in self.tree.link_joint])
+        for j in free:  # root to tip, each given the earlier ones' choice (a few joints, not candidates)
+            moved = anc[link][:, np.abs(self.tree.A[:, j]) > 0].any(1)  # samples on links j moves
+            trials = np.repeat(x[None], 2, axis=0)
+            trials[:, j] = self.lower[j], self.upper[j]
+            R, p = self.tree.link_poses(trials)
+            world = np.einsum("bsij,sj->bsi", R[:, link[moved]], pts[moved]) + p[:, link[moved]]
+            far = np.linalg.norm(world - centre, axis=-1).mean(1)
+            x[j] = self.upper[j] if far[1] > far[0] else self.lower[j]
+        return x
+
     def clip(self, x: np.ndarray) -> np.ndarray:
         """Clip (B, d) independent values to the joint limits."""
         return np.clip(x, self.tree.lower, self.tree.upper)
