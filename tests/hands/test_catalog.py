@@ -171,7 +171,8 @@ def test_robotiq_2f_parallelograms_keep_the_pads_parallel(name: str) -> None:
 @pytest.mark.parametrize("name", list(ROBOSUITE_FILES))
 def test_robosuite_hands_match_mujoco_on_the_vendor_file(name: str) -> None:
     """Kinematics after the in-memory fixes (ref folded, ranges clipped, bodies removed) equal MuJoCo's on
-    the vendor file itself, given only the compiler line every robosuite robot supplies."""
+    the vendor file itself, given only the compiler line every robosuite robot supplies (locked joints at
+    their lock values in both)."""
     mujoco = pytest.importorskip("mujoco")
     hand = _hand(name)
     grippers = cat._robosuite_grippers(name)
@@ -193,7 +194,9 @@ def test_robosuite_hands_match_mujoco_on_the_vendor_file(name: str) -> None:
     t = hand.tree
     for x in np.vstack([t.lower, t.upper, rng.uniform(t.lower, t.upper, (4, t.dof))]):
         d.qpos[:] = m.qpos0
-        for j, v in zip(t.joint_names, t.full_q(x[None])[0], strict=True):
+        values = dict(zip(t.joint_names, t.full_q(x[None])[0], strict=True))
+        values.update(cat.catalog()[name].options.lock_joints)  # locked joints, at their lock values
+        for j, v in values.items():
             d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]] = v
         mujoco.mj_kinematics(m, d)
         root = body(hand.palm_link) if body(hand.palm_link) > 0 else 1

@@ -32,11 +32,13 @@ def test_unprefixed_mimic_is_read_as_the_one_prefixed_joint() -> None:
                         '<mimic joint="finger_joint" multiplier="-1" offset="0.1"/>'}))
     assert hand.dof == 1  # the coupling is kept, not dropped
     assert hand.joints[1].mimic == ("robotiq_finger_joint", -1.0, 0.1)
-    q = hand.joint_positions(np.array([0.3]))
-    assert q["robotiq_right_joint"] == pytest.approx(-0.3 + 0.1)
+    q = hand.joint_positions(np.array([0.05]))
+    assert q["robotiq_right_joint"] == pytest.approx(-0.05 + 0.1)
     warnings = hand.info["warnings"]
-    assert isinstance(warnings, list) and len(warnings) == 1
+    assert isinstance(warnings, list) and len(warnings) == 2
     assert "'finger_joint'" in warnings[0] and "'robotiq_finger_joint'" in warnings[0]
+    # and the follower's own limits (0..1) hold the leader to 0..0.1
+    assert hand.upper[0] == pytest.approx(0.1) and "narrowed" in warnings[1]
 
 
 def test_ambiguous_suffix_is_refused_naming_the_candidates() -> None:

@@ -313,13 +313,15 @@ def compile_tree(
     root_link: str,
     couplings: dict[str, tuple[str, float, float]],
     limits: dict[str, tuple[float, float]] | None = None,
+    warnings: list[str] | None = None,
 ) -> KinematicTree:
     """Compile a pinocchio model (1-DoF joints only, no mimic joints) into a :class:`KinematicTree`.
 
     ``root_link`` must not be moved by any joint: its frame becomes the hand frame.
     ``couplings`` maps a follower joint to (leader, multiplier, offset): ``q_f = m q_l + o``; leaders
     must be independent (resolve chains before). ``limits`` overrides joint limits (continuous joints
-    get CONTINUOUS_LIMITS by the caller).
+    get CONTINUOUS_LIMITS by the caller). A leader's range is narrowed so that its followers stay within
+    their own limits (each narrowing appended to ``warnings``); a coupling that cannot is refused.
     """
     from unigrasp.constants import CONTINUOUS_LIMITS
 
@@ -383,9 +385,39 @@ def compile_tree(
                 f"joint {j} has limits [{lower[k]}, {upper[k]}]: give it finite <limit lower upper> with "
                 "lower <= upper"
             )
+    _keep_followers_in_limits(model, names, continuous, couplings, independent, lower, upper, warnings)
     return KinematicTree(
         joint_names=names, parent=parent, placement=placement, axis=axis, prismatic=prismatic,
         continuous=continuous, A=A, b=b, independent=independent, lower=lower, upper=upper,
         link_names=link_names, link_joint=link_joint, link_placement=link_placement,
         pin_model=model, pin_root=pin_root,
     )
+
+
+def _keep_followers_in_limits(model: pin.Model, names: list[str], continuous: np.ndarray,
+                              couplings: dict[str, tuple[str, float, float]], independent: list[str],
+                              lower: np.ndarray, upper: np.ndarray, warnings: list[str] | None) -> None:
+    """Narrow (in place) each leader's [lower, upper] to the values that keep every follower
+    q_f = m q_l + o within the follower's own limits: joint values returned anywhere then lie within the
+    description's limits. A follower whose limits are a single value (files write 0 0 for mimic joints)
+    or that is continuous constrains nothing."""
+    for f, (leader, m, o) in couplings.items():
+        i = names.index(f)
+        iq = model.joints[model.getJointId(f)].idx_q
+        lf, uf = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+        if continuous[i] or m == 0.0 or not (np.isfinite(lf) and np.isfinite(uf)) or uf - lf < 1e-9:
+            continue
+        k = independent.index(leader)
+        lo, hi = sorted(((lf - o) / m, (uf - o) / m))
+        new_lo, new_hi = max(lower[k], lo), min(upper[k], hi)
+        if new_hi - new_lo < 1e-9 < upper[k] - lower[k]:
+            raise HandFormatError(
+                f"joint {f} = {m:g} * {leader} + {o:g} leaves {f}'s limits [{lf:g}, {uf:g}] for every value of "
+                f"{leader} in [{lower[k]:g}, {upper[k]:g}]: fix the mimic multiplier or offset, or the limits"
+            )
+        if new_lo > lower[k] + 1e-9 or new_hi < upper[k] - 1e-9:
+            msg = (f"{leader}'s range [{lower[k]:.4g}, {upper[k]:.4g}] narrowed to [{new_lo:.4g}, {new_hi:.4g}] so "
+                   f"that {f} = {m:g} * {leader} + {o:g} stays within its limits [{lf:.4g}, {uf:.4g}]")
+            if warnings is not None:
+                warnings.append(msg)
+            lower[k], upper[k] = new_lo, new_hi

@@ -81,7 +81,7 @@ def _load(bundle: Bundle, options: HandOptions) -> Hand:
         raw[f] = (str(c[0]), float(c[1]), float(c[2]))
     warnings = list(desc.warnings)
     couplings = resolve_couplings(raw, movable, warnings)
-    tree = compile_tree(model, root_link, couplings)
+    tree = compile_tree(model, root_link, couplings, warnings=warnings)
     meshes = _link_meshes(desc, keep)
     if not meshes:
         raise HandFormatError("the hand has no collision or visual geometry")

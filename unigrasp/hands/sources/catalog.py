@@ -35,9 +35,10 @@ from unigrasp.hands.model.loader import load_hand
 from unigrasp.hands.model.options import ContactFrameSpec, HandOptions
 from unigrasp.hands.sources.couplings import (
     ROBOTIQ_3F_LEADERS,
-    jaco_couplings,
+    jaco_locks,
     robotiq_2f_couplings,
     robotiq_3f_couplings,
+    robotiq_3f_locks,
     shadow_couplings,
 )
 from unigrasp.hands.sources.sdf import sdf_to_urdf
@@ -227,20 +228,21 @@ def _entries() -> list[CatalogEntry]:
             "robotiq-3f", 3, "robosuite", "Robotiq 3-finger adaptive gripper, 3 fingers + scissor",
             HandOptions(name="robotiq-3f",
                         fingers=("finger_middle_link_3", "finger_1_link_3", "finger_2_link_3"),
-                        finger_names=("middle", "finger_1", "finger_2"), couplings=robotiq_3f_couplings()),
+                        finger_names=("middle", "finger_1", "finger_2"), couplings=robotiq_3f_couplings(),
+                        lock_joints=robotiq_3f_locks()),
             4, "models/assets/grippers/robotiq_gripper_s.xml",
             lambda h: _robosuite_bundle("robotiq_gripper_s.xml", h, clip=ROBOTIQ_3F_LEADERS)),
         CatalogEntry(
             "jaco-3f", 3, "robosuite", "Kinova Jaco 3-finger hand, one joint per finger",
             HandOptions(name="jaco-3f", fingers=("thumb_distal", "index_distal", "pinky_distal"),
                         finger_names=("thumb", "index", "pinky"),
-                        couplings=jaco_couplings(("thumb", "index", "pinky"))),
+                        lock_joints=jaco_locks(("thumb", "index", "pinky"))),
             3, "models/assets/grippers/jaco_three_finger_gripper.xml",
             lambda h: _robosuite_bundle("jaco_three_finger_gripper.xml", h)),
         CatalogEntry(
             "kinova-2f", 2, "robosuite", "Kinova 2-finger: the Jaco hand without its pinky (as in the paper)",
             HandOptions(name="kinova-2f", fingers=("thumb_distal", "index_distal"),
-                        finger_names=("thumb", "index"), couplings=jaco_couplings(("thumb", "index"))),
+                        finger_names=("thumb", "index"), lock_joints=jaco_locks(("thumb", "index"))),
             2, "models/assets/grippers/jaco_three_finger_gripper.xml",
             # removed from the MJCF text (with its tendon, equality and actuator), not by drop_links:
             # see the notes on MJCF bodies and their joints

@@ -30,25 +30,32 @@ def robotiq_2f_couplings(right_sign: float) -> dict[str, tuple[str, float, float
 
 
 def robotiq_3f_couplings() -> dict[str, tuple[str, float, float]]:
-    """robosuite's tendon equalities, 0.5 j1 + 0.5 j2 = 0 and 0.5 j2 - j3 = 0 per finger (MuJoCo holds
-    a tendon equality at its length at qpos0, here 0): j2 = -j1, j3 = -0.5 j1. The scissor equality
-    (polycoef 0 -1) gives palm_finger_2 = -palm_finger_1."""
-    out: dict[str, tuple[str, float, float]] = {"palm_finger_2_joint": ("palm_finger_1_joint", -1.0, 0.0)}
-    for f in ("finger_1", "finger_2", "finger_middle"):
-        out[f"{f}_joint_2"] = (f"{f}_joint_1", -1.0, 0.0)
-        out[f"{f}_joint_3"] = (f"{f}_joint_1", -0.5, 0.0)
-    return out
+    """The scissor equality (polycoef 0 -1): palm_finger_2 = -palm_finger_1. The phalanges: see
+    :func:`robotiq_3f_locks`."""
+    return {"palm_finger_2_joint": ("palm_finger_1_joint", -1.0, 0.0)}
+
+
+def robotiq_3f_locks() -> dict[str, float]:
+    """Each finger as it closes onto an object until its first phalanx is stopped: straight, turning
+    about joint 1 only (joints 2 and 3 at 0, the file's lower limits). robosuite's tendon equalities
+    (0.5 j1 + 0.5 j2 = 0, 0.5 j2 - j3 = 0 at qpos0: j2 = -j1, j3 = -0.5 j1) model the free motion of
+    its MuJoCo finger and leave the file's own 0..pi limits for every j1 > 0; with them the middle
+    phalanx folds out past the distal pad and entered the object at 54-65 % of IK solutions. The
+    real gripper's later phase (the middle phalanx closing once the first is blocked, a wrap) is not
+    modelled: the hand grasps with its distal pads (docs/catalog-notes.md)."""
+    return {f"{f}_joint_{j}": 0.0 for f in ("finger_1", "finger_2", "finger_middle") for j in (2, 3)}
 
 
 #: The Robotiq 3-finger's proximal joints: one motor each (robosuite's dexterous variant, the real gripper).
 ROBOTIQ_3F_LEADERS = ("finger_1_joint_1", "finger_2_joint_1", "finger_middle_joint_1")
 
 
-def jaco_couplings(fingers: tuple[str, ...]) -> dict[str, tuple[str, float, float]]:
-    """robosuite's tendon equality 0.4 j - 0.4 j_distal held at its qpos0 length (refs 1.1 and -0.5):
-    0.4 (j - 1.1) - 0.4 (j_distal + 0.5) = 0, i.e. j_distal = j - 1.6 (the distal phalanx keeps its
-    orientation while the proximal one closes)."""
-    return {f"joint_{f}_distal": (f"joint_{f}", 1.0, -1.6) for f in fingers}
+def jaco_locks(fingers: tuple[str, ...]) -> dict[str, float]:
+    """The distal phalanges at 0, their lower limit, as they stay until the proximal phalanx meets the
+    object. robosuite's tendon equality 0.4 j - 0.4 j_distal held at its qpos0 length (refs 1.1 and
+    -0.5) gives j_distal = j - 1.6, which the file's distal limits 0..2 refuse over the whole proximal
+    range 0..1.51: MuJoCo holds the distal at that limit, so its one value in the limits is 0."""
+    return {f"joint_{f}_distal": 0.0 for f in fingers}
 
 
 #: Shadow hand: tendon T_xxJ1c, 0.00705 J0 - 0.00805 J1 within +-0.001, couples the distal joint J0 to
