@@ -31,7 +31,8 @@ from unigrasp.hands.model.hand import Hand
 TIMEOUT_S = 10.0
 #: Candidate sets enumerated per cloud.
 MAX_CANDIDATES = 20_000
-#: Hand-driven proposals per cloud, at most (and at most ``max_candidates``).
+#: Hand-driven proposals per cloud, at most (and at most half of ``max_candidates``, so the force-closure
+#: cost of a small candidate budget, the service's 2000 triplets or 500 five-finger sets, grows by half).
 MAX_PROPOSALS = 2000
 
 
@@ -95,7 +96,8 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     chunk = int(min(250_000, max(50_000, 50 * max_candidates)))
     heur = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
                                  chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
-    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=min(MAX_PROPOSALS, max_candidates))
+    n_prop = min(MAX_PROPOSALS, max(max_candidates // 2, 1))
+    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=n_prop)
             if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
     sets, from_hand = merge_candidates(prop, heur)
     fc, quality = closure_of(cloud, sets)
