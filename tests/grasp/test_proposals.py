@@ -10,7 +10,16 @@ import trimesh
 from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud, validate
-from unigrasp.grasp.proposals import COS_TOL, DIST_TOL_M, _canonical, _edge_cosines, hand_shapes, propose
+from unigrasp.grasp.proposals import (
+    COS_TOL,
+    DIST_TOL_M,
+    _canonical,
+    _edge_cosines,
+    _finger_columns,
+    _mixed,
+    hand_shapes,
+    propose,
+)
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
@@ -70,6 +79,26 @@ def test_proposals_are_valid_more_often_than_random_candidates(cloud: Cloud) -> 
     # these two hands were being changed that day): robotiq-3f 0.20 vs 0.0, jaco-3f 0.0 vs 0.0 (0.15 vs 0.0
     # the day before). The claim is the gap on a hand with few joints, not its size.
     assert max(p - r for p, r in gaps.values()) > 0.1, gaps
+
+
+def test_fingers_on_their_own_joints_mix_into_real_configurations() -> None:
+    """Shapes mixed finger by finger (one pool row per finger) are what FK gives at the mixed configuration,
+    and their pads face each other far more often than those of uniform configurations."""
+    hand = load_catalog_hand("shadow")
+    rng = np.random.default_rng(0)
+    X = rng.uniform(hand.lower, hand.upper, (512, hand.dof))
+    p, pad = hand.tip_frames(X)
+    cols = _finger_columns(hand, X[:32])
+    assert cols is not None and len(cols) == 5
+    Xm, pm, padm = _mixed(X, p, pad, cols, 256, rng)
+    q, qad = hand.tip_frames(Xm)
+    np.testing.assert_allclose(pm, q, atol=1e-9)
+    np.testing.assert_allclose(padm, qad, atol=1e-9)
+    off = ~np.eye(5, dtype=bool)
+    facing = [(_edge_cosines(a, b)[1][:, off].min(axis=1) > -COS_TOL).mean() for a, b in ((p, pad), (pm, padm))]
+    assert facing[1] > 5 * facing[0] and facing[1] > 0.2, facing
+    panda = load_catalog_hand("panda-hand")
+    assert _finger_columns(panda, panda.configurations()) is None  # one joint moves both jaws
 
 
 def test_two_to_five_fingers_only(cloud: Cloud) -> None:

@@ -28,6 +28,7 @@ Proposals are candidates, not grasps: the validity oracle still decides.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from typing import Any
 
@@ -57,6 +58,7 @@ PARTIAL_CAP = 256
 BRANCH = 2
 _SHAPES: dict[int, tuple[Any, ...]] = {}  # id(hand) -> (weakref, key, shapes): the last hands' shapes
 _SHAPES_MAX = 64
+_SHAPES_LOCK = threading.Lock()  # the service calls propose from worker threads
 #: Fingers supported.
 MIN_FINGERS, MAX_FINGERS = 2, 5
 
@@ -93,9 +95,11 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     and pad cosines E (n, k, k), cached per hand object.
 
     The configurations are chosen by coverage (the central one first) from the central, the corners and
-    seeded uniform ones. Shapes whose pads all face each other within COS_TOL (every cosine > -COS_TOL)
-    come first: on a convex surface every cosine is >= 0, so the others can match only concave regions
-    (of a random 5-finger Shadow configuration 2 % qualify). The rest fill up when there are fewer than n.
+    seeded uniform ones, and, for a hand whose fingers each move on joints of their own (3+ fingers),
+    as many configurations mixed finger by finger from those (:func:`_mixed`). Shapes whose pads all face
+    each other within COS_TOL (every cosine > -COS_TOL) come first: on a convex surface every cosine is
+    >= 0, so the others can match only concave regions (of a uniform 5-finger Shadow configuration 2 %
+    qualify). The rest fill up when there are fewer than n.
     """
     key = (n, seed, pool, hand.tip_offsets.tobytes(), hand.tip_normals.tobytes(), hand.lower.tobytes(),
            hand.upper.tobytes())
@@ -106,8 +110,12 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     C = hand.configurations()
     X = np.vstack([C, rng.uniform(hand.lower, hand.upper, size=(max(pool - len(C), 0), hand.dof))])
     p, pad = hand.tip_frames(X)
-    D, E = _edge_cosines(p, pad)
     k = hand.n_fingers
+    cols = _finger_columns(hand, X[:64])
+    if cols is not None and k >= 3:  # fingers on joints of their own: mix them, facing each other
+        Xm, pm, padm = _mixed(X, p, pad, cols, pool, rng)
+        X, p, pad = np.vstack([X, Xm]), np.concatenate([p, pm]), np.concatenate([pad, padm])
+    D, E = _edge_cosines(p, pad)
     iu = np.triu_indices(k, 1)
     off = ~np.eye(k, dtype=bool)
     F = np.concatenate([D[:, iu[0], iu[1]] / DIST_TOL_M, E[:, off] / COS_TOL], axis=1)
@@ -120,10 +128,50 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     shape = {"X": X[pick], "tips": p[pick], "pads": pad[pick], "D": D[pick], "E": E[pick]}
     for v in shape.values():
         v.flags.writeable = False
-    if len(_SHAPES) >= _SHAPES_MAX:
-        _SHAPES.pop(next(iter(_SHAPES)))
-    _SHAPES[id(hand)] = (weakref.ref(hand), key, shape)
+    with _SHAPES_LOCK:
+        while len(_SHAPES) >= _SHAPES_MAX:
+            _SHAPES.pop(next(iter(_SHAPES)))
+        _SHAPES[id(hand)] = (weakref.ref(hand), key, shape)
     return shape
+
+
+def _finger_columns(hand: Hand, X: np.ndarray) -> list[np.ndarray] | None:
+    """The independent joints (columns of x) that move each finger's tip, when no two fingers share one
+    (then a finger's tip depends on its own columns only), else None. Read off the tip Jacobians at X."""
+    _, _, J = hand.tip_jacobians(X)  # (B, k, 6, d)
+    moves = (np.abs(J) > 1e-9).any(axis=(0, 2))  # (k, d)
+    if (moves.sum(axis=0) > 1).any():
+        return None
+    return [np.flatnonzero(m) for m in moves]
+
+
+def _mixed(X: np.ndarray, p: np.ndarray, pad: np.ndarray, cols: list[np.ndarray], m: int,
+           rng: np.random.Generator, tries: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """m configurations whose fingers come from different rows of X (N, d), each finger's columns from one
+    row, so its tip and pad normal are that row's p, pad (N, k, 3). Finger 0 takes a random row; each next
+    finger the first of ``tries`` random rows whose pad faces every finger placed (both cosines > -COS_TOL),
+    or the last of them. Vectorised over the m configurations; loops over fingers and tries."""
+    N, k = len(X), p.shape[1]
+    rows = np.zeros((m, k), dtype=np.int64)
+    rows[:, 0] = rng.integers(0, N, m)
+    ar = np.arange(m)
+    for f in range(1, k):  # fingers
+        cand = rng.integers(0, N, (m, tries))
+        t_f, n_f = p[cand, f], pad[cand, f]  # (m, T, 3)
+        ok = np.ones((m, tries), dtype=bool)
+        for a in range(f):  # fingers already placed
+            t_a, n_a = p[rows[:, a], a][:, None], pad[rows[:, a], a][:, None]  # (m, 1, 3)
+            e = t_f - t_a
+            d = np.maximum(np.linalg.norm(e, axis=-1), 1e-9)
+            ok &= (np.einsum("mti,mti->mt", np.broadcast_to(n_a, e.shape), e) / d > -COS_TOL)
+            ok &= (np.einsum("mti,mti->mt", n_f, -e) / d > -COS_TOL)
+        first = np.where(ok.any(axis=1), np.argmax(ok, axis=1), tries - 1)
+        rows[:, f] = cand[ar, first]
+    Xm = X[rows[:, 0]].copy()
+    for f in range(k):
+        Xm[:, cols[f]] = X[rows[:, f]][:, cols[f]]
+    fi = np.arange(k)[None]
+    return Xm, p[rows, fi], pad[rows, fi]
 
 
 def _canonical(sets: np.ndarray) -> np.ndarray:
