@@ -42,6 +42,8 @@ def test_baseline_finds_valid_grasps_best_quality_first(name: str, box_cloud: tu
     for source in (True, False):
         q = [g.quality for g in res.grasps if (tuple(np.sort(g.indices)) in prop) == source]
         assert q == sorted(q, reverse=True)
+    scores = [g.score for g in res.grasps]
+    assert scores == sorted(scores, reverse=True)
     for g in res.grasps:
         p, _ = hand.tip_frames(g.x)
         err = np.linalg.norm(p[0] @ g.R.T + g.t - pts[g.indices], axis=1)

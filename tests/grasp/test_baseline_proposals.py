@@ -63,6 +63,7 @@ def test_many_finger_rankings_hold_the_hands_proposals(name: str, box: Cloud) ->
     fc, _ = closure_of(box, prop)
     from_hand = np.array([tuple(s) in {tuple(p) for p in prop} for s in r.sets], dtype=bool)
     assert r.sets.shape[1] == hand.n_fingers and r.fc.all() and (~from_hand).any()
+    assert (np.diff(r.scores) <= 0).all() and (r.scores <= r.quality).all()  # a ranker's scores fall with rank
     assert from_hand.sum() == fc.sum()  # every proposal in force closure, none other
     if name == "allegro":  # the shadow's pads were being changed in unigrasp/hands on 2026-12-17
         assert fc.sum() > 0

@@ -87,7 +87,8 @@ def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.nd
 def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES,
                   proposals: bool = True) -> Ranking:
     """The baseline's ranking: heuristic sets and the hand's proposals in force closure, each by quality,
-    interleaved (see the module docstring). ``proposals=False``: the heuristics alone, by quality.
+    interleaved (see the module docstring). ``proposals=False``: the heuristics alone, by quality. The
+    scores are the qualities' running minimum along the ranking (non-increasing, as a ranker's scores).
 
     ``enumerated`` counts the sets of both sources after the merge (API ``stats.candidates``).
     """
@@ -103,7 +104,10 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     fc, quality = closure_of(cloud, sets)
     by_quality = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
     order = _interleave(by_quality[from_hand[by_quality]], by_quality[~from_hand[by_quality]])
-    return Ranking(sets[order], quality[order], fc[order], quality[order], len(sets))
+    # The score falls with the rank, as for every ranker (responses are best score first): the quality, made
+    # non-increasing along the interleaved order (a running minimum); without proposals it is the quality.
+    scores = np.minimum.accumulate(quality[order]) if len(order) else quality[order]
+    return Ranking(sets[order], scores, fc[order], quality[order], len(sets))
 
 
 def plan_baseline(
