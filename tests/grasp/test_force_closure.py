@@ -209,3 +209,24 @@ def test_inputs_checked() -> None:
     with pytest.raises(ValueError, match="centroid"):
         wrench_quality(p, n, centroid=np.zeros(2))
     assert force_closure(np.zeros((0, 3, 3)), np.zeros((0, 3, 3)))[0].shape == (0,)
+
+
+def test_a_singular_basis_is_decided_not_raised() -> None:
+    """Three contacts (from a capsule's estimated normals) whose wrench basis becomes singular during the
+    simplex walk: np.linalg.inv used to raise for the whole batch (a crash of the baseline). Now the
+    candidate is set aside and decided by the exact LP, alone and inside a batch."""
+    p = np.array([[0.0084436600901753, 0.05533655642239588, 0.03126183055127235],
+                  [-0.04792405513705578, 0.02913112455870559, 0.04219507073581169],
+                  [-0.05613331135543054, 0.04242695558240506, 0.03646799464241701]])
+    n = np.array([[0.8956522214066432, 0.4441050708605739, 0.02403714469877804],
+                  [-0.8551094188662056, -0.41882007866835536, 0.30557752448524883],
+                  [-0.8864505640449093, -0.427092802377747, 0.1783175136142976]])
+    c, rad = np.array([0.00022512676680531, -0.00028393461393566, 0.04552684065819641]), 0.13673262426727312
+    ref = lp_inside(contact_wrenches(p[None], n[None], MU_MULTI_FINGERS, c, rad)[0])
+    fc, _ = force_closure(p[None], n[None], centroid=c, radius=rad)
+    assert bool(fc[0]) == ref
+    rng = np.random.default_rng(0)
+    pb, nb = _random_grasps(rng, 63, 3)
+    P, N = np.concatenate([pb * rad, p[None]]), np.concatenate([nb, n[None]])
+    fc_batch, _ = force_closure(P, N, centroid=c, radius=rad)
+    assert bool(fc_batch[-1]) == ref

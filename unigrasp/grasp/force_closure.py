@@ -234,10 +234,17 @@ def _pivot(W: np.ndarray, y: np.ndarray, S: np.ndarray, c: np.ndarray | None) ->
     slack = 1.0 - _matvec(W, y)
     np.put_along_axis(slack, S, np.inf, axis=1)
     y, S = y.copy(), S.copy()
-    Binv = np.linalg.inv(np.take_along_axis(W, S[:, :, None], axis=1))
+    Binv, bad = _basis_inverse(np.take_along_axis(W, S[:, :, None], axis=1))
     for it in range(_MAX_PIVOTS):
         if it and it % 12 == 0:  # refresh the product-form inverse against drift
-            Binv = np.linalg.inv(np.take_along_axis(W, S[:, :, None], axis=1))
+            Binv, bad = _basis_inverse(np.take_along_axis(W, S[:, :, None], axis=1))
+        if bad.any():  # a degenerate basis: left undecided (status 3: the exact LP decides in phase 1)
+            stuck = bad & alive
+            y_out[live[stuck]], S_out[live[stuck]] = y[stuck], S[stuck]
+            alive &= ~bad
+            bad = np.zeros(len(W), dtype=bool)
+            if not alive.any():
+                break
         mu = np.einsum("nij,ni->nj", Binv, y if c is None else c)  # the objective's gradient = B^T mu
         lo = mu.min(axis=1)
         if c is None:
@@ -271,6 +278,18 @@ def _pivot(W: np.ndarray, y: np.ndarray, S: np.ndarray, c: np.ndarray | None) ->
     rem = alive & (status[live] == 3)
     y_out[live[rem]], S_out[live[rem]] = y[rem], S[rem]
     return status, y_out, S_out
+
+
+def _basis_inverse(B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverses of a stack of (6, 6) bases, and which are singular (numerically): those get the
+    pseudo-inverse, so the batch goes on, and are flagged for the caller to set aside. np.linalg.inv
+    raises for the whole stack when one basis is singular (contacts whose wrenches are dependent)."""
+    try:
+        return np.linalg.inv(B), np.zeros(len(B), dtype=bool)
+    except np.linalg.LinAlgError:
+        sv = np.linalg.svd(B, compute_uv=False)
+        bad = sv[:, -1] <= 1e-12 * np.maximum(sv[:, 0], 1e-300)
+        return np.linalg.pinv(B), bad
 
 
 def _inside_lp(w: np.ndarray) -> bool:
