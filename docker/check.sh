@@ -2,7 +2,8 @@
 # The image, proven without a Docker engine or a registry (issue 11):
 #
 #   1. a base image made here from Debian's packages (debootstrap + Debian's python3.11, with venv, and
-#      libgomp1, which the Dockerfile would otherwise install with apt-get: no network inside the build);
+#      libgomp1 and binutils, which the Dockerfile would otherwise install with apt-get: no network inside
+#      the build; binutils' strip serves the build stage only, the rootfs stage purges it);
 #   2. wheels of the runtime dependencies built on the host (`pip wheel`), copied into the build, so
 #      nothing inside the build touches the network;
 #   3. `buildah bud --isolation chroot` of docker/Dockerfile with that base as BASE_IMAGE (hadolint first);
@@ -58,7 +59,7 @@ if ! "${B[@]}" inspect --type image "$BASE_TAG" >/dev/null 2>&1; then
     if [ ! -x "$ROOT/usr/bin/python3" ] || [ -n "$(chroot "$ROOT" dpkg --audit 2>&1)" ]; then
         log "debootstrap bookworm into $ROOT"
         rm -rf "$ROOT"
-        debootstrap --variant=minbase --include=python3,python3.11,python3.11-venv,python3-distutils,passwd,ca-certificates,libgomp1 \
+        debootstrap --variant=minbase --include=python3,python3.11,python3.11-venv,python3-distutils,passwd,ca-certificates,libgomp1,binutils \
             bookworm "$ROOT" http://deb.debian.org/debian >"$WORK/logs/debootstrap.log" 2>&1 \
             || die "debootstrap failed (see $WORK/logs/debootstrap.log)"
     fi
@@ -68,17 +69,21 @@ if ! "${B[@]}" inspect --type image "$BASE_TAG" >/dev/null 2>&1; then
     ctr=$("${B[@]}" from scratch)
     mnt=$("${B[@]}" mount "$ctr")
     cp -a "$ROOT"/. "$mnt"/
+    find "$mnt"/dev "$mnt"/proc "$mnt"/sys -mindepth 1 -delete 2>/dev/null || true  # debootstrap's device nodes: runtimes mount their own
     "${B[@]}" umount "$ctr" >/dev/null
     "${B[@]}" config --env PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin --env LANG=C.UTF-8 \
         --cmd python3 --os linux --arch amd64 "$ctr"
     "${B[@]}" commit --quiet --format docker "$ctr" "$BASE_TAG" >/dev/null
     "${B[@]}" rm "$ctr" >/dev/null
 fi
+base_ctr=$("${B[@]}" from --pull-never --quiet "$BASE_TAG")
+BASE_MIB=$(( $(du -sk -x "$("${B[@]}" mount "$base_ctr")" | cut -f1) / 1024 ))
+"${B[@]}" umount "$base_ctr" >/dev/null
 base_py=$("${B[@]}" run "$("${B[@]}" from --pull-never --quiet "$BASE_TAG")" -- python3 -c \
     'import sys, venv, ensurepip; print(sys.version.split()[0])')
 "${B[@]}" rm --all >/dev/null
 case $base_py in 3.11.*) ;; *) die "the base image's Python is $base_py, not 3.11" ;; esac
-note "- base image: $BASE_TAG, Debian 12 (debootstrap minbase) with Debian's Python $base_py and venv"
+note "- base image: $BASE_TAG, Debian 12 (debootstrap minbase) with Debian's Python $base_py and venv, libgomp1, binutils: $BASE_MIB MiB unpacked"
 
 # ---- 2. build context: the working tree's files the image needs, plus a wheelhouse -------------------------
 # The committed tree by default (UNIGRASP_CHECK_SOURCE=HEAD, or any commit); =worktree takes the working tree's
@@ -118,6 +123,7 @@ t0=$(date +%s)
     --build-arg BASE_IMAGE="$BASE_TAG" -f "$CTX/docker/Dockerfile" -t "$IMAGE" "$CTX" \
     >"$WORK/logs/build.log" 2>&1 || { tail -30 "$WORK/logs/build.log" >&2; die "buildah bud failed (see $WORK/logs/build.log)"; }
 note "- build: \`buildah bud --isolation chroot --format docker --build-arg BASE_IMAGE=$BASE_TAG\`: $(( $(date +%s) - t0 )) s; $(grep -m1 '^warm-up' "$WORK/logs/build.log" || echo 'no warm-up line') (numba cache baked)"
+note "- venv trimmed (docker/slim_venv.py): $(grep '^slim_venv: ' "$WORK/logs/build.log" | sed 's/^slim_venv: //' | paste -sd ';' | sed 's/;/; /g')"
 
 # ---- 8. (measured first, before any container writes) size ----------------------------------------------
 size_of() { "${B[@]}" images --noheading --format '{{.Size}}' "$1" | head -1; }
@@ -127,7 +133,8 @@ total_kb=$(du -sk -x "$mnt" | cut -f1)
 venv_kb=$(du -sk "$mnt/opt/unigrasp/venv" | cut -f1)
 cache_kb=$(du -sk "$mnt/opt/unigrasp/numba-cache" | cut -f1)
 site=$(echo "$mnt"/opt/unigrasp/venv/lib/python3.11/site-packages)
-note "- image size: $(size_of "$IMAGE") (buildah images); $(( total_kb / 1024 )) MiB on disk unpacked, of which the venv $(( venv_kb / 1024 )) MiB, the numba cache $(( cache_kb / 1024 )) MiB, the base $(( (total_kb - venv_kb - cache_kb) / 1024 )) MiB; target < 600 MB without torch"
+pyc_kb=$(find "$mnt/opt/unigrasp/venv" -name '*.pyc' -printf '%s\n' | awk '{s+=$1} END {print int(s/1024)}')
+note "- image size: $(size_of "$IMAGE") (buildah images); $(( total_kb / 1024 )) MiB on disk unpacked, of which the venv $(( venv_kb / 1024 )) MiB (bytecode of the imported modules $(( pyc_kb / 1024 )) MiB), the numba cache $(( cache_kb / 1024 )) MiB, the rest (the base's files the rootfs stage kept, the user, /data) $(( (total_kb - venv_kb - cache_kb) / 1024 )) MiB; target < 600 MB without torch"
 "${B[@]}" push --quiet --compression-format gzip "$IMAGE" "oci:$WORK/oci:check" >/dev/null 2>&1 \
     && note "- compressed (gzip layers, what a registry stores and a node pulls): $(( $(find "$WORK/oci/blobs" -type f -printf '%s\n' | awk '{s+=$1} END {print s}') / 1048576 )) MiB"
 rm -rf "$WORK/oci"
@@ -136,14 +143,27 @@ for bad in torch training model_export example_robot_data robosuite pybullet muj
     [ ! -e "$site/$bad" ] || die "the runtime image holds $bad"
 done
 ! ls "$mnt"/usr/bin/gcc* "$mnt"/usr/bin/cc >/dev/null 2>&1 || die "the runtime image holds a compiler"
+! ls "$mnt"/usr/bin/strip "$mnt"/usr/bin/ld "$mnt"/usr/bin/as >/dev/null 2>&1 || die "the runtime image holds binutils"
+# Every module of every distribution the service depends on imports in the image (what slim_venv.py removed
+# must not be reached by them): the compiled parts and the pure-Python ones.
+imports="pinocchio coal eigenpy numba llvmlite onnxruntime numpy scipy.optimize scipy.spatial scipy.sparse.csgraph
+ trimesh yourdfpy collada rtree networkx lxml.etree fpsample fast_simplification redis fastapi uvicorn pydantic
+ prometheus_client multipart typer tqdm unigrasp.cli service.app"
+chroot --userspec=10001:10001 "$mnt" /usr/bin/env -i PATH=/opt/unigrasp/venv/bin:/usr/bin:/bin HOME=/tmp \
+    python -c "import importlib, sys; [importlib.import_module(m) for m in sys.argv[1:]]" $imports \
+    || die "a runtime dependency does not import in the image"
+note "- imports in the image, as the runtime user: $(echo $imports | wc -w) modules ($(echo $imports | tr '\n' ' ' | tr -s ' ')): ok"
 note "- runtime holds no torch, training, model_export, asset packages or compiler (checked in the image)"
-missing=$(chroot "$mnt" /bin/sh -c 'find /opt/unigrasp/venv -name "*.so*" -type f -exec ldd {} + 2>/dev/null' \
+# (the image has no ldd, bash or find: its own dynamic loader lists each object's libraries, as ldd does)
+LOADER=$(cd "$mnt" && ls lib64/ld-linux-x86-64.so.2)
+missing=$(find "$mnt/opt/unigrasp/venv" -name "*.so*" -type f -printf '/%P\n' | sed "s|^/|/opt/unigrasp/venv/|" \
+    | while read -r so; do chroot "$mnt" /usr/bin/env LD_TRACE_LOADED_OBJECTS=1 "/$LOADER" "$so" 2>&1 || true; done \
     | grep 'not found' | sort -u || true)
 if [ -n "$missing" ]; then
     unresolved=$(echo "$missing" | awk '{print $1}' | sort -u | tr '\n' ' ')
-    why=""  # the set examined by hand when this check was written (numba 0.68, scipy 1.17, cmeel boost 1.90)
-    [ "$unresolved" != "libquadmath-828275a7.so.0.0.0 libquadmath.so.0 libtbb.so.12 " ] \
-        || why=" (numba's optional TBB threading layer, boost locale/charconv, which nothing loads; scipy's libgfortran, whose libquadmath the loading module's RPATH finds at run time)"
+    why=""  # the set examined by hand (numba 0.68, scipy 1.17; boost's locale/charconv, which wanted libquadmath.so.0, are gone: nothing links them)
+    [ "$unresolved" != "libquadmath-828275a7.so.0.0.0 libtbb.so.12 " ] \
+        || why=" (numba's optional TBB threading layer, which nothing loads; scipy's libgfortran, whose libquadmath the loading module's RPATH finds at run time)"
     note "- ldd of every shared object in the venv: unresolved ${unresolved}${why}"
 fi
 [ -n "$missing" ] || note "- ldd of every shared object in the venv: nothing missing"

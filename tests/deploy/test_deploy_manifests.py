@@ -211,7 +211,19 @@ def test_dockerfile_base_is_an_argument_defaulting_to_python_3_11_slim() -> None
     assert pre["BASE_IMAGE"] == "python:3.11-slim"
     froms = [r for st in stages()[1:] for w, r in st if w == "FROM"]
     assert len(froms) >= 2, "multi-stage"
-    assert all(f.startswith("${BASE_IMAGE}") for f in froms)
+    # every stage starts from the base, but the runtime may start from scratch and take its whole
+    # filesystem from a stage of the base (one layer without what that stage deleted)
+    assert all(f.startswith("${BASE_IMAGE}") for f in froms[:-1])
+    runtime = stages()[-1]
+    if froms[-1].startswith("scratch"):
+        copies = [r for w, r in runtime if w == "COPY"]
+        roots = [c.split()[0].removeprefix("--from=") for c in copies
+                 if c.startswith("--from=") and c.split()[-1] == "/"]
+        assert roots, "a runtime from scratch copies a root filesystem"
+        [src] = [st for st in stages()[1:] if st[0][1].split()[-1] == roots[0]]
+        assert src[0][1].startswith("${BASE_IMAGE}")
+    else:
+        assert froms[-1].startswith("${BASE_IMAGE}")
 
 
 def test_dockerfile_runtime_stage() -> None:
