@@ -153,6 +153,11 @@ chroot --userspec=10001:10001 "$mnt" /usr/bin/env -i PATH=/opt/unigrasp/venv/bin
     python -c "import importlib, sys; [importlib.import_module(m) for m in sys.argv[1:]]" $imports \
     || die "a runtime dependency does not import in the image"
 note "- imports in the image, as the runtime user: $(echo $imports | wc -w) modules ($(echo $imports | tr '\n' ' ' | tr -s ' ')): ok"
+# the image has no coreutils but the few tools docker/rootfs.py copies: Kubernetes' preStop hook must be one
+chroot --userspec=10001:10001 "$mnt" /usr/bin/env -i PATH=/usr/bin:/bin sleep 0 \
+    || die "the preStop hook's sleep (docker/k8s/deployment.yaml) does not run in the image"
+note "- the k8s preStop hook's program (sleep) runs in the image"
+
 note "- runtime holds no torch, training, model_export, asset packages or compiler (checked in the image)"
 # (the image has no ldd, bash or find: its own dynamic loader lists each object's libraries, as ldd does)
 LOADER=$(cd "$mnt" && ls lib64/ld-linux-x86-64.so.2)

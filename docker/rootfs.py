@@ -12,8 +12,8 @@ python3.11``, ``libx.so.1 -> libx.so.1.2``):
   base's own site-packages (pip); without its bytecode, which the runtime stage writes for the modules the
   server imports (as for the virtualenv: slim_venv.py);
 - the virtualenv (``/opt/unigrasp``) as it is;
-- a shell and the few tools the Dockerfile's runtime stage and an operator's ``exec`` need (``sh``, ``env``,
-  ``mkdir``, ``chown``, ``ls``, ``cat``);
+- a shell and the few tools the Dockerfile's runtime stage, Kubernetes' preStop hook and an operator's
+  ``exec`` need (``sh``, ``env``, ``mkdir``, ``chown``, ``sleep``, ``ls``, ``cat``);
 - every shared library those executables and the virtualenv's shared objects load (``ldd``, transitively; the
   dynamic loader included);
 - the system files a process reads: users and groups, the name-service and loader configuration, the CA
@@ -40,7 +40,9 @@ from pathlib import Path
 # developing, not running; site-packages is the base's own (pip), the service runs from its virtualenv
 STDLIB_DROP = {"ensurepip", "idlelib", "lib2to3", "tkinter", "turtledemo", "test", "site-packages", "dist-packages",
                f"config-{sys.version_info[0]}.{sys.version_info[1]}-x86_64-linux-gnu"}
-TOOLS = ("sh", "env", "mkdir", "chown", "ls", "cat")
+# sh for RUN, env for a clean environment, mkdir and chown for the runtime stage, sleep for Kubernetes' preStop
+# hook (docker/k8s/deployment.yaml), ls and cat for someone who execs into a container
+TOOLS = ("sh", "env", "mkdir", "chown", "sleep", "ls", "cat")
 SYSTEM = (
     "/etc/passwd", "/etc/group", "/etc/nsswitch.conf", "/etc/host.conf", "/etc/hosts", "/etc/ld.so.cache",
     "/etc/ld.so.conf", "/etc/ld.so.conf.d", "/etc/ssl", "/usr/lib/ssl", "/usr/share/ca-certificates",

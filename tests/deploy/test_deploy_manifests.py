@@ -267,3 +267,29 @@ def test_dockerignore_keeps_training_and_model_export_out() -> None:
     allowed = {x[1:].rstrip("/") for x in lines if x.startswith("!")}
     assert {"pyproject.toml", "README.md", "unigrasp", "service"} <= allowed
     assert not allowed & {"training", "model_export", "tests", ".venv", "data"}
+
+
+def _exec_commands(obj: Any) -> list[list[str]]:
+    """Every ``exec: {command: [...]}`` under a Kubernetes object (probes, lifecycle hooks)."""
+    if isinstance(obj, dict):
+        found = [obj["exec"]["command"]] if isinstance(obj.get("exec"), dict) else []
+        return found + [c for v in obj.values() for c in _exec_commands(v)]
+    if isinstance(obj, list):
+        return [c for v in obj for c in _exec_commands(v)]
+    return []
+
+
+def test_exec_hooks_run_programs_the_image_has() -> None:
+    """The runtime image holds only the tools docker/rootfs.py copies (no coreutils beyond them) and the venv's
+    programs: a preStop hook or exec probe naming anything else would fail in the pod."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("rootfs", DOCKER / "rootfs.py")
+    assert spec and spec.loader
+    rootfs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rootfs)
+    venv = {"python", "python3", "unigrasp"}
+    commands = _exec_commands(_container())
+    assert commands, "the Deployment has its preStop hook"
+    for cmd in commands:
+        assert cmd[0].rsplit("/", 1)[-1] in set(rootfs.TOOLS) | venv, cmd
