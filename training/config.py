@@ -58,6 +58,9 @@ class PSSNTrainConfig:
     lrs: list[float] = field(default_factory=lambda: [5e-5, 5e-5, 1e-3, 1e-3, 1e-3])
     lr_normals: float = 2e-3
     normal_weight: float = 1.0
+    #: Positives only from the oracle's own checks: the 5 mm relaxation agrees with the oracle on 85 % of
+    #: audited sets (docs/dataset-card.md), under the 95 % the labels must reach.
+    verified_only: bool = True
     eval_every: int = 500
     checkpoint_every: int = 500
     model: PSSNConfig = field(default_factory=PSSNConfig)

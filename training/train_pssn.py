@@ -96,7 +96,8 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     optim = torch.optim.Adam(groups)
     conf = config_dict(cfg)
     step, history = resume(out, KIND, conf, model, optim)
-    data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder))
+    data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder),
+                       verified_only=cfg.verified_only)
     gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step)
     loader = DataLoader(data, batch_size=cfg.batch, shuffle=True, collate_fn=collate, generator=gen, drop_last=False)
 

@@ -232,6 +232,10 @@ def test_schema_2_round_trip(ray_built):
         assert [p.shape[1] for p in full.positives] == [p.shape[1] for p in strict.positives]
         for a, b in zip(full.positives[1:], strict.positives[1:], strict=True):
             assert {tuple(r) for r in b} <= {tuple(r) for r in a}  # verified positives are among all positives
+    strict_refs = index_samples(Path(cfg.out), "train", verified_only=True)
+    assert strict_refs and set(strict_refs) <= set(refs)  # samples with a checked positive, for training
+    for ref in strict_refs[:4]:
+        assert len(load_sample(ref, verified_only=True).positives[-1])
 
 
 def test_four_fingers_get_proposals_and_drawn_sets(ray_built, tmp_path):

@@ -100,7 +100,8 @@ def test_samples_read_the_shard_schema(tmp_path: Path) -> None:
 def test_pssn_stage_by_stage_reduces_the_loss_and_freezes_earlier_stages(tmp_path: Path) -> None:
     _synthetic_dataset(tmp_path / "data")
     over = {"dataset": str(tmp_path / "data"), "out": str(tmp_path / "run"), "steps": "10", "batch": "1",
-            "lrs": "[0.003, 0.003, 0.003]", "checkpoint_every": "5"}
+            "lrs": "[0.003, 0.003, 0.003]", "checkpoint_every": "5",
+            "verified_only": "false"}  # the synthetic shard has positives but no oracle flags
     cfg = load_config(PSSNTrainConfig, "pssn-tiny", over)
     m1 = train_pssn(cfg, progress=False)
     ck1 = load_checkpoint(tmp_path / "run" / "stage1" / "last.pt", "pssn")

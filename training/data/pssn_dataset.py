@@ -17,22 +17,24 @@ class PSSNDataset(Dataset[dict[str, object]]):
     """Items: points (L, 3), normals (L, 3), hand (768,), centres (list of (n_l,) int64), positives
     (list per stage of (P, s) int64), and the sample's names.
 
-    hand_feature : hand name -> (768,) float32 (computed once per hand by the caller).
+    hand_feature : hand name -> (768,) float32 (computed once per hand by the caller). verified_only : the
+    positives are the sets the oracle checked (no relaxation labels), and samples without one are left out.
     """
 
     def __init__(self, root: str | Path, split: str, n_fingers: int, npoints: list[int],
-                 hand_feature: Callable[[str], np.ndarray]) -> None:
-        self.refs: list[SampleRef] = index_samples(root, split, n_fingers)
+                 hand_feature: Callable[[str], np.ndarray], verified_only: bool = False) -> None:
+        self.refs: list[SampleRef] = index_samples(root, split, n_fingers, verified_only=verified_only)
         if not self.refs:
             raise ValueError(f"no {n_fingers}-finger samples with positives in {root} ({split})")
         self.npoints = npoints
         self.hand_feature = hand_feature
+        self.verified_only = verified_only
 
     def __len__(self) -> int:
         return len(self.refs)
 
     def __getitem__(self, i: int) -> dict[str, object]:
-        s = load_sample(self.refs[i])
+        s = load_sample(self.refs[i], verified_only=self.verified_only)
         return {"points": torch.from_numpy(s.points), "normals": torch.from_numpy(s.normals),
                 "hand": torch.from_numpy(np.asarray(self.hand_feature(s.ref.hand), dtype=np.float32)),
                 "centres": [torch.from_numpy(c) for c in sample_centres(s.points, self.npoints)],

@@ -59,9 +59,11 @@ def _check_schema(f: Any, path: Path) -> int:
     return int(version)
 
 
-def index_samples(root: str | Path, split: str = "train", n_fingers: int | None = None) -> list[SampleRef]:
+def index_samples(root: str | Path, split: str = "train", n_fingers: int | None = None, *,
+                  verified_only: bool = False) -> list[SampleRef]:
     """Every (instance, hand) sample of ``split`` under the dataset folder ``root`` (sorted), optionally
-    only the hands with ``n_fingers`` fingers; hands without positive sets are skipped."""
+    only the hands with ``n_fingers`` fingers; hands without positive sets are skipped (with
+    ``verified_only``, hands without a positive the oracle checked)."""
     h5py = _h5py()
     root = Path(root)
     refs = []
@@ -72,7 +74,11 @@ def index_samples(root: str | Path, split: str = "train", n_fingers: int | None 
             for hand in _attr(f.attrs.get("hands", [])):
                 g = f[hand]
                 k = int(_attr(g.attrs["k"]))
-                if (n_fingers is None or k == n_fingers) and int(np.count_nonzero(g["stage1_points"][()])):
+                if verified_only:
+                    has = bool(np.any((g["label"][()] == 1) & (g["verified"][()] == 1)))
+                else:
+                    has = bool(np.count_nonzero(g["stage1_points"][()]))
+                if (n_fingers is None or k == n_fingers) and has:
                     refs.append(SampleRef(str(pair), hand, str(root / "instances" / split / f"{instance}.h5"),
                                           instance, k))
     return refs
