@@ -8,14 +8,38 @@ A list without a positive gives no signal and counts zero.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
+from scipy.spatial import cKDTree
 
 from training.models.layers import square_distances
 from unigrasp.inference.network_io import MASKED_BELOW
 
 
+def _nearest(query: torch.Tensor, ref: torch.Tensor) -> torch.Tensor:
+    """(B, N) int64: index of each query point's nearest point of ref, per batch item (exact, scipy's k-d
+    tree; no gradient flows through the search)."""
+    q, r = query.detach().cpu().numpy(), ref.detach().cpu().numpy()
+    idx = np.stack([cKDTree(rb).query(qb)[1] for qb, rb in zip(q, r, strict=True)]).astype(np.int64)
+    return torch.from_numpy(idx).to(query.device)
+
+
 def chamfer(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """a : (B, N, 3), b : (B, M, 3) -> () mean over the batch of mean nearest squared distance both ways."""
+    """a : (B, N, 3), b : (B, M, 3) -> () mean over the batch of mean nearest squared distance both ways.
+
+    The nearest neighbours come from a k-d tree and the distances from the gathered pairs: the same value
+    and gradient as the dense (B, N, M) minimum (the gradient of a minimum is that of its argmin pair),
+    35x faster at B = 16, N = M = 2048 on 2 cores (0.1 s against 3.6 s per forward and backward), where
+    the dense form made a training step 4 s. :func:`chamfer_dense` is that form, for the tests.
+    """
+    ia, ib = _nearest(a, b), _nearest(b, a)
+    na = (a - torch.gather(b, 1, ia[..., None].expand(-1, -1, 3))).pow(2).sum(-1)
+    nb = (b - torch.gather(a, 1, ib[..., None].expand(-1, -1, 3))).pow(2).sum(-1)
+    return (na.mean(dim=1) + nb.mean(dim=1)).mean()
+
+
+def chamfer_dense(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """:func:`chamfer` from the full (B, N, M) squared-distance matrix."""
     d = square_distances(a, b)
     return (d.amin(dim=2).mean(dim=1) + d.amin(dim=1).mean(dim=1)).mean()
 

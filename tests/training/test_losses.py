@@ -8,7 +8,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from training.losses import chamfer, listnet, normal_loss, stage_labels  # noqa: E402
+from training.losses import chamfer, chamfer_dense, listnet, normal_loss, stage_labels  # noqa: E402
 from unigrasp.inference.network_io import MASKED_LOGIT  # noqa: E402
 
 
@@ -55,3 +55,15 @@ def test_stage_labels_are_order_free() -> None:
     pos = torch.tensor([[1, 3], [5, 2]])
     assert stage_labels(cands, pos, 10).tolist() == [[1.0, 0.0, 1.0]]
     assert stage_labels(cands, torch.zeros(0, 2, dtype=torch.int64), 10).sum() == 0
+
+
+def test_chamfer_by_nearest_neighbours_equals_the_dense_form() -> None:
+    """Value and gradient of the k-d tree Chamfer equal the dense minimum's (both directions, uneven sizes)."""
+    gen = torch.Generator().manual_seed(0)
+    a = (torch.randn(3, 300, 3, generator=gen) * 0.05).requires_grad_(True)
+    b = (torch.randn(3, 200, 3, generator=gen) * 0.05).requires_grad_(True)
+    fast, dense = chamfer(a, b), chamfer_dense(a, b)
+    assert fast.item() == pytest.approx(dense.item(), rel=1e-6)
+    ga, gb = torch.autograd.grad(fast, (a, b))
+    da, db = torch.autograd.grad(dense, (a, b))
+    assert torch.allclose(ga, da, atol=1e-9) and torch.allclose(gb, db, atol=1e-9)
