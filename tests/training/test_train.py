@@ -80,6 +80,9 @@ def _synthetic_dataset(root: Path, L: int = 600, seed: int = 0) -> dict[str, np.
                  "proc_00001": {"k": 3, "stage1_points": s1, "stage2_pairs": pairs.astype(np.int32),
                                 "stage3_triplets": trip.astype(np.int32),
                                 "valid": {"sets": trip.astype(np.int32)}}})
+    # A defective instance, as the build writes it: hands listed, none computed, the reason kept.
+    write_shard(root / "pairs" / "train" / "thin9@1" / "g000.h5", "pair", "k",
+                {"instance_id": "thin9@1", "hands": ["proc_00001"], "skipped": "too thin"})
     return {"s1": s1, "pairs": pairs, "trip": trip}
 
 

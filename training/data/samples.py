@@ -70,6 +70,8 @@ def index_samples(root: str | Path, split: str = "train", n_fingers: int | None 
     for pair in sorted((root / "pairs" / split).glob("*/*.h5")):
         with h5py.File(pair, "r") as f:
             _check_schema(f, pair)
+            if "skipped" in f.attrs:  # a defective instance: the shard lists its hands and holds none
+                continue
             instance = pair.parent.name
             for hand in _attr(f.attrs.get("hands", [])):
                 g = f[hand]
