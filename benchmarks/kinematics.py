@@ -155,8 +155,9 @@ def load_costs(before_src: Path | None) -> None:
               "The old code was not run at 20 k faces per link: its peak grows with faces x finger vertices "
               f"(about 16x the 5 k figure). Machine load average (1 min) at start and end: {load[0]:.1f}, "
               f"{load[1]:.1f} on {os.cpu_count()} CPUs shared with other jobs: times are upper bounds."]
-    write_section("Hand registration cost", "python benchmarks/kinematics.py --load-only --before-src /tmp/before "
-                  "(/tmp/before: git archive f40cd65 unigrasp)", "\n".join(table))
+    command = "python benchmarks/kinematics.py --load-only" + (
+        f" --before-src {before_src} ({before_src}: git archive f40cd65 unigrasp)" if before_src else "")
+    write_section("Hand registration cost", command, "\n".join(table))
 
 
 if __name__ == "__main__":
