@@ -28,7 +28,7 @@ from common import write_json, write_section
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.model.loader import load_hand
 from unigrasp.hands.model.options import HandOptions
-from unigrasp.hands.model.pads import TURN_RAD, closing_directions, pad_mesh
+from unigrasp.hands.model.pads import TURN_RAD, closing_directions, pad_mesh, tip_centroids
 from unigrasp.hands.sources.catalog import catalog, catalog_bundle
 from unigrasp.hands.sources.procedural import generate_gripper, sample_spec
 from unigrasp.hands.sources.procedural_spec import pad_contacts
@@ -49,7 +49,7 @@ def measure(hand: Hand) -> dict[str, list[float] | list[bool]]:
     R, p = tree.link_poses(x0[None])
     idx = hand.tip_links
     pads = [pad_mesh(hand.link_meshes[tree.link_names[i]]) for i in idx]
-    local = np.stack([m.center_mass if m.is_watertight else m.triangles_center.mean(0) for m in pads])
+    local = tip_centroids(pads)
     centre = (np.einsum("kij,kj->ki", R[0, idx], local) + p[0, idx]).mean(0)
     closing, turn = closing_directions(tree, idx, local, centre, x0)
     normal = np.einsum("kij,kj->ki", R[0, idx], hand.tip_normals)

@@ -13,7 +13,7 @@ from unigrasp.constants import N_POINTS
 from unigrasp.errors import HandFormatError
 from unigrasp.hands.model.loader import load_hand
 from unigrasp.hands.model.options import ContactFrameSpec, HandOptions
-from unigrasp.hands.model.pads import pad_mesh
+from unigrasp.hands.model.pads import pad_mesh, tip_centroids
 from unigrasp.hands.sources.catalog import catalog_bundle, load_catalog_hand
 
 INERTIAL = '<inertial><mass value="0.1"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
@@ -215,8 +215,7 @@ def test_catalog_contact_frames_sit_on_pads_and_face_the_grasp(name: str) -> Non
 
     # The grasp centre of the rule: the mean of the tips' centroids, each a point fixed on its tip link.
     tips = [hand.link_meshes[f.tip_link] for f in hand.fingers]
-    local = np.stack([pad_mesh(m).center_mass if pad_mesh(m).is_watertight else pad_mesh(m).triangles_center.mean(0)
-                      for m in tips])
+    local = tip_centroids([pad_mesh(m) for m in tips])
 
     def centroids(x: np.ndarray) -> np.ndarray:
         R, t = hand.link_poses(x)

@@ -157,9 +157,9 @@ def _patch_point(mesh: trimesh.Trimesh, facing: np.ndarray, direction: np.ndarra
     sub: trimesh.Trimesh = mesh.submesh([patch], append=True)  # type: ignore[assignment]
     closest, _, _ = trimesh.proximity.closest_point(sub, middle[None])
     point = closest[0]
-    near = np.linalg.norm(mesh.triangles_center[patch] - point, axis=1) < PATCH_NORMAL_RADIUS_M
-    near |= np.linalg.norm(mesh.triangles_center[patch] - point, axis=1) <= np.linalg.norm(
-        mesh.triangles_center[patch] - point, axis=1).min()  # at least the nearest face
+    dist = np.linalg.norm(mesh.triangles_center[patch] - point, axis=1)
+    near = dist < PATCH_NORMAL_RADIUS_M
+    near[np.argmin(dist)] = True  # at least the nearest face
     normal = area[near] @ mesh.face_normals[patch[near]]
     return point, normal / max(float(np.linalg.norm(normal)), 1e-12)
 
@@ -174,6 +174,13 @@ def closing_directions(tree: KinematicTree, links: np.ndarray, points: np.ndarra
     turns while it travels TURN_TRAVEL_M: 0 for jaws and parallelogram fingers, about 1 for a finger
     curling about a joint 5 cm away. Where the joints cannot move the point (|Jv u| below 1e-9), the
     direction to the centre and turn 0."""
+    _, d, turn = _closing_motion(tree, links, points, centre, x0)
+    return d, turn
+
+
+def _closing_motion(tree: KinematicTree, links: np.ndarray, points: np.ndarray, centre: np.ndarray,
+                    x0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points (k, 3) at x0, and :func:`closing_directions`' directions and turns, from one Jacobian pass."""
     p, _, J = tree.point_jacobians(x0[None], links, points)
     p, Jv, Jw = p[0], J[0, :, :3, :], J[0, :, 3:, :]
     to_c = centre - p
@@ -183,7 +190,7 @@ def closing_directions(tree: KinematicTree, links: np.ndarray, points: np.ndarra
     moving = speed > 1e-9
     d = np.where(moving[:, None], v / np.maximum(speed, 1e-12)[:, None], to_c)
     turn = np.where(moving, np.linalg.norm(w, axis=1) * TURN_TRAVEL_M / np.maximum(speed, 1e-12), 0.0)
-    return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12), turn
+    return p, d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12), turn
 
 
 def pad_directions(tree: KinematicTree, links: np.ndarray, points: np.ndarray, centre: np.ndarray,
@@ -192,11 +199,16 @@ def pad_directions(tree: KinematicTree, links: np.ndarray, points: np.ndarray, c
     of :func:`closing_directions` above TURN_RAD: a curling finger, a jaw with a joint on top) presses
     with the face that leads its motion; a tip that keeps its orientation (jaws, parallelogram fingers)
     meets an object head on, with the face that looks at the grasp centre, whatever arc it travels on."""
-    closing, turn = closing_directions(tree, links, points, centre, x0)
-    p, _, _ = tree.point_jacobians(x0[None], links, points)
-    to_c = centre - p[0]
+    p, closing, turn = _closing_motion(tree, links, points, centre, x0)
+    to_c = centre - p
     to_c /= np.maximum(np.linalg.norm(to_c, axis=1, keepdims=True), 1e-12)
     return np.where((turn > TURN_RAD)[:, None], closing, to_c)
+
+
+def tip_centroids(pads: list[trimesh.Trimesh]) -> np.ndarray:
+    """(k, 3) each tip mesh's centroid in its link frame: the centre of mass of a closed mesh, else the
+    mean of its face centres (the points the grasp centre and the closing motions are taken from)."""
+    return np.stack([pad.center_mass if pad.is_watertight else pad.triangles_center.mean(0) for pad in pads])
 
 
 def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
@@ -211,7 +223,7 @@ def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimes
     Ra, pa = Ra[0], pa[0]
     R, p = Ra[idx], pa[idx]
     pads = [pad_mesh(meshes[t]) for t in tips]  # bounded size: the raw tip only where it is small
-    local = np.stack([pad.triangles_center.mean(0) if not pad.is_watertight else pad.center_mass for pad in pads])
+    local = tip_centroids(pads)
     centroids = np.einsum("kij,kj->ki", R, local) + p
     centre = centroids.mean(0)
     facing = pad_directions(tree, idx, local, centre, x0)
