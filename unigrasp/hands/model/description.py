@@ -282,16 +282,22 @@ _MJ_FREE, _MJ_BALL, _MJ_SLIDE, _MJ_HINGE = 0, 1, 2, 3
 _MJ_EQ_JOINT = 2
 
 
-def _fmt(v: np.ndarray | tuple[float, ...]) -> str:
+def format_floats(v: np.ndarray | tuple[float, ...]) -> str:
+    """Numbers as an XML attribute value, space-separated, with every digit a float64 round-trips."""
     return " ".join(f"{float(x):.17g}" for x in v)
+
+
+def parse_floats(text: str | None, default: str) -> np.ndarray:
+    """An XML attribute's space-separated numbers (``default`` when the attribute is absent or empty)."""
+    return np.array([float(v) for v in (text or default).split()])
 
 
 def _urdf_joint(name: str, jtype: str, parent: str, child: str, T: np.ndarray, axis: np.ndarray | None = None,
                 limits: tuple[float, float] | None = None) -> str:
     s = f'  <joint name="{name}" type="{jtype}">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
-    s += f'    <origin xyz="{_fmt(T[:3, 3])}" rpy="{_fmt(matrix_rpy(T[:3, :3]))}"/>\n'
+    s += f'    <origin xyz="{format_floats(T[:3, 3])}" rpy="{format_floats(matrix_rpy(T[:3, :3]))}"/>\n'
     if axis is not None:
-        s += f'    <axis xyz="{_fmt(axis)}"/>\n'
+        s += f'    <axis xyz="{format_floats(axis)}"/>\n'
     if limits is not None:
         s += f'    <limit lower="{limits[0]:.17g}" upper="{limits[1]:.17g}" effort="10" velocity="1"/>\n'
     return s + "  </joint>\n"

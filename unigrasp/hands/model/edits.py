@@ -10,7 +10,7 @@ from lxml import etree
 
 from unigrasp.errors import HandFormatError
 from unigrasp.geometry import axis_angle_matrix, homogeneous, matrix_rpy, rpy_matrix
-from unigrasp.hands.model.description import Description
+from unigrasp.hands.model.description import Description, format_floats
 
 log = logging.getLogger(__name__)
 
@@ -31,8 +31,8 @@ def _set_origin(j: etree._Element, T: np.ndarray) -> None:
     o = j.find("origin")
     if o is None:
         o = etree.SubElement(j, "origin")
-    o.set("xyz", " ".join(f"{v:.17g}" for v in T[:3, 3]))
-    o.set("rpy", " ".join(f"{v:.17g}" for v in matrix_rpy(T[:3, :3])))
+    o.set("xyz", format_floats(T[:3, 3]))
+    o.set("rpy", format_floats(matrix_rpy(T[:3, :3])))
 
 
 def edit_tree(

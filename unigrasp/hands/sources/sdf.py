@@ -6,7 +6,7 @@ import numpy as np
 from lxml import etree
 
 from unigrasp.geometry import matrix_rpy, rpy_matrix
-from unigrasp.hands.sources.vendor_fixes import _fmt, _nums
+from unigrasp.hands.model.description import format_floats, parse_floats
 from unigrasp.hands.upload.xml_safety import parse_xml
 
 
@@ -15,13 +15,13 @@ def _pose(el: etree._Element | None) -> np.ndarray:
     T = np.eye(4)
     p = el.find("pose") if el is not None else None
     if p is not None and (p.text or "").strip():
-        v = _nums(p.text, "")
+        v = parse_floats(p.text, "")
         T[:3, :3], T[:3, 3] = rpy_matrix(v[3:6]), v[:3]
     return T
 
 
 def _origin(T: np.ndarray) -> str:
-    return f'<origin xyz="{_fmt(T[:3, 3])}" rpy="{_fmt(matrix_rpy(T[:3, :3]))}"/>'
+    return f'<origin xyz="{format_floats(T[:3, 3])}" rpy="{format_floats(matrix_rpy(T[:3, :3]))}"/>'
 
 
 def _sdf_geometry(g: etree._Element) -> str | None:
@@ -30,15 +30,15 @@ def _sdf_geometry(g: etree._Element) -> str | None:
         return None
     s = shape[0]
     if s.tag == "box":
-        return f'<box size="{_fmt(_nums(s.findtext("size"), ""))}"/>'
+        return f'<box size="{format_floats(parse_floats(s.findtext("size"), ""))}"/>'
     if s.tag == "sphere":
         return f'<sphere radius="{float(s.findtext("radius") or "nan"):.12g}"/>'
     if s.tag == "cylinder":
         r, h = float(s.findtext("radius") or "nan"), float(s.findtext("length") or "nan")
         return f'<cylinder radius="{r:.12g}" length="{h:.12g}"/>'
     if s.tag == "mesh":
-        scale = _nums(s.findtext("scale"), "1 1 1")
-        return f'<mesh filename="{(s.findtext("uri") or "").strip()}" scale="{_fmt(scale)}"/>'
+        scale = parse_floats(s.findtext("scale"), "1 1 1")
+        return f'<mesh filename="{(s.findtext("uri") or "").strip()}" scale="{format_floats(scale)}"/>'
     return None
 
 
@@ -76,10 +76,10 @@ def sdf_to_urdf(text: str, *, what: str = "SDF") -> str:
              f'    <child link="{child}"/>', f"    {_origin(T)}"]
         ax = j.find("axis")
         if jtype != "fixed" and ax is not None:
-            a = _nums(ax.findtext("xyz"), "0 0 1")
+            a = parse_floats(ax.findtext("xyz"), "0 0 1")
             if (ax.findtext("use_parent_model_frame") or "0").strip() in ("1", "true"):
                 a = X[child][:3, :3].T @ a
-            s.append(f'    <axis xyz="{_fmt(a)}"/>')
+            s.append(f'    <axis xyz="{format_floats(a)}"/>')
             lim = ax.find("limit")
             if lim is not None and jtype != "continuous":
                 s.append(f'    <limit lower="{float(lim.findtext("lower") or "0"):.12g}" '

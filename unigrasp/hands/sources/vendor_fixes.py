@@ -7,19 +7,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 from lxml import etree
 
 from unigrasp.geometry import axis_angle_matrix, matrix_quat_wxyz, quat_wxyz_matrix
+from unigrasp.hands.model.description import format_floats, parse_floats
 from unigrasp.hands.upload.xml_safety import parse_xml
-
-
-def _nums(text: str | None, default: str) -> np.ndarray:
-    return np.array([float(v) for v in (text or default).split()])
-
-
-def _fmt(v: np.ndarray | tuple[float, ...]) -> str:
-    return " ".join(f"{float(x):.17g}" for x in v)
 
 
 def _radian_compiler(root: etree._Element) -> None:
@@ -56,12 +48,13 @@ def _fold_refs(root: etree._Element) -> None:
         if any(body.get(a) for a in ("euler", "axisangle", "xyaxes", "zaxis")):
             raise ValueError(f"body {body.get('name')}: can only fold ref into a quat orientation")
         j = joints[0]
-        ref, axis, p = float(j.get("ref", "0")), _nums(j.get("axis"), "0 0 1"), _nums(j.get("pos"), "0 0 0")
-        R_body = quat_wxyz_matrix(_nums(body.get("quat"), "1 0 0 0"))
-        t_body = _nums(body.get("pos"), "0 0 0")
+        ref = float(j.get("ref", "0"))
+        axis, p = parse_floats(j.get("axis"), "0 0 1"), parse_floats(j.get("pos"), "0 0 0")
+        R_body = quat_wxyz_matrix(parse_floats(body.get("quat"), "1 0 0 0"))
+        t_body = parse_floats(body.get("pos"), "0 0 0")
         R = axis_angle_matrix(axis, -ref)
-        body.set("quat", _fmt(matrix_quat_wxyz(R_body @ R)))
-        body.set("pos", _fmt(t_body + R_body @ (p - R @ p)))
+        body.set("quat", format_floats(matrix_quat_wxyz(R_body @ R)))
+        body.set("pos", format_floats(t_body + R_body @ (p - R @ p)))
         del j.attrib["ref"]
 
 
@@ -77,10 +70,10 @@ def _clip_ranges_to_actuators(root: etree._Element, names: tuple[str, ...]) -> N
         j = joints.get(act.get("joint"))
         if j is None or act.get("ctrlrange") is None or j.get("range") is None:
             continue
-        lo, hi = _nums(j.get("range"), "")
-        clo, chi = _nums(act.get("ctrlrange"), "")
+        lo, hi = parse_floats(j.get("range"), "")
+        clo, chi = parse_floats(act.get("ctrlrange"), "")
         if max(lo, clo) < min(hi, chi):
-            j.set("range", _fmt((max(lo, clo), min(hi, chi))))
+            j.set("range", format_floats((max(lo, clo), min(hi, chi))))
 
 
 #: MJCF attributes that name a joint, tendon, body, geom, site or actuator outside the body tree.
