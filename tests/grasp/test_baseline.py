@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
+from boxes import box_on_table
 from typer.testing import CliRunner
 
 from unigrasp.cli import app
@@ -24,10 +24,7 @@ TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 
 @pytest.fixture(scope="module")
 def box_cloud() -> tuple[np.ndarray, np.ndarray]:
-    mesh = trimesh.creation.box(extents=(0.05, 0.04, 0.08))
-    mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])
-    pts, face = trimesh.sample.sample_surface_even(mesh, 2048, seed=0)
-    return np.asarray(pts), mesh.face_normals[face]
+    return box_on_table((0.05, 0.04, 0.08))
 
 
 @pytest.mark.parametrize("name", ["panda-hand", "allegro-3f"])

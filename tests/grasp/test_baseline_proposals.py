@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-import trimesh
+from boxes import box_on_table
 
 from unigrasp.grasp.baseline import _interleave, merge_candidates, rank_baseline
 from unigrasp.grasp.oracle import Cloud
@@ -18,10 +18,7 @@ from unigrasp.hands.sources.catalog import load_catalog_hand
 
 @pytest.fixture(scope="module")
 def box() -> Cloud:
-    mesh = trimesh.creation.box(extents=(0.05, 0.04, 0.08))
-    mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])
-    pts, face = trimesh.sample.sample_surface_even(mesh, 2048, seed=0)
-    return Cloud(np.asarray(pts), mesh.face_normals[face])
+    return Cloud(*box_on_table((0.05, 0.04, 0.08)))
 
 
 def test_merge_keeps_proposals_first_in_finger_order_and_drops_duplicates() -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
+from boxes import box_on_table
 from typer.testing import CliRunner
 
 from unigrasp.cli import app
@@ -29,10 +29,7 @@ TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 
 def _box(extents: tuple[float, float, float], n: int = 1024) -> tuple[np.ndarray, np.ndarray]:
     """Surface points and outward normals of a box standing on the plane z = 0."""
-    mesh = trimesh.creation.box(extents=extents)
-    mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])
-    pts, face = trimesh.sample.sample_surface_even(mesh, n, seed=0)
-    return np.asarray(pts), mesh.face_normals[face]
+    return box_on_table(extents, n)
 
 
 @pytest.fixture(scope="module")

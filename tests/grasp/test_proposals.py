@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import trimesh
+from boxes import box_on_table
 
 from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.heuristics import enumerate_candidates
@@ -27,10 +27,7 @@ TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 
 @pytest.fixture(scope="module")
 def cloud() -> Cloud:
-    mesh = trimesh.creation.box(extents=(0.05, 0.06, 0.09))
-    mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])
-    pts, face = trimesh.sample.sample_surface_even(mesh, 2048, seed=0)
-    return Cloud(np.asarray(pts), mesh.face_normals[face])
+    return Cloud(*box_on_table((0.05, 0.06, 0.09)))
 
 
 def _fits(hand, cloud: Cloud, sets: np.ndarray) -> np.ndarray:
