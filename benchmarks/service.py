@@ -1,12 +1,13 @@
 """The service under load, over real HTTP to a real uvicorn process (benchmarks/service.py).
 
-    python benchmarks/service.py [--requests 12] [--timeout-ms 5000] [--objects 6]
+    python benchmarks/service.py [--requests 12] [--timeout-ms 5000] [--objects 6] [--models models]
 
 Measures, on this machine:
 - registration time of every catalog hand (POST /v1/hands with its exported bundle, a fresh store);
-- POST grasps latency at L = 2048, top 10, with the baseline ranker, for a 2-, 3- and 5-finger hand at
-  concurrency 1 and 4: p50 / p99 of the client-side wall time, and the medians of the server's split
-  (preprocess, ranking, verification); grasps found and how often the budget ran out;
+- POST grasps latency at L = 2048, top 10, per method (the network, ``pssn``, when the models folder has
+  a model for the hand's finger count, and the analytic ``baseline``, in the same run on the same server),
+  for a 2-, 3- and 5-finger hand at concurrency 1 and 4: p50 / p99 of the client-side wall time, and the
+  medians of the server's split (preprocess, ranking, verification); grasps found and how often the budget ran out;
 - requests per second at concurrency 4.
 Clouds: 8-view renderings of held-out (test split) objects. Writes results/service.json and the
 "Service" section of docs/RESULTS.md.
@@ -37,10 +38,11 @@ from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 LATENCY_HANDS = {2: "panda-hand", 3: "allegro-3f", 5: "shadow"}
 
 
-def start_server(data_dir: Path, log: Path) -> tuple[subprocess.Popen[bytes], str]:
+def start_server(data_dir: Path, log: Path, models: Path | None = None) -> tuple[subprocess.Popen[bytes], str]:
     port = 18000 + os.getpid() % 1000
     env = {k: v for k, v in os.environ.items() if not k.startswith("UNIGRASP_")}
-    env.update({"UNIGRASP_DATA_DIR": str(data_dir), "UNIGRASP_MAX_QUEUE": "64"})
+    env.update({"UNIGRASP_DATA_DIR": str(data_dir), "UNIGRASP_MAX_QUEUE": "64",
+                "UNIGRASP_MODELS_DIR": str(models or "")})
     proc = subprocess.Popen([sys.executable, "-m", "uvicorn", "--factory", "service.app:create_app", "--port",
                              str(port), "--log-level", "warning"], cwd=ROOT, env=env, stdout=log.open("wb"),
                             stderr=subprocess.STDOUT)
@@ -52,6 +54,11 @@ def start_server(data_dir: Path, log: Path) -> tuple[subprocess.Popen[bytes], st
         except httpx.HTTPError:
             time.sleep(0.1)
     raise SystemExit(f"the server did not start: {log.read_text()[-2000:]}")
+
+
+def pssn_finger_counts(served: dict[str, Any]) -> set[int]:
+    """The finger counts the server's network covers, from its /v1/models body."""
+    return set((served.get("pssn") or {}).get("finger_counts") or [])
 
 
 def clouds(n: int) -> list[dict[str, Any]]:
@@ -84,9 +91,9 @@ def register_all(url: str) -> tuple[list[dict[str, Any]], dict[str, str]]:
 
 
 def latency(url: str, hid: str, cloud_set: list[dict[str, Any]], requests: int, concurrency: int,
-            timeout_ms: int) -> dict[str, Any]:
+            timeout_ms: int, method: str = "baseline") -> dict[str, Any]:
     bodies = [{"points": cloud_set[i % len(cloud_set)]["points"], "normals": cloud_set[i % len(cloud_set)]["normals"],
-               "top_k": 10, "method": "baseline", "timeout_ms": timeout_ms, "seed": i,
+               "top_k": 10, "method": method, "timeout_ms": timeout_ms, "seed": i,
                "support_plane": {"normal": [0, 0, 1], "offset": 0.0}} for i in range(requests)]
 
     def one(body: dict[str, Any]) -> tuple[float, dict[str, Any]]:
@@ -102,7 +109,8 @@ def latency(url: str, hid: str, cloud_set: list[dict[str, Any]], requests: int, 
     elapsed = time.perf_counter() - t0
     wall = np.array([w for w, _ in results])
     split = {k: float(np.median([r["timing_ms"][k] for _, r in results])) for k in ("preprocess", "network", "ik")}
-    return {"concurrency": concurrency, "requests": requests, "p50_ms": float(np.percentile(wall, 50)),
+    return {"method": method, "concurrency": concurrency, "requests": requests,
+            "p50_ms": float(np.percentile(wall, 50)),
             "p99_ms": float(np.percentile(wall, 99)), "rps": requests / elapsed, "split_median_ms": split,
             "grasps_median": float(np.median([len(r["grasps"]) for _, r in results])),
             "top10_found": float(np.mean([len(r["grasps"]) >= 10 for _, r in results])),
@@ -114,23 +122,30 @@ def main() -> None:
     ap.add_argument("--requests", type=int, default=12, help="grasp requests per hand and concurrency")
     ap.add_argument("--timeout-ms", type=int, default=5000)
     ap.add_argument("--objects", type=int, default=6, help="held-out objects whose clouds are sent")
+    ap.add_argument("--models", type=Path, default=ROOT / "models",
+                    help="models folder the server loads ('' for the baseline only)")
     args = ap.parse_args()
+    models = args.models if args.models and (args.models / "manifest.json").is_file() else None
     with tempfile.TemporaryDirectory() as tmp:
-        proc, url = start_server(Path(tmp) / "data", Path(tmp) / "server.log")
+        proc, url = start_server(Path(tmp) / "data", Path(tmp) / "server.log", models)
         try:
+            served = httpx.get(url + "/v1/models", timeout=30).json()
+            pssn_fingers = pssn_finger_counts(served)
             reg, ids = register_all(url)
             cloud_set = clouds(args.objects)
             lat = []
             for k, name in LATENCY_HANDS.items():
-                latency(url, ids[name], cloud_set, 2, 1, args.timeout_ms)  # warm the prepared hand and caches
-                for conc in (1, 4):
-                    row = latency(url, ids[name], cloud_set, args.requests, conc, args.timeout_ms)
-                    lat.append({"hand": name, "fingers": k, **row})
-                    print(json.dumps(lat[-1]))
+                for method in (["pssn"] if k in pssn_fingers else []) + ["baseline"]:
+                    latency(url, ids[name], cloud_set, 2, 1, args.timeout_ms, method)  # warm hand and caches
+                    for conc in (1, 4):
+                        row = latency(url, ids[name], cloud_set, args.requests, conc, args.timeout_ms, method)
+                        lat.append({"hand": name, "fingers": k, **row})
+                        print(json.dumps(lat[-1]))
         finally:
             proc.terminate()
             proc.wait(30)
     payload = {"requests": args.requests, "timeout_ms": args.timeout_ms, "objects": args.objects,
+               "models": str(models) if models else None, "pssn_fingers": sorted(pssn_fingers),
                "registration": reg, "latency": lat}
     write_json("service", payload)
     report(payload)
@@ -144,24 +159,30 @@ def report(payload: dict[str, Any]) -> None:
              "| hand | fingers | DoF | bundle KiB | register ms |", "| --- | --- | --- | --- | --- |"]
     table += [f"| {r['hand']} | {r['fingers']} | {r['dof']} | {r['bundle_kib']:.0f} | {r['register_ms']:.0f} |"
               for r in reg]
-    table += ["", f"POST grasps, method baseline, L = 2048 (held-out objects, 8-view clouds with normals), top 10, "
-              f"timeout {timeout_ms} ms, {requests} requests per row; server workers = CPUs:", "",
-              "| hand | fingers | concurrency | p50 ms | p99 ms | req/s | preprocess | ranking | verification "
+    covered = ", ".join(map(str, payload.get("pssn_fingers") or [])) or "none"
+    table += ["", f"POST grasps, L = 2048 (held-out objects, 8-view clouds with normals), top 10, "
+              f"timeout {timeout_ms} ms, {requests} requests per row; server workers = CPUs; the network (pssn) "
+              f"for the finger counts the models cover ({covered}):",
+              "",
+              "| hand | fingers | method | concurrency | p50 ms | p99 ms | req/s | preprocess | ranking | verification "
               "| grasps (median) | 10 found | budget ran out |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in lat:
         s = r["split_median_ms"]
-        table.append(f"| {r['hand']} | {r['fingers']} | {r['concurrency']} | {r['p50_ms']:.0f} | {r['p99_ms']:.0f} | "
+        table.append(f"| {r['hand']} | {r['fingers']} | {r.get('method', 'baseline')} | {r['concurrency']} "
+                     f"| {r['p50_ms']:.0f} | {r['p99_ms']:.0f} | "
                      f"{r['rps']:.2f} | {s['preprocess']:.0f} | {s['network']:.0f} | {s['ik']:.0f} | "
                      f"{r['grasps_median']:.0f} | {100 * r['top10_found']:.0f} % | {100 * r['timed_out']:.0f} % |")
-    three = next((r for r in lat if r["fingers"] == 3 and r["concurrency"] == 1), None)
-    if three is not None:
-        table += ["", f"Against DESIGN's target for 3 fingers (p50 <= 150 ms, p99 <= 400 ms, set for the network): "
-                  f"the baseline's p50 is {three['p50_ms']:.0f} ms ({three['p50_ms'] / 150:.0f}x the target) and its "
-                  f"p99 {three['p99_ms']:.0f} ms ({three['p99_ms'] / 400:.0f}x), and it finds all 10 grasps in "
-                  f"{100 * three['top10_found']:.0f} % of requests. The baseline does not meet the target; the "
-                  "network (method pssn) is what it is set for. Client wall time includes sending 2048 points as "
-                  "JSON and reading the answer."]
+    for method in ("pssn", "baseline"):
+        three = next((r for r in lat if r["fingers"] == 3 and r["concurrency"] == 1
+                      and r.get("method", "baseline") == method), None)
+        if three is not None:
+            meets = three["p50_ms"] <= 150 and three["p99_ms"] <= 400
+            table += ["", f"3 fingers, method {method}, concurrency 1, against the target (p50 <= 150 ms, p99 <= 400 "
+                      f"ms): p50 {three['p50_ms']:.0f} ms, p99 {three['p99_ms']:.0f} ms: "
+                      f"{'meets it' if meets else 'misses it'}; all 10 grasps found in "
+                      f"{100 * three['top10_found']:.0f} % of requests."]
+    table += ["", "Client wall time includes sending 2048 points as JSON and reading the answer."]
     command = "python benchmarks/service.py" + (f" --requests {requests}" if requests != 12 else "") + (
         f" --timeout-ms {timeout_ms}" if timeout_ms != 5000 else "")
     write_section("Service", command, "\n".join(table))

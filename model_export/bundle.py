@@ -95,12 +95,15 @@ def _run_metrics(checkpoint: Path) -> dict[str, Any] | None:
 
 def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path] | None = None,
                   untrained: list[int] | None = None, ks: list[int] | None = None,
-                  dataset_card: Path | None = None, seed: int = 0) -> Path:
+                  dataset_card: Path | None = None, seed: int = 0, accuracy: Path | None = None,
+                  commands: list[str] | None = None) -> Path:
     """Export into ``out`` and return the manifest's path.
 
     autoencoder : its checkpoint (None: random weights, seeded, marked untrained); pssn : PSSN checkpoints
     (one per finger count); untrained : finger counts exported with random weights (tests, plumbing);
-    ks : the K per stage to export with (one value = every stage; default: each checkpoint's own).
+    ks : the K per stage to export with (one value = every stage; default: each checkpoint's own);
+    accuracy : a results/accuracy.json of these checkpoints (benchmarks/accuracy.py), recorded as the
+    measured accuracy; commands : the commands that produced the checkpoints, recorded as given.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -165,7 +168,9 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
             training_metrics=run))
     card = json.loads(Path(dataset_card).read_text()) if dataset_card and str(dataset_card).endswith(".json") else (
         {"path": str(dataset_card), "text": Path(dataset_card).read_text()} if dataset_card else None)
-    return write_manifest(out, models, opset=OPSET, dataset_card=card, metrics=metrics)
+    if accuracy is not None:
+        metrics["accuracy"] = json.loads(Path(accuracy).read_text())
+    return write_manifest(out, models, opset=OPSET, dataset_card=card, metrics=metrics, commands=commands)
 
 
 def _plain(cfg: PSSNConfig) -> dict[str, Any]:

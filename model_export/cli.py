@@ -18,6 +18,8 @@ def export_cmd(
     untrained: Annotated[list[int] | None, typer.Option(help="export random PSSN weights for N fingers")] = None,
     k: Annotated[list[int] | None, typer.Option(help="K per stage (one value: every stage); repeatable")] = None,
     dataset_card: Annotated[Path | None, typer.Option(help="the dataset card the models were trained on")] = None,
+    accuracy: Annotated[Path | None, typer.Option(help="results/accuracy.json measured on these checkpoints")] = None,
+    command: Annotated[list[str] | None, typer.Option(help="a command that made the checkpoints; repeatable")] = None,
 ) -> None:
     """Write the gripper encoder and one object encoder + PSSN per finger count, checked against PyTorch."""
     from model_export.bundle import ParityError, export_models
@@ -27,7 +29,7 @@ def export_cmd(
         raise typer.Exit(2)
     try:
         path = export_models(out, autoencoder=autoencoder, pssn=pssn, untrained=untrained, ks=k,
-                             dataset_card=dataset_card)
+                             dataset_card=dataset_card, accuracy=accuracy, commands=command)
     except (ParityError, ValueError) as e:
         typer.echo(f"error: {e}", err=True)
         raise typer.Exit(1) from None

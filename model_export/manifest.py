@@ -3,8 +3,8 @@
 Per model: name, role (gripper_encoder | pssn), file, sha256, bytes, version (the package version plus
 the first 12 hex digits of the file's sha256: a different file is a different version), its I/O and
 settings (n_fingers, ks, npoints), whether it was trained and the training config. For the folder: the
-software versions, the dataset card (None until a dataset is named) and the measured metrics (None where
-not measured).
+software versions, the commands that made the models, the dataset card (None until a dataset is named)
+and the measured metrics (None where not measured).
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ def software_versions() -> dict[str, str]:
 
 
 def write_manifest(folder: Path, models: list[dict[str, Any]], *, opset: int, dataset_card: Any | None,
-                   metrics: dict[str, Any]) -> Path:
+                   metrics: dict[str, Any], commands: list[str] | None = None) -> Path:
     manifest = {"format": FORMAT, "created": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
-                "opset": opset, "versions": software_versions(), "models": models,
+                "opset": opset, "versions": software_versions(), "commands": commands or [], "models": models,
                 "dataset_card": dataset_card, "metrics": metrics}
     path = Path(folder) / "manifest.json"
     path.write_text(json.dumps(manifest, indent=2) + "\n")

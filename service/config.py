@@ -76,6 +76,11 @@ class Settings(BaseSettings):
     def _blank_is_none(cls, v: str | None) -> str | None:
         return v if v and v.strip() else None
 
+    @field_validator("models_dir", mode="before")
+    @classmethod
+    def _blank_dir_is_none(cls, v: object) -> object:
+        return None if isinstance(v, str) and not v.strip() else v
+
     @property
     def keys(self) -> frozenset[str]:
         """The API keys; empty when the service is open."""

@@ -408,14 +408,30 @@ def clouds_render(
     write_cloud(out, cloud.points, cloud.normals)
     typer.echo(f"{out}: {len(cloud.points)} points of {inst.instance_id} ({inst.longest_side * 100:.0f} cm)")
 
+def shipped_models_dir() -> Path | None:
+    """The models/ folder shipped beside the package (a checkout or an editable install), if it has a manifest."""
+    d = Path(__file__).resolve().parents[1] / "models"
+    return d if (d / "manifest.json").is_file() else None
+
+
 @app.command("serve")
 def serve(
     host: Annotated[str, typer.Option(help="address to listen on")] = "127.0.0.1",
     port: Annotated[int, typer.Option(help="port")] = 8000,
     workers: Annotated[int, typer.Option(help="uvicorn processes (share hands through Redis when > 1)")] = 1,
     log_level: Annotated[str, typer.Option(help="uvicorn log level")] = "info",
+    models: Annotated[Path | None, typer.Option(
+        help="folder with manifest.json and the ONNX models (default: UNIGRASP_MODELS_DIR, else the shipped "
+             "models/ of this checkout when it has them; an empty UNIGRASP_MODELS_DIR serves the baseline only)")
+    ] = None,
 ) -> None:
     """Start the HTTP service (settings from UNIGRASP_* environment variables; see the README)."""
+    import os
+
+    if models is not None:
+        os.environ["UNIGRASP_MODELS_DIR"] = str(models)
+    elif "UNIGRASP_MODELS_DIR" not in os.environ and (shipped := shipped_models_dir()) is not None:
+        os.environ["UNIGRASP_MODELS_DIR"] = str(shipped)
     try:
         import uvicorn
 

@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# The shipped models, from nothing: dataset v2, the gripper autoencoder, PSSN for 2 and 3 contacts stage by
+# stage, the accuracy table, then the ONNX export into models/ with its manifest. About two and a half
+# hours on 2 CPU cores (docs/RESULTS.md has the measured times); every step resumes where it stopped, so
+# running it again after an interruption continues. Run from the repository root with the train extra:
+#   pip install -e ".[data,train]" && bash training/ship.sh [data autoencoder pssn accuracy export]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DATA=${DATA:-data/dataset/cpu}
+RUNS=${RUNS:-runs}
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # the PSSN chains run side by side, one core each
+
+STEPS=${*:-data autoencoder pssn accuracy export}
+AE="$RUNS/autoencoder/last.pt"
+
+pssn() {  # pssn N STEPS_STAGE1 STEPS_LATER
+    local n=$1 first=$2 later=$3 out="$RUNS/pssn-$1"
+    unigrasp train pssn --config "pssn-$n" --set dataset="$DATA" --set autoencoder="$AE" --out "$out" \
+        --steps "$first" --quiet
+    for s in $(seq 2 "$n"); do
+        unigrasp train pssn --config "pssn-$n" --set dataset="$DATA" --set autoencoder="$AE" --out "$out" \
+            --stage "$s" --init "$out/stage$((s - 1))/last.pt" --steps "$later" --quiet
+    done
+}
+
+for step in $STEPS; do
+    echo "== $step ($(date -u +%H:%M:%S))"
+    case $step in
+    data)
+        unigrasp dataset build --config cpu --out "$DATA" --workers 2
+        unigrasp dataset card "$DATA"  # -> $DATA/card.md, card.json (docs/dataset-card.md: the reviewed copy)
+        ;;
+    autoencoder)
+        unigrasp train autoencoder --config autoencoder --out "$RUNS/autoencoder" --quiet
+        ;;
+    pssn)  # the two chains side by side, one core each; their progress in $RUNS/pssn-N.log
+        mkdir -p "$RUNS"
+        pssn 2 1200 600 > "$RUNS/pssn-2.log" 2>&1 &
+        p2=$!
+        pssn 3 1000 500 > "$RUNS/pssn-3.log" 2>&1 &
+        p3=$!
+        wait $p2
+        wait $p3
+        ;;
+    accuracy)
+        python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" \
+            --pssn "$RUNS/pssn-2/stage2/last.pt" --pssn "$RUNS/pssn-3/stage3/last.pt" --results
+        ;;
+    export)
+        unigrasp export --out models --autoencoder "$AE" \
+            --pssn "$RUNS/pssn-2/stage2/last.pt" --pssn "$RUNS/pssn-3/stage3/last.pt" --k 256 \
+            --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
+            --command "bash training/ship.sh" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+        ;;
+    *) echo "unknown step $step (data autoencoder pssn accuracy export)" >&2; exit 2 ;;
+    esac
+done
