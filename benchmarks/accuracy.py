@@ -123,14 +123,15 @@ class Network:
         self.n = self.model.cfg.n_fingers
         self.torch = torch
 
-    def stages(self, points: np.ndarray, feature: np.ndarray) -> list[np.ndarray]:
+    def stages(self, points: np.ndarray, normals: np.ndarray, feature: np.ndarray) -> list[np.ndarray]:
         """Per stage s = 1..N the ranked sets (K_s', s) that passed the masks, best first."""
         from unigrasp.inference.network_io import MASKED_BELOW, sample_centres
 
         t = self.torch
         centres = [t.from_numpy(c)[None] for c in sample_centres(points, self.model.cfg.encoder.npoints)]
         with t.no_grad():
-            out = self.model(t.from_numpy(points)[None], centres, t.from_numpy(feature)[None])
+            out = self.model(t.from_numpy(points)[None], centres, t.from_numpy(feature)[None],
+                             normals=t.from_numpy(normals)[None])
         ranked = [out["s1"][0].numpy()[:, None]]
         for s in range(2, self.n + 1):
             sets, scores = out[f"sets{s}"][0].numpy(), out[f"scores{s}"][0].numpy()
@@ -180,7 +181,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                 kind = "T" if ref.hand in train_hands else "U" if ref.hand in held_hands else "T"
                 row = rows.setdefault(f"{n}|{split}|{kind} {ref.hand}", Tally())
                 t0 = time.perf_counter()
-                ranked = net.stages(s.points, feature(ref.hand))
+                ranked = net.stages(s.points, s.normals, feature(ref.hand))
                 row.seconds.append(time.perf_counter() - t0)
                 row.cases += 1
                 for st, sets in enumerate(ranked, start=1):
@@ -218,7 +219,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                     if split != "test" or ref.hand != g2 or load_dataset_hand(g1).n_fingers != n:
                         continue
                     sw = rows.setdefault(f"{n}|{split}|swap {g1}/{g2}", Tally())
-                    hit = oracle(hand, cloud, net.stages(s.points, feature(g1))[-1][:TOP])
+                    hit = oracle(hand, cloud, net.stages(s.points, s.normals, feature(g1))[-1][:TOP])
                     sw.cases += 1
                     sw.add(f"s{n}_top1", bool(hit[:1].any()))
                     sw.add(f"s{n}_top10", bool(hit.any()))

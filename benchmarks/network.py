@@ -38,7 +38,7 @@ def main() -> None:
     from unigrasp.inference.network_io import network_inputs
 
     clouds = fixture_clouds()
-    pts = clouds["box"][0]
+    pts, nrm = clouds["box"]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         torch.manual_seed(0)
@@ -53,12 +53,12 @@ def main() -> None:
         for k in args.k or [256]:
             for n in args.fingers:
                 torch.manual_seed(n)
-                net = PSSN(PSSNConfig(n_fingers=n, ks=[k])).eval()
+                net = PSSN(PSSNConfig(n_fingers=n, ks=[k], normals_input=True)).eval()
                 calibrate_untrained(net, clouds, [hand])
                 path = export_pssn(net, Path(tmp) / f"p{n}_{k}.onnx", torch.from_numpy(pts))
                 s = session(path, args.threads)
-                feeds = network_inputs(pts, hand, net.cfg.encoder.npoints)
-                whole = time_call(lambda: s.run(None, network_inputs(pts, hand, net.cfg.encoder.npoints)),  # noqa: B023
+                feeds = network_inputs(pts, hand, net.cfg.encoder.npoints, nrm)
+                whole = time_call(lambda: s.run(None, network_inputs(pts, hand, net.cfg.encoder.npoints, nrm)),  # noqa: B023
                                   repeat=args.repeat)
                 alone = time_call(lambda: s.run(None, feeds), repeat=args.repeat)  # noqa: B023
                 unmasked = int((s.run(None, feeds)[1] > -1e8).sum())

@@ -21,7 +21,7 @@ from training.loop import load_checkpoint
 from training.models.autoencoder import GripperAutoencoder
 from training.models.config import AutoencoderConfig, PSSNConfig
 from training.models.pssn import PSSN
-from unigrasp.inference.network_io import ENCODER_INPUT, ENCODER_OUTPUT, OUTPUTS, input_names
+from unigrasp.inference.network_io import ENCODER_INPUT, ENCODER_OUTPUT, NORMALS_INPUT, OUTPUTS, input_names
 
 ENCODER_FILE = "gripper_encoder.onnx"
 
@@ -76,8 +76,10 @@ def calibrate_untrained(net: PSSN, clouds: dict[str, tuple[np.ndarray, np.ndarra
     levels = len(net.cfg.encoder.npoints)
     H1, H2, Yn, Yp = [], [], [], []
     for (pts, nrm), hand in ((c, h) for c in clouds.values() for h in hands):
-        f = {k: torch.from_numpy(v) for k, v in network_inputs(pts, hand, net.cfg.encoder.npoints).items()}
-        F0 = net.encoder(f["points"], [f[n] for n in input_names(levels)[2:]], f["hand"])[0]
+        feeds = network_inputs(pts, hand, net.cfg.encoder.npoints, nrm if net.cfg.normals_input else None)
+        f = {k: torch.from_numpy(v) for k, v in feeds.items()}
+        F0 = net.encoder(f["points"], [f[n] for n in input_names(levels)[2:] if n != NORMALS_INPUT], f["hand"],
+                         f.get(NORMALS_INPUT))[0]
         H1.append(net.normal_head[:-1](F0))
         H2.append(net.point_head[:-1](F0))
         z = torch.from_numpy(pts[:, 2])
@@ -147,7 +149,7 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
     for n in untrained or []:
         if n in nets:
             raise ValueError(f"{n} fingers given both as a checkpoint and untrained")
-        net = PSSN(PSSNConfig(n_fingers=n, ks=ks or [256])).eval()
+        net = PSSN(PSSNConfig(n_fingers=n, ks=ks or [256], normals_input=True)).eval()  # as the shipped
         metrics.setdefault("untrained_normal_cosine", {})[f"pssn_{n}f"] = calibrate_untrained(net, clouds, hands)
         nets[n] = (net, None, None)
     for n, (net, training, run) in sorted(nets.items()):
@@ -163,7 +165,7 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
         levels = len(net.cfg.encoder.npoints)
         models.append(model_entry(
             path, f"unigrasp-pssn-{n}f", "pssn", trained=training is not None, n_fingers=n, ks=net.cfg.ks,
-            npoints=net.cfg.encoder.npoints, inputs=input_names(levels), outputs=list(OUTPUTS),
+            npoints=net.cfg.encoder.npoints, inputs=input_names(levels, net.cfg.normals_input), outputs=list(OUTPUTS),
             parameters=sum(p.numel() for p in net.parameters()), config=_plain(net.cfg), training=training,
             training_metrics=run))
     card = json.loads(Path(dataset_card).read_text()) if dataset_card and str(dataset_card).endswith(".json") else (

@@ -45,20 +45,24 @@ def export_gripper_encoder(encoder: GripperEncoder, path: Path, n_points: int = 
 
 
 def example_inputs(model: PSSN, points: torch.Tensor, batch: int = 2) -> tuple[torch.Tensor, ...]:
-    """(points, hand, centres...) for one cloud (L, 3) repeated ``batch`` times, with a seeded hand feature."""
+    """(points, hand, [normals], centres...) for one cloud (L, 3) repeated ``batch`` times, with a seeded
+    hand feature (and seeded unit normals for a network that takes normals)."""
     g = torch.Generator().manual_seed(0)
     hand = torch.randn(batch, HAND_FEATURE_DIM, generator=g)
     centres = [torch.from_numpy(c).unsqueeze(0).repeat(batch, 1)
                for c in sample_centres(points.numpy(), model.cfg.encoder.npoints)]
-    return (points.unsqueeze(0).repeat(batch, 1, 1), hand, *centres)
+    normals = torch.nn.functional.normalize(torch.randn(batch, *points.shape, generator=g), dim=-1)
+    extra = [normals] if model.cfg.normals_input else []
+    return (points.unsqueeze(0).repeat(batch, 1, 1), hand, *extra, *centres)
 
 
 def export_pssn(model: PSSN, path: Path, points: torch.Tensor) -> Path:
     """Object encoder + PSSN of ``model`` to ``path``; points : (L, 3) an example cloud with L >= K1."""
     levels = len(model.cfg.encoder.npoints)
-    names = input_names(levels)
+    names = input_names(levels, model.cfg.normals_input)
     B = torch.export.Dim("batch", min=2)  # min 2: sizes 0 and 1 are special to torch.export
     L = torch.export.Dim("points", min=max(model.cfg.ks[0], model.cfg.encoder.nsample))
-    # positional form: (points, hand, centres), the varargs centres as one tuple
-    dynamic = ({0: B, 1: L}, {0: B}, tuple({0: B} for _ in range(levels)))
+    # positional form: (points, hand, rest), the varargs rest ([normals], centres) as one tuple
+    rest = ([{0: B, 1: L}] if model.cfg.normals_input else []) + [{0: B} for _ in range(levels)]
+    dynamic = ({0: B, 1: L}, {0: B}, tuple(rest))
     return _export(PSSNGraph(model), example_inputs(model, points), path, names, list(OUTPUTS), dynamic)

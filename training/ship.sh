@@ -35,9 +35,9 @@ for step in $STEPS; do
         ;;
     pssn)  # the two chains side by side, one core each; their progress in $RUNS/pssn-N.log
         mkdir -p "$RUNS"
-        pssn 2 1200 600 > "$RUNS/pssn-2.log" 2>&1 &
+        pssn 2 3000 800 > "$RUNS/pssn-2.log" 2>&1 &
         p2=$!
-        pssn 3 1000 500 > "$RUNS/pssn-3.log" 2>&1 &
+        pssn 3 2600 600 > "$RUNS/pssn-3.log" 2>&1 &
         p3=$!
         wait $p2
         wait $p3

@@ -53,7 +53,7 @@ def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
 def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: float) -> dict[str, torch.Tensor]:
     """The losses of ``stage`` on a collated batch: {"rank": ListNet, "normal": (stage 1), "total"}."""
     points, centres, hand = batch["points"], batch["centres"], batch["hand"]
-    out = model(points, centres, hand, stages=stage)
+    out = model(points, centres, hand, stages=stage, normals=batch["normals"])
     L = points.shape[1]
     positives = batch["positives"]
     if stage == 1:

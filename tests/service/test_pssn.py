@@ -60,10 +60,12 @@ def test_registration_embeds_and_pssn_answers(pssn_client: UniGraspClient, uploa
     res = pssn_client.grasps(h["id"], o.points, o.normals, top_k=3, timeout_ms=5000, support_plane=TABLE)
     assert res["model"]["name"] == "unigrasp-pssn"  # the default once a model is present
     k = 2 if hand == "proc-2f" else 3
-    # the network's unmasked sets at K = 64; random weights find triangles on the box for some hands only
-    assert (0 if k == 3 else 1) <= res["stats"]["candidates"] <= 64
+    # the network's unmasked sets at K = 64 (random weights may keep none: the masks test the cloud's own
+    # normals; the shipped models' answers are tested in test_shipped_models.py)
+    assert 0 <= res["stats"]["candidates"] <= 64
     for g in res["grasps"]:
-        assert len(g["indices"]) == k and max(g["indices"]) < len(o.points)
+        idx = [c["index"] for c in g["contacts"]]
+        assert len(idx) == k and max(idx) < len(o.points)
     base = pssn_client.grasps(h["id"], o.points, o.normals, top_k=1, method="baseline", timeout_ms=5000,
                               support_plane=TABLE)
     assert base["model"]["name"] == "unigrasp-baseline"

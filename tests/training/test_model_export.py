@@ -66,7 +66,7 @@ def test_onnx_equals_torch_on_another_cloud_batch_and_size(models: Path) -> None
 
     # rebuild the exported 3-finger network from its ONNX initialisers' twin: export again from known weights
     torch.manual_seed(5)
-    net = PSSN(PSSNConfig(n_fingers=3, ks=[32])).eval()
+    net = PSSN(PSSNConfig(n_fingers=3, ks=[32], normals_input=True)).eval()
     clouds = fixture_clouds(1500)
     hand = np.random.default_rng(0).normal(size=768).astype(np.float32)
     calibrate_untrained(net, clouds, [hand])
@@ -74,7 +74,8 @@ def test_onnx_equals_torch_on_another_cloud_batch_and_size(models: Path) -> None
 
     path = export_pssn(net, models / "extra.onnx", torch.from_numpy(clouds["box"][0]))
     pts = np.stack([clouds["cylinder"][0], clouds["sphere"][0]])
-    feeds = {"points": pts, "hand": np.stack([hand, hand[::-1].copy()])}
+    feeds = {"points": pts, "hand": np.stack([hand, hand[::-1].copy()]),
+             "point_normals": np.stack([clouds["cylinder"][1], clouds["sphere"][1]])}
     cs = [sample_centres(p, net.cfg.encoder.npoints) for p in pts]
     for i in range(5):
         feeds[f"centres{i + 1}"] = np.stack([c[i] for c in cs])
@@ -82,7 +83,7 @@ def test_onnx_equals_torch_on_another_cloud_batch_and_size(models: Path) -> None
     assert sets.shape == (2, 32, 3) and scores.shape == (2, 32) and normals.shape == (2, 1500, 3)
     with torch.no_grad():
         t = {k: torch.from_numpy(v) for k, v in feeds.items()}
-        ref = net(t["points"], [t[f"centres{i + 1}"] for i in range(5)], t["hand"])
+        ref = net(t["points"], [t[f"centres{i + 1}"] for i in range(5)], t["hand"], normals=t["point_normals"])
     ok = ref["scores"].numpy() > MASKED_BELOW
     assert ok.sum() > 0
     assert np.abs(scores[ok] - ref["scores"].numpy()[ok]).max() <= SCORE_TOL
@@ -114,5 +115,6 @@ def test_onnx_ranker_and_embedder(models: Path) -> None:
     small = Cloud(pts[:40], nrm[:40])  # fewer points than K1 = 64: padded, indices stay in the cloud
     rs = ranker.rank(prepared, small, seed=0)
     assert len(rs.sets) == 0 or rs.sets.max() < 40
-    feeds = network_inputs(pts, prepared.embedding, [512, 128, 64, 16, 4])
+    feeds = network_inputs(pts, prepared.embedding, [512, 128, 64, 16, 4], nrm)
+    assert feeds["point_normals"].shape == (1, len(pts), 3) and ranker.networks[3].takes_normals
     assert feeds["centres1"].shape == (1, 512) and feeds["centres5"].max() < 16

@@ -145,3 +145,23 @@ def test_pair_mask_needs_opposing_normals() -> None:
     b = torch.tensor([[[-1.0, 0, 0], [-0.4, 0.9165, 0]]])  # dots: -1, -0.4; 0, 0.9165
     m = pair_mask(a, b, PSSNConfig())
     assert m.tolist() == [[[True, False], [False, False]]]
+
+
+def test_with_normals_as_input_the_masks_test_the_given_normals() -> None:
+    """normals_input: the cloud's normals reach the first level and the masks. Normals that all point one
+    way oppose nowhere, so every pair is masked; the box's own face normals let pairs through."""
+    torch.manual_seed(0)
+    model = PSSN(PSSNConfig(n_fingers=2, ks=[400, 64], normals_input=True)).eval()  # S1: half the cloud
+    pts, centres, hand = _inputs(model, B=1, L=800)
+    p = pts[0].numpy() / np.array([0.02, 0.03, 0.04], dtype=np.float32)
+    face = np.argmax(np.abs(p), axis=1)
+    n = np.zeros_like(p)
+    n[np.arange(len(p)), face] = np.sign(p[np.arange(len(p)), face])  # outward face normals of the box
+    with torch.no_grad():
+        box = model(pts, centres, hand, normals=torch.from_numpy(n)[None])
+        up = model(pts, centres, hand, normals=torch.tensor([0.0, 0.0, 1.0]).expand(1, 800, 3).contiguous())
+        with pytest.raises(ValueError, match="normals"):
+            model(pts, centres, hand)
+    assert (up["scores"] <= MASKED_BELOW).all()
+    assert (box["scores"] > MASKED_BELOW).any()
+    assert not torch.allclose(box["logits1"], up["logits1"])  # and they are features of the encoder

@@ -59,13 +59,16 @@ class PSSNConfig:
     """Point set selection network for ``n_fingers`` contacts.
 
     ks : sets kept after each stage (K1 points, K2 pairs, ...), one per stage; hidden : width of every
-    stage's hidden layer; the masks: pair normals must oppose (n_i . n_j < pair_cos), triangles need
-    sides > min_side_m, inner angles < max_angle_deg and normals within the friction cone (mu) of the
-    contacts' plane.
+    stage's hidden layer; normals_input : whether the cloud's normals are an input; the masks: pair normals
+    must oppose (n_i . n_j < pair_cos), triangles need sides > min_side_m, inner angles < max_angle_deg and
+    normals within the friction cone (mu) of the contacts' plane.
     """
 
     n_fingers: int = 2
     ks: list[int] = field(default_factory=lambda: [256])  # one value: the same K at every stage
+    #: The cloud's normals are an input: the first level's point features and what the masks test (the
+    #: normal head still predicts them). False: the masks use the predicted normals (the paper's form).
+    normals_input: bool = False
     hidden: int = 64
     pair_cos: float = -0.5
     mu: float = 0.42

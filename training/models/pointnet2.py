@@ -65,12 +65,13 @@ class FeaturePropagation(nn.Module):
 
 class ObjectEncoder(nn.Module):
     """points (B, L, 3) metres, centres: one (B, npoints[l]) index tensor per level (into the level below),
-    hand (B, 768) -> F0 (B, L, feature_dim)."""
+    hand (B, 768), and with ``normals_input`` the cloud's normals (B, L, 3) -> F0 (B, L, feature_dim)."""
 
-    def __init__(self, cfg: ObjectEncoderConfig | None = None) -> None:
+    def __init__(self, cfg: ObjectEncoderConfig | None = None, normals_input: bool = False) -> None:
         super().__init__()
         self.cfg = cfg = cfg or ObjectEncoderConfig()
-        sa, ch, n_in = [], 0, None
+        self.normals_input = normals_input
+        sa, ch, n_in = [], 3 if normals_input else 0, None
         for npoint, r, widths in zip(cfg.npoints, cfg.radii, cfg.sa_mlps, strict=True):
             sa.append(SetAbstraction(r, cfg.nsample, ch, widths, n_in))
             ch, n_in = widths[-1], npoint
@@ -78,7 +79,7 @@ class ObjectEncoder(nn.Module):
         sa_out = [w[-1] for w in cfg.sa_mlps]
         fp, up = [], sa_out[-1] + HAND_FEATURE_DIM  # the raw hand feature joins the coarsest level
         for level in range(len(cfg.npoints) - 1, -1, -1):  # FP into level-1 ... into the input cloud
-            fine = sa_out[level - 1] if level > 0 else 0
+            fine = sa_out[level - 1] if level > 0 else (3 if normals_input else 0)  # the cloud's own
             widths = cfg.fp_mlps[len(cfg.npoints) - 1 - level]
             fp.append(FeaturePropagation(fine + up, widths, cfg.npoints[level]))
             up = widths[-1] + (cfg.hand_mid if level == len(cfg.npoints) - 1 else 0)
@@ -87,10 +88,14 @@ class ObjectEncoder(nn.Module):
         self.hand_fine = mlp([HAND_FEATURE_DIM, cfg.hand_fine])
         self.head = mlp([cfg.fp_mlps[-1][-1] + cfg.hand_fine, cfg.feature_dim])
 
-    def forward(self, points: torch.Tensor, centres: list[torch.Tensor], hand: torch.Tensor) -> torch.Tensor:
+    def forward(self, points: torch.Tensor, centres: list[torch.Tensor], hand: torch.Tensor,
+                normals: torch.Tensor | None = None) -> torch.Tensor:
+        """normals (B, L, 3): the input cloud's, the first level's point features (with ``normals_input``)."""
         # Translation invariance: the object's centroid is the origin (metres are kept: radii are metric).
         xyz = points - points.mean(dim=1, keepdim=True)
-        levels: list[tuple[torch.Tensor, torch.Tensor | None]] = [(xyz, None)]
+        if self.normals_input and normals is None:
+            raise ValueError("this encoder takes the cloud's normals as an input")
+        levels: list[tuple[torch.Tensor, torch.Tensor | None]] = [(xyz, normals if self.normals_input else None)]
         for sa, c in zip(self.sa, centres, strict=True):
             levels.append(sa(levels[-1][0], levels[-1][1], c))
         f = levels[-1][1]

@@ -52,7 +52,7 @@ class SetStage(nn.Module):
 class PSSN(nn.Module):
     """Object encoder + N stages. ``forward`` returns a dict (shapes with B batch, L points):
 
-    normals (B, L, 3) unit; logits1 (B, L); s1 (B, K1) cloud indices of S1; for n = 2..N:
+    normals (B, L, 3) unit, predicted; logits1 (B, L); s1 (B, K1) cloud indices of S1; for n = 2..N:
     logits<n> (B, K_{n-1}, K1) masked logits of the extensions, prev<n> (B, K_{n-1}, n-1) positions in S1
     of the sets they extend; sets<n> (B, K_n, n) cloud indices and scores<n> (B, K_n) of the kept sets.
     ``sets``/``scores`` are the last stage's.
@@ -62,7 +62,7 @@ class PSSN(nn.Module):
         super().__init__()
         self.cfg = cfg = cfg or PSSNConfig()
         C = cfg.encoder.feature_dim
-        self.encoder = ObjectEncoder(cfg.encoder)
+        self.encoder = ObjectEncoder(cfg.encoder, cfg.normals_input)
         self.point_head = mlp([C, cfg.hidden, 1], last_act=False)
         self.normal_head = mlp([C, cfg.hidden, 3], last_act=False)
         self.stages = nn.ModuleList(SetStage(m, C, cfg.hidden) for m in range(1, cfg.n_fingers))
@@ -74,18 +74,20 @@ class PSSN(nn.Module):
         return [self.stages[stage - 2]]
 
     def forward(self, points: torch.Tensor, centres: list[torch.Tensor], hand: torch.Tensor,
-                stages: int | None = None) -> dict[str, torch.Tensor]:
+                stages: int | None = None, normals: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         """points (B, L, 3) metres, centres per level (B, n_l) int64, hand (B, 768); ``stages`` stops after
-        that many stages (training an early stage need not run the later ones)."""
+        that many stages (training an early stage need not run the later ones); normals (B, L, 3) the
+        cloud's unit normals, an input with ``cfg.normals_input`` (ignored without)."""
         cfg = self.cfg
-        F0 = self.encoder(points, centres, hand)  # (B, L, C)
-        normals = self.normal_head(F0)
-        normals = normals / normals.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+        F0 = self.encoder(points, centres, hand, normals)  # (B, L, C)
+        predicted = self.normal_head(F0)
+        predicted = predicted / predicted.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+        masks_n = normals if cfg.normals_input and normals is not None else predicted
         logits1 = self.point_head(F0).squeeze(-1)
         K1 = cfg.ks[0]
         scores, s1 = torch.topk(logits1, K1, dim=-1)  # (B, K1) best first
-        F1, P1, N1 = gather(F0, s1), gather(points, s1), gather(normals, s1)
-        out = {"normals": normals, "logits1": logits1, "s1": s1}
+        F1, P1, N1 = gather(F0, s1), gather(points, s1), gather(masks_n, s1)
+        out = {"normals": predicted, "logits1": logits1, "s1": s1}
         B = points.shape[0]
         pos = torch.arange(K1, device=points.device)
         prev = pos.reshape(1, K1, 1).expand(B, -1, -1)  # stage 1's sets: the points of S1 themselves

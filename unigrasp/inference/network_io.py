@@ -1,6 +1,7 @@
 """The contract of the exported PSSN network, shared by training, export and serving (no torch here).
 
-Inputs: ``points`` (B, L, 3) float32 metres, ``hand`` (B, 768) float32, and ``centres1`` ..
+Inputs: ``points`` (B, L, 3) float32 metres, ``hand`` (B, 768) float32, ``point_normals`` (B, L, 3) float32
+unit outward normals (only a network trained with ``normals_input`` has this input), and ``centres1`` ..
 ``centresN`` (B, npoints[l]) int64, the farthest-point samples of each set-abstraction level as indices
 into the level below (computed here, outside the graph: see training/models/pointnet2.py for why).
 Outputs: ``sets`` (B, K, n) int64 cloud indices best first, ``scores`` (B, K) float32 logits
@@ -22,6 +23,8 @@ ENCODER_INPUT = "clouds"
 ENCODER_OUTPUT = "feature"
 
 OUTPUTS = ("sets", "scores", "normals")
+#: The input of the cloud's normals (ONNX names are unique across inputs and outputs: not "normals").
+NORMALS_INPUT = "point_normals"
 
 
 def centre_names(levels: int) -> list[str]:
@@ -29,8 +32,9 @@ def centre_names(levels: int) -> list[str]:
     return [f"centres{i + 1}" for i in range(levels)]
 
 
-def input_names(levels: int) -> list[str]:
-    return ["points", "hand", *centre_names(levels)]
+def input_names(levels: int, normals: bool = False) -> list[str]:
+    """The graph's inputs in order; ``normals``: a network that takes the cloud's normals (after hand)."""
+    return ["points", "hand", *([NORMALS_INPUT] if normals else []), *centre_names(levels)]
 
 
 def sample_centres(points: np.ndarray, npoints: list[int]) -> list[np.ndarray]:
@@ -51,10 +55,14 @@ def sample_centres(points: np.ndarray, npoints: list[int]) -> list[np.ndarray]:
     return out
 
 
-def network_inputs(points: np.ndarray, hand: np.ndarray, npoints: list[int]) -> dict[str, np.ndarray]:
-    """The feeds of one cloud (batch of one): points (L, 3), hand (768,) -> {name: array}."""
+def network_inputs(points: np.ndarray, hand: np.ndarray, npoints: list[int], normals: np.ndarray | None = None
+                   ) -> dict[str, np.ndarray]:
+    """The feeds of one cloud (batch of one): points (L, 3), hand (768,), normals (L, 3) for a network that
+    takes them -> {name: array}."""
     feeds = {"points": np.asarray(points, dtype=np.float32)[None],
              "hand": np.asarray(hand, dtype=np.float32).reshape(1, -1)}
+    if normals is not None:
+        feeds[NORMALS_INPUT] = np.asarray(normals, dtype=np.float32)[None]
     for name, idx in zip(centre_names(len(npoints)), sample_centres(points, npoints), strict=True):
         feeds[name] = idx[None]
     return feeds

@@ -2,8 +2,8 @@
 
     cloud -> check, units check, FPS to L, normals if absent -> ranker -> verify_ranked (IK filter)
 
-The ranker is the analytic baseline (:class:`BaselineRanker`) until the network is shipped; the
-network's ranker plugs in through the same :class:`Ranker` protocol. Contact indices in the result
+The ranker is the network (:class:`unigrasp.inference.pssn.PSSNRanker`) or the analytic baseline
+(:class:`BaselineRanker`), behind the same :class:`Ranker` protocol. Contact indices in the result
 refer to the points as the caller gave them, whatever the cloud was reduced to.
 """
 

@@ -18,7 +18,7 @@ from unigrasp.grasp.baseline import Ranking
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.verify import closure_of
 from unigrasp.inference.hands import HandEmbedder, PreparedHand
-from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, network_inputs
+from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, NORMALS_INPUT, network_inputs
 from unigrasp.inference.sessions import ModelFile, open_session
 
 FEATURE_DIM = 768
@@ -55,20 +55,25 @@ class PSSNNetwork:
     n_fingers: int
     ks: list[int]
     npoints: list[int]
+    takes_normals: bool = False  # the graph has a ``point_normals`` input (trained with normals_input)
 
     @classmethod
     def load(cls, model: ModelFile, threads: int | None = None) -> PSSNNetwork:
         e = model.entry
         return cls(model, open_session(model.path, threads), int(e["n_fingers"]), [int(k) for k in e["ks"]],
-                   [int(n) for n in e["npoints"]])
+                   [int(n) for n in e["npoints"]], NORMALS_INPUT in (e.get("inputs") or []))
 
-    def __call__(self, points: np.ndarray, hand: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """points (L, 3), hand (768,) -> sets (K, n) int cloud indices, scores (K,) of the unmasked sets,
-        best first. A cloud with fewer points than K1 is padded by repeating points (a repeated point
-        fails every mask, so no set uses one twice)."""
+    def __call__(self, points: np.ndarray, hand: np.ndarray, normals: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """points (L, 3), hand (768,), normals (L, 3) unit (used by a graph that takes them) -> sets (K, n)
+        int cloud indices, scores (K,) of the unmasked sets, best first. A cloud with fewer points than K1
+        is padded by repeating points (a repeated point fails every mask, so no set uses one twice)."""
         L = len(points)
         index = np.resize(np.arange(L), max(L, self.ks[0]))
-        sets, scores, _ = self.session.run(None, network_inputs(points[index], hand, self.npoints))
+        if self.takes_normals and normals is None:
+            raise ValueError(f"{self.model.name} takes the cloud's normals")
+        nrm = np.asarray(normals)[index] if self.takes_normals and normals is not None else None
+        sets, scores, _ = self.session.run(None, network_inputs(points[index], hand, self.npoints, nrm))
         sets, scores = index[sets[0]], scores[0]
         keep = scores > MASKED_BELOW
         sets, scores = sets[keep], scores[keep]
@@ -103,6 +108,7 @@ class PSSNRanker:
             if self.embedder is None:
                 raise MethodUnavailableError("this hand has no feature and the deployment no gripper encoder")
             prepared.embedding = np.asarray(self.embedder.embed(prepared.clouds), dtype=np.float32)
-        sets, scores = self.networks[n](cloud.points.astype(np.float32), prepared.embedding)
+        sets, scores = self.networks[n](cloud.points.astype(np.float32), prepared.embedding,
+                                        cloud.normals.astype(np.float32))
         fc, quality = closure_of(cloud, sets)
         return Ranking(sets, scores, fc, quality, len(sets))
