@@ -41,7 +41,7 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.common import write_json, write_section
+from benchmarks.common import RESULTS, write_json, write_section
 from unigrasp.constants import CONTACT_TOL_M
 
 #: The paper's Table (Top1 on the test split, last stage) for the hands it names.
@@ -276,14 +276,22 @@ def main() -> None:
                     help="G1:G2 pairs: G2's cases ranked with G1's feature")
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--results", action="store_true", help="also write the table to docs/RESULTS.md")
+    ap.add_argument("--merge", action="store_true",
+                    help="add these rows to results/accuracy.json (another finger count measured apart)")
     args = ap.parse_args()
     result = evaluate(args)
-    result["config"] = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()}
+    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()} | {"argv": sys.argv[1:]}
+    result["runs"] = [config]
+    previous = RESULTS / "accuracy.json"
+    if args.merge and previous.is_file():
+        old = json.loads(previous.read_text())
+        result["rows"] = {**old.get("rows", {}), **result["rows"]}
+        result["runs"] = [*old.get("runs", []), config]
     print(table(result))
     write_json("accuracy", result)
     if args.results:
-        write_section("PSSN accuracy (the paper's table)", "python benchmarks/accuracy.py " + " ".join(sys.argv[1:]),
-                      table(result))
+        commands = "; ".join("python benchmarks/accuracy.py " + " ".join(r["argv"]) for r in result["runs"])
+        write_section("PSSN accuracy (the paper's table)", commands, table(result))
 
 
 if __name__ == "__main__":

@@ -43,8 +43,9 @@ for step in $STEPS; do
         wait $p3
         ;;
     accuracy)
-        python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" \
-            --pssn "$RUNS/pssn-2/stage2/last.pt" --pssn "$RUNS/pssn-3/stage3/last.pt" --results
+        python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$RUNS/pssn-2/stage2/last.pt"
+        python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$RUNS/pssn-3/stage3/last.pt" \
+            --merge --results
         ;;
     export)
         unigrasp export --out models --autoencoder "$AE" \
