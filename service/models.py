@@ -28,7 +28,7 @@ class Models:
     rankers: dict[str, Ranker]
     embedder: HandEmbedder | None = None
     problems: list[str] = field(default_factory=list)
-    loaded: list[str] = field(default_factory=list)  # names of the model files loaded (none until the network ships)
+    loaded: list[str] = field(default_factory=list)  # names of the model files loaded
 
     @property
     def default_method(self) -> str:
