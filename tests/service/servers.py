@@ -9,11 +9,14 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
 import pytest
+
+from unigrasp.client import UniGraspClient
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -64,6 +67,17 @@ class Server:
                 self.proc.wait(10)
         self._fh.close()
         return int(self.proc.returncode)
+
+
+@contextmanager
+def models_client(models: Path, folder: Path) -> Iterator[UniGraspClient]:
+    """A client of a real server that loads the models folder ``models``, its data and log in ``folder``."""
+    s = Server({"UNIGRASP_DATA_DIR": str(folder / "data"), "UNIGRASP_MODELS_DIR": str(models)}, folder / "server.log")
+    try:
+        with UniGraspClient(s.url) as c:
+            yield c
+    finally:
+        s.stop()
 
 
 def redis_binary() -> str | None:

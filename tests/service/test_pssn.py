@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 from conftest import TABLE, Obj, Upload
-from servers import ROOT, Server
+from servers import ROOT, models_client
 
 from unigrasp.client import UniGraspClient
 
@@ -32,13 +32,8 @@ def models_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="module")
 def pssn_client(models_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[UniGraspClient]:
-    d = tmp_path_factory.mktemp("pssn-server")
-    s = Server({"UNIGRASP_DATA_DIR": str(d / "data"), "UNIGRASP_MODELS_DIR": str(models_dir)}, d / "server.log")
-    try:
-        with UniGraspClient(s.url) as c:
-            yield c
-    finally:
-        s.stop()
+    with models_client(models_dir, tmp_path_factory.mktemp("pssn-server")) as c:
+        yield c
 
 
 def test_ready_lists_the_models_and_pssn_is_the_default(pssn_client: UniGraspClient) -> None:

@@ -10,7 +10,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from conftest import TABLE, Obj, Upload
-from servers import ROOT, Server
+from servers import ROOT, models_client
 
 from unigrasp.client import UniGraspClient
 from unigrasp.inference.sessions import read_manifest, sha256_file
@@ -89,13 +89,8 @@ def test_the_shipped_network_ranks_a_box_for_catalog_hands(objects: dict[str, Ob
 
 @pytest.fixture(scope="module")
 def shipped_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[UniGraspClient]:
-    d = tmp_path_factory.mktemp("shipped-server")
-    s = Server({"UNIGRASP_DATA_DIR": str(d / "data"), "UNIGRASP_MODELS_DIR": str(MODELS)}, d / "server.log")
-    try:
-        with UniGraspClient(s.url) as c:
-            yield c
-    finally:
-        s.stop()
+    with models_client(MODELS, tmp_path_factory.mktemp("shipped-server")) as c:
+        yield c
 
 
 @pytest.mark.parametrize("hand", ["panda-hand", "allegro-3f"])
