@@ -125,13 +125,14 @@ class Network:
 
     def stages(self, points: np.ndarray, normals: np.ndarray, feature: np.ndarray) -> list[np.ndarray]:
         """Per stage s = 1..N the ranked sets (K_s', s) that passed the masks, best first."""
-        from unigrasp.inference.network_io import MASKED_BELOW, sample_centres
+        from model_export.graphs import model_args
+        from unigrasp.inference.network_io import MASKED_BELOW, network_inputs
 
-        t = self.torch
-        centres = [t.from_numpy(c)[None] for c in sample_centres(points, self.model.cfg.encoder.npoints)]
-        with t.no_grad():
-            out = self.model(t.from_numpy(points)[None], centres, t.from_numpy(feature)[None],
-                             normals=t.from_numpy(normals)[None])
+        cfg = self.model.cfg
+        pts, centres, hand, nrm = model_args(network_inputs(points, feature, cfg.encoder.npoints,
+                                                            normals if cfg.normals_input else None))
+        with self.torch.no_grad():
+            out = self.model(pts, centres, hand, normals=nrm)
         ranked = [out["s1"][0].numpy()[:, None]]
         for s in range(2, self.n + 1):
             sets, scores = out[f"sets{s}"][0].numpy(), out[f"scores{s}"][0].numpy()

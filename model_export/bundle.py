@@ -15,13 +15,14 @@ import numpy as np
 import torch
 
 from model_export.export import OPSET, export_gripper_encoder, export_pssn
+from model_export.graphs import model_args
 from model_export.manifest import model_entry, write_manifest
 from model_export.parity import encoder_parity, fixture_clouds, pssn_parity, session
 from training.loop import load_checkpoint
 from training.models.autoencoder import GripperAutoencoder
 from training.models.config import AutoencoderConfig, PSSNConfig
 from training.models.pssn import PSSN
-from unigrasp.inference.network_io import ENCODER_INPUT, ENCODER_OUTPUT, NORMALS_INPUT, OUTPUTS, input_names
+from unigrasp.inference.network_io import ENCODER_INPUT, ENCODER_OUTPUT, OUTPUTS, input_names
 
 ENCODER_FILE = "gripper_encoder.onnx"
 
@@ -73,13 +74,11 @@ def calibrate_untrained(net: PSSN, clouds: dict[str, tuple[np.ndarray, np.ndarra
     Returns the mean cosine of the fitted normals."""
     from unigrasp.inference.network_io import network_inputs
 
-    levels = len(net.cfg.encoder.npoints)
     H1, H2, Yn, Yp = [], [], [], []
     for (pts, nrm), hand in ((c, h) for c in clouds.values() for h in hands):
-        feeds = network_inputs(pts, hand, net.cfg.encoder.npoints, nrm if net.cfg.normals_input else None)
-        f = {k: torch.from_numpy(v) for k, v in feeds.items()}
-        F0 = net.encoder(f["points"], [f[n] for n in input_names(levels)[2:] if n != NORMALS_INPUT], f["hand"],
-                         f.get(NORMALS_INPUT))[0]
+        points, centres, hand_t, normals_t = model_args(
+            network_inputs(pts, hand, net.cfg.encoder.npoints, nrm if net.cfg.normals_input else None))
+        F0 = net.encoder(points, centres, hand_t, normals_t)[0]
         H1.append(net.normal_head[:-1](F0))
         H2.append(net.point_head[:-1](F0))
         z = torch.from_numpy(pts[:, 2])

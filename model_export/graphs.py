@@ -3,10 +3,21 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
 from training.models.pssn import PSSN
+from unigrasp.inference.network_io import NORMALS_INPUT, centre_names
+
+
+def model_args(feeds: dict[str, np.ndarray]) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor,
+                                                     torch.Tensor | None]:
+    """The feeds of a graph (:func:`unigrasp.inference.network_io.network_inputs`) as the PyTorch model's
+    arguments: points, centres (per level), hand, normals (None when the feeds have none)."""
+    t = {k: torch.from_numpy(v) for k, v in feeds.items()}
+    levels = sum(1 for k in t if k.startswith("centres"))
+    return t["points"], [t[n] for n in centre_names(levels)], t["hand"], t.get(NORMALS_INPUT)
 
 
 class PSSNGraph(nn.Module):

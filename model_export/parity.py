@@ -14,9 +14,10 @@ import numpy as np
 import onnxruntime as ort
 import torch
 
+from model_export.graphs import model_args
 from training.models.autoencoder import GripperEncoder, HandFeatureModel
 from training.models.pssn import PSSN
-from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, NORMALS_INPUT, input_names
+from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW
 
 SCORE_TOL = 1e-4
 #: Normals are normalised raw outputs: where the raw vector is short the division amplifies rounding.
@@ -64,7 +65,6 @@ def pssn_parity(model: PSSN, path: Path, clouds: dict[str, tuple[np.ndarray, np.
     sess = session(path)
     model.eval()
     errs, nerrs, same, unmasked, ms = [], [], [], [], []
-    levels = len(model.cfg.encoder.npoints)
     with_normals = model.cfg.normals_input
     for pts, nrm in clouds.values():
         feeds = network_inputs(pts, hand, model.cfg.encoder.npoints, nrm if with_normals else None)
@@ -72,10 +72,9 @@ def pssn_parity(model: PSSN, path: Path, clouds: dict[str, tuple[np.ndarray, np.
         t0 = time.perf_counter()
         sess.run(None, feeds)
         ms.append((time.perf_counter() - t0) * 1e3)
+        points, centres, hand_t, normals_t = model_args(feeds)
         with torch.no_grad():
-            t = {k: torch.from_numpy(v) for k, v in feeds.items()}
-            out = model(t["points"], [t[n] for n in input_names(levels)[2:] if n != NORMALS_INPUT], t["hand"],
-                        normals=t.get(NORMALS_INPUT))
+            out = model(points, centres, hand_t, normals=normals_t)
         ref_sets, ref_scores = out["sets"][0].numpy(), out["scores"][0].numpy()
         nerrs.append(float(np.abs(normals[0] - out["normals"][0].numpy()).max()))
         ok = ref_scores > MASKED_BELOW

@@ -13,10 +13,9 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # the PSSN chains run side by side
 STEPS=${*:-data autoencoder pssn accuracy export}
 AE="$RUNS/autoencoder/last.pt"
 
-pssn() {  # pssn N STEPS_STAGE1 STEPS_LATER
-    local n=$1 first=$2 later=$3 out="$RUNS/pssn-$1"
-    unigrasp train pssn --config "pssn-$n" --set dataset="$DATA" --set autoencoder="$AE" --out "$out" \
-        --steps "$first" --quiet
+pssn() {  # pssn N STEPS_LATER_STAGES (stage 1 trains for the config's steps)
+    local n=$1 later=$2 out="$RUNS/pssn-$1"
+    unigrasp train pssn --config "pssn-$n" --set dataset="$DATA" --set autoencoder="$AE" --out "$out" --quiet
     for s in $(seq 2 "$n"); do
         unigrasp train pssn --config "pssn-$n" --set dataset="$DATA" --set autoencoder="$AE" --out "$out" \
             --stage "$s" --init "$out/stage$((s - 1))/last.pt" --steps "$later" --quiet
@@ -35,9 +34,9 @@ for step in $STEPS; do
         ;;
     pssn)  # the two chains side by side, one core each; their progress in $RUNS/pssn-N.log
         mkdir -p "$RUNS"
-        pssn 2 3000 800 > "$RUNS/pssn-2.log" 2>&1 &
+        pssn 2 800 > "$RUNS/pssn-2.log" 2>&1 &
         p2=$!
-        pssn 3 2600 600 > "$RUNS/pssn-3.log" 2>&1 &
+        pssn 3 600 > "$RUNS/pssn-3.log" 2>&1 &
         p3=$!
         wait $p2
         wait $p3
