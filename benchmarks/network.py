@@ -53,7 +53,8 @@ def main() -> None:
         for k in args.k or [256]:
             for n in args.fingers:
                 torch.manual_seed(n)
-                net = PSSN(PSSNConfig(n_fingers=n, ks=[k], normals_input=True)).eval()
+                net = PSSN(PSSNConfig(n_fingers=n, ks=[k], normals_input=True, set_geometry=True,
+                                  masks="recall")).eval()
                 calibrate_untrained(net, clouds, [hand])
                 path = export_pssn(net, Path(tmp) / f"p{n}_{k}.onnx", torch.from_numpy(pts))
                 s = session(path, args.threads)

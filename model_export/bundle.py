@@ -148,7 +148,8 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
     for n in untrained or []:
         if n in nets:
             raise ValueError(f"{n} fingers given both as a checkpoint and untrained")
-        net = PSSN(PSSNConfig(n_fingers=n, ks=ks or [256], normals_input=True)).eval()  # as the shipped
+        net = PSSN(PSSNConfig(n_fingers=n, ks=ks or [256], normals_input=True, set_geometry=True,
+                          masks="recall")).eval()  # as the shipped
         metrics.setdefault("untrained_normal_cosine", {})[f"pssn_{n}f"] = calibrate_untrained(net, clouds, hands)
         nets[n] = (net, None, None)
     for n, (net, training, run) in sorted(nets.items()):

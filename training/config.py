@@ -61,6 +61,9 @@ class PSSNTrainConfig:
     #: Positives only from the oracle's own checks: the 5 mm relaxation agrees with the oracle on 85 % of
     #: audited sets (docs/dataset-card.md), under the 95 % the labels must reach.
     verified_only: bool = True
+    #: Later stages train on lists that hold the labelled positives: the frozen earlier stages keep them
+    #: (training.train_pssn.positive_marks). Off, most stage-2 and 3 lists held none (docs/design-notes.md).
+    teacher_forcing: bool = False
     eval_every: int = 500
     checkpoint_every: int = 500
     model: PSSNConfig = field(default_factory=PSSNConfig)

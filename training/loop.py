@@ -49,21 +49,38 @@ def load_checkpoint(path: str | Path, kind: str | None = None) -> Checkpoint:
                       {k: [(int(s), float(v)) for s, v in pts] for k, pts in (d.get("history") or {}).items()})
 
 
-def same_run(a: dict[str, Any], b: dict[str, Any]) -> bool:
-    strip = lambda d: {k: v for k, v in d.items() if k not in RESUMABLE}  # noqa: E731
-    return strip(a) == strip(b)
+def _without(d: dict[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
+    """d without the dotted ``keys`` (``model.masks`` removes d["model"]["masks"])."""
+    out = dict(d)
+    for key in keys:
+        head, _, rest = key.partition(".")
+        if rest and isinstance(out.get(head), dict):
+            out[head] = _without(out[head], (rest,))
+        elif not rest:
+            out.pop(head, None)
+    return out
+
+
+def same_run(a: dict[str, Any], b: dict[str, Any], inert: tuple[str, ...] = ()) -> bool:
+    """Whether two configurations train the same run: equal but for RESUMABLE and ``inert`` (dotted) keys."""
+    return _without(a, RESUMABLE + inert) == _without(b, RESUMABLE + inert)
 
 
 def resume(out: Path, kind: str, config: dict[str, Any], model: nn.Module,
-           optim: torch.optim.Optimizer) -> tuple[int, History]:
-    """Load ``out/last.pt`` into model and optimiser if it is this run's; (0, {}) when there is none."""
+           optim: torch.optim.Optimizer, inert: tuple[str, ...] = (),
+           missing_ok: tuple[str, ...] = ()) -> tuple[int, History]:
+    """Load ``out/last.pt`` into model and optimiser if it is this run's; (0, {}) when there is none.
+    inert : dotted config keys that this run does not use (a checkpoint may differ in them, or lack them);
+    missing_ok : prefixes of parameters this run does not train, which such a checkpoint may lack."""
     path = out / "last.pt"
     if not path.is_file():
         return 0, {}
     ck = load_checkpoint(path, kind)
-    if not same_run(ck.config, config):
+    if not same_run(ck.config, config, inert):
         raise ValueError(f"{path} belongs to another configuration; use another out folder or delete it")
-    model.load_state_dict(ck.model)
+    missing, unexpected = model.load_state_dict(ck.model, strict=False)
+    if unexpected or any(not k.startswith(missing_ok) for k in missing):
+        raise ValueError(f"{path} does not fit this model: missing {missing}, unexpected {unexpected}")
     if ck.optim is not None:
         optim.load_state_dict(ck.optim)
     return ck.step, ck.history

@@ -4,6 +4,7 @@
 # 2 CPU cores (README: the measured times); every step resumes where it stopped, so
 # running it again after an interruption continues. Run from the repository root with the train extra:
 #   pip install -e ".[data,train]" && bash training/ship.sh [data autoencoder pssn accuracy export]
+# (pssn-2 or pssn-3 in place of pssn trains one chain alone.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-data/dataset/cpu}
@@ -12,6 +13,8 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # the PSSN chains run side by side
 
 STEPS=${*:-data autoencoder pssn accuracy export}
 AE="$RUNS/autoencoder/last.pt"
+LATER_2=1500  # steps of each later stage (stage 1's are the config's)
+LATER_3=1000
 
 pssn() {  # pssn N STEPS_LATER_STAGES (stage 1 trains for the config's steps)
     local n=$1 later=$2 out="$RUNS/pssn-$1"
@@ -34,12 +37,18 @@ for step in $STEPS; do
         ;;
     pssn)  # the two chains side by side, one core each; their progress in $RUNS/pssn-N.log
         mkdir -p "$RUNS"
-        pssn 2 800 > "$RUNS/pssn-2.log" 2>&1 &
+        pssn 2 "$LATER_2" > "$RUNS/pssn-2.log" 2>&1 &
         p2=$!
-        pssn 3 600 > "$RUNS/pssn-3.log" 2>&1 &
+        pssn 3 "$LATER_3" > "$RUNS/pssn-3.log" 2>&1 &
         p3=$!
         wait $p2
         wait $p3
+        ;;
+    pssn-2 | pssn-3)  # one chain alone (when the other core is busy)
+        mkdir -p "$RUNS"
+        n=${step#pssn-}
+        later="LATER_$n"
+        pssn "$n" "${!later}" > "$RUNS/pssn-$n.log" 2>&1
         ;;
     accuracy)
         python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$RUNS/pssn-2/stage2/last.pt"
@@ -52,6 +61,6 @@ for step in $STEPS; do
             --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn accuracy export)" >&2; exit 2 ;;
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 accuracy export)" >&2; exit 2 ;;
     esac
 done

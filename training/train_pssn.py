@@ -21,9 +21,11 @@ from training.loop import Checkpoint, load_checkpoint, plot_curves, record, resu
 from training.losses import listnet, normal_loss, stage_labels
 from training.models.config import HAND_FEATURE_DIM, AutoencoderConfig
 from training.models.layers import gather_rows
-from training.models.pssn import PSSN
+from training.models.pssn import PSSN, Forcing
 
 KIND = "pssn"
+#: Settings stage 1 does not use (they shape the later stages only): a stage-1 run resumes across them.
+STAGE1_INERT = ("teacher_forcing", "model.set_geometry", "model.masks")
 
 
 def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
@@ -50,12 +52,31 @@ def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
     return feature
 
 
-def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: float) -> dict[str, torch.Tensor]:
-    """The losses of ``stage`` on a collated batch: {"rank": ListNet, "normal": (stage 1), "total"}."""
+def positive_marks(positives: list[list[torch.Tensor]], L: int, before: int) -> Forcing:
+    """Teacher forcing for training stage ``before``: marks the labelled positives of every earlier stage's
+    list (their members for stage 1, their sub-sets after), so that they are kept and stage ``before``'s
+    list holds the positives; that stage itself and later ones are not forced."""
+
+    def marks(n: int, sets: torch.Tensor) -> torch.Tensor | None:
+        if n >= before:
+            return None
+        return torch.stack([stage_labels(sets[b], positives[b][n - 1], L) for b in range(len(positives))])
+
+    return marks
+
+
+def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: float,
+               teacher_forcing: bool = False) -> dict[str, torch.Tensor]:
+    """The losses of ``stage`` on a collated batch: {"rank": ListNet, "normal": (stage 1), "total"}.
+
+    teacher_forcing: the earlier stages keep the labelled positives (:func:`positive_marks`). Without it
+    a positive is in stage n's list only if the frozen stages happened to keep its parts, and most lists
+    hold none (no gradient)."""
     points, centres, hand = batch["points"], batch["centres"], batch["hand"]
-    out = model(points, centres, hand, stages=stage, normals=batch["normals"])
     L = points.shape[1]
     positives = batch["positives"]
+    force = positive_marks(positives, L, stage) if teacher_forcing and stage > 1 else None
+    out = model(points, centres, hand, stages=stage, normals=batch["normals"], force=force)
     if stage == 1:
         labels = torch.stack([stage_labels(torch.arange(L).unsqueeze(-1), p[0], L) for p in positives])
         rank = listnet(out["logits1"], labels)
@@ -82,7 +103,14 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     torch.manual_seed(cfg.seed)
     model = PSSN(cfg.model)
     if cfg.init is not None:
-        model.load_state_dict(load_checkpoint(cfg.init, KIND).model)
+        # The stage trained now and later ones may be new to the checkpoint (their parameters start fresh);
+        # the frozen earlier stages may not.
+        missing, unexpected = model.load_state_dict(load_checkpoint(cfg.init, KIND).model, strict=False)
+        trained = {id(p) for s in range(cfg.stage, n + 1) for m in model.stage_modules(s) for p in m.parameters()}
+        named = dict(model.named_parameters())
+        foreign = [k for k in missing if k not in named or id(named[k]) not in trained]
+        if unexpected or foreign:
+            raise ValueError(f"{cfg.init} does not fit this model: missing {foreign}, unexpected {unexpected}")
     elif cfg.stage > 1:
         raise ValueError(f"stage {cfg.stage} needs init: the checkpoint of stage {cfg.stage - 1}")
     for p in model.parameters():
@@ -95,7 +123,9 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
         groups.append({"params": list(m.parameters()), "lr": lr})
     optim = torch.optim.Adam(groups)
     conf = config_dict(cfg)
-    step, history = resume(out, KIND, conf, model, optim)
+    first = cfg.stage == 1
+    step, history = resume(out, KIND, conf, model, optim, STAGE1_INERT if first else (),
+                           ("stages.",) if first else ())
     data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder),
                        verified_only=cfg.verified_only)
     gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step)
@@ -109,7 +139,7 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     bar = tqdm(total=cfg.steps, initial=step, desc=f"{cfg.name} stage {cfg.stage}", disable=not progress)
     while step < cfg.steps:
         for batch in loader:
-            losses = stage_loss(model, batch, cfg.stage, cfg.normal_weight)
+            losses = stage_loss(model, batch, cfg.stage, cfg.normal_weight, cfg.teacher_forcing)
             optim.zero_grad()
             losses["total"].backward()
             optim.step()

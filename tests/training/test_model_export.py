@@ -66,7 +66,7 @@ def test_onnx_equals_torch_on_another_cloud_batch_and_size(models: Path) -> None
 
     # rebuild the exported 3-finger network from its ONNX initialisers' twin: export again from known weights
     torch.manual_seed(5)
-    net = PSSN(PSSNConfig(n_fingers=3, ks=[32], normals_input=True)).eval()
+    net = PSSN(PSSNConfig(n_fingers=3, ks=[32], normals_input=True, set_geometry=True, masks="recall")).eval()
     clouds = fixture_clouds(1500)
     hand = np.random.default_rng(0).normal(size=768).astype(np.float32)
     calibrate_untrained(net, clouds, [hand])

@@ -11,9 +11,9 @@ torch = pytest.importorskip("torch")
 
 from training.models.autoencoder import GripperAutoencoder, HandFeatureModel, hand_feature  # noqa: E402
 from training.models.config import AutoencoderConfig, ObjectEncoderConfig, PSSNConfig  # noqa: E402
-from training.models.masks import pair_mask, triangle_mask  # noqa: E402
+from training.models.masks import pair_mask, stage_mask, triangle_mask  # noqa: E402
 from training.models.pointnet2 import ObjectEncoder  # noqa: E402
-from training.models.pssn import PSSN, SetStage  # noqa: E402
+from training.models.pssn import PSSN, SetStage, set_geometry  # noqa: E402
 from unigrasp.inference.network_io import MASKED_BELOW, sample_centres  # noqa: E402
 
 
@@ -71,6 +71,54 @@ def test_split_weight_equals_concatenation() -> None:
         a, b = stage(f_set, f_cand), stage.concatenated(f_set, f_cand)
         assert a.shape == (2, 7, 11)
         assert torch.allclose(a, b, atol=1e-5), (a - b).abs().max()
+        # with the sets' geometry and the hand feature, through their own slices of the first layer
+        geo_stage = SetStage(m, 64, 64, geometry=True, hand_dim=768)
+        geo, hand = torch.randn(2, 7, 11, 4 * m), torch.randn(2, 768)
+        a, b = geo_stage(f_set, f_cand, geo, hand), geo_stage.concatenated(f_set, f_cand, geo, hand)
+        assert torch.allclose(a, b, atol=1e-5), (a - b).abs().max()
+        assert not torch.allclose(a, geo_stage(f_set, f_cand, geo, torch.zeros_like(hand)), atol=1e-3)
+        with pytest.raises(ValueError, match="geometry"):
+            geo_stage(f_set, f_cand)
+
+
+def test_set_geometry_channels() -> None:
+    # a pair 5 cm apart along x with opposing normals facing each other's point: d = 0.5, n_c . n_j = -1
+    p_set = torch.tensor([[[[0.0, 0.0, 0.0]]]])
+    n_set = torch.tensor([[[[-1.0, 0.0, 0.0]]]])
+    p_cand, n_cand = torch.tensor([[[0.05, 0.0, 0.0]]]), torch.tensor([[[1.0, 0.0, 0.0]]])
+    g = set_geometry(p_set, n_set, p_cand, n_cand)
+    assert g.shape == (1, 1, 1, 4)
+    assert torch.allclose(g[0, 0, 0], torch.tensor([0.5, -1.0, -1.0, 1.0]))
+
+
+@pytest.mark.parametrize("geometry", [False, True])
+def test_teacher_forcing_keeps_the_marked_entries(geometry: bool) -> None:
+    torch.manual_seed(3)
+    model = PSSN(PSSNConfig(n_fingers=3, ks=[16, 12, 4], set_geometry=geometry)).eval()
+    pts, centres, hand = _inputs(model)
+    with torch.no_grad():
+        free = model(pts, centres, hand)
+    # stage 1: the three lowest-scored points; stage 2: every extension by the first of them
+    low = torch.argsort(free["logits1"], dim=-1)[:, :3]  # (B, 3)
+
+    def force(n: int, sets: torch.Tensor) -> torch.Tensor | None:
+        if n == 1:
+            return torch.zeros(sets.shape[:2]).scatter_(1, low, 1.0)
+        if n == 2:
+            return (sets[..., 1] == low[:, :1, None]).float()
+        return None
+
+    with torch.no_grad():
+        out = model(pts, centres, hand, force=force)
+    for b in range(2):
+        assert set(low[b].tolist()) <= set(out["s1"][b].tolist())  # kept although scored last
+        kept = out["sets2"][b][out["scores2"][b] > MASKED_BELOW]
+        forced = (out["logits2"][b] > MASKED_BELOW) & (out["s1"][b][None, :] == low[b, 0])
+        if forced.any():  # every unmasked extension by the forced point is kept before any other
+            assert (kept[:, 1] == low[b, 0]).sum() == min(int(forced.sum()), 12)
+    # the scores stay the logits: the forced points' stage-1 scores are their own
+    assert torch.allclose(torch.gather(out["logits1"], 1, out["s1"]).sort(-1).values,
+                          torch.gather(free["logits1"], 1, out["s1"]).sort(-1).values)
 
 
 @pytest.mark.parametrize("n", [2, 3, 4, 5])
@@ -138,6 +186,27 @@ def test_triangle_mask_cases() -> None:
     # an angle of 150 degrees
     flat = [[-0.05, 0.0, 0.0], [0.05, 0.0, 0.0], [0.0, 0.0134, 0.0]]
     assert not bool(_tri(flat, [[-1, -0.2, 0], [1, -0.2, 0], [0, 1, 0]]))
+
+
+def test_recall_masks_keep_a_two_against_one_grasp() -> None:
+    """Two fingers on one face of a 6 cm box, the third opposite: a grasp the oracle accepts. The paper's
+    masks drop it twice (the same-face pair does not oppose; the same-face normals lie along no edge and
+    out of the contacts' plane); the "recall" masks keep it, and still drop normals that point inwards."""
+    P = torch.tensor([[0.03, -0.015, 0.0], [0.03, 0.015, 0.01], [-0.03, 0.0, 0.005]])
+    N = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    paper, recall = PSSNConfig(n_fingers=3), PSSNConfig(n_fingers=3, masks="recall")
+    first = (P[None, None, :1], N[None, None, :1], P[None, 1:2], N[None, 1:2])  # the same-face pair
+    assert not bool(stage_mask(*first, paper)) and bool(stage_mask(*first, recall))
+    tri = (P[None, None, :2], N[None, None, :2], P[None, 2:3], N[None, 2:3])
+    assert not bool(stage_mask(*tri, paper)) and bool(stage_mask(*tri, recall))
+    assert not bool(stage_mask(P[None, None, :2], -N[None, None, :2], P[None, 2:3], -N[None, 2:3], recall))
+    near = (P[None, None, :1], N[None, None, :1], P[None, :1] + 0.004, N[None, 1:2])  # 7 mm apart
+    assert not bool(stage_mask(*near, recall))
+    # two contacts keep the opposing-normals test
+    two = PSSNConfig(n_fingers=2, masks="recall")
+    assert not bool(stage_mask(*first, two))
+    with pytest.raises(ValueError, match="masks"):
+        PSSNConfig(masks="none")
 
 
 def test_pair_mask_needs_opposing_normals() -> None:

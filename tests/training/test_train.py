@@ -122,3 +122,40 @@ def test_pssn_stage_by_stage_reduces_the_loss_and_freezes_earlier_stages(tmp_pat
     assert all(torch.equal(ck1.model[k], ck2.model[k]) for k in ck1.model if k.startswith("stages.1."))
     with pytest.raises(ValueError, match="needs init"):
         train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "stage": "2"}), progress=False)
+
+
+def test_pssn_later_stage_with_teacher_forcing_and_set_geometry(tmp_path: Path) -> None:
+    """A stage with geometry inputs starts from a stage-1 checkpoint without them (its new weights start
+    fresh); forcing puts the positives in its lists, so every step has a signal; a checkpoint that lacks
+    anything but the trained stage is refused."""
+    _synthetic_dataset(tmp_path / "data")
+    over = {"dataset": str(tmp_path / "data"), "out": str(tmp_path / "run"), "steps": "4", "batch": "1",
+            "lrs": "[0.003, 0.003, 0.003]", "checkpoint_every": "5", "verified_only": "false",
+            "model.normals_input": "true"}  # the sphere's true normals reach the masks
+    train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", over), progress=False)
+    init = str(tmp_path / "run" / "stage1" / "last.pt")
+    geo = {**over, "teacher_forcing": "true", "model.set_geometry": "true",
+           "model.masks": "recall"}
+    # stage 1 does not use the later stages' settings: the same run folder resumes it, nothing retrained
+    assert train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", geo), progress=False)["step"] == 4
+    assert len(load_checkpoint(init, "pssn").history["rank"]) == 4
+    for stage in (2, 3):
+        prev = tmp_path / "run" / f"stage{stage - 1}" / "last.pt"
+        train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**geo, "stage": str(stage), "init": str(prev)}),
+                   progress=False)
+        ck = load_checkpoint(tmp_path / "run" / f"stage{stage}" / "last.pt", "pssn")
+        assert f"stages.{stage - 2}.w_geo.weight" in ck.model
+        ranks = [v for _, v in ck.history["rank"]]
+        assert len(ranks) == 4 and all(v > 0 for v in ranks), (stage, ranks)  # forced positives: no empty list
+    unforced = {**geo, "stage": "3", "init": str(prev), "teacher_forcing": "false", "out": str(tmp_path / "u")}
+    train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", unforced), progress=False)
+    ranks = [v for _, v in load_checkpoint(tmp_path / "u" / "stage3" / "last.pt", "pssn").history["rank"]]
+    assert ranks.count(0.0) > 0, ranks  # the untrained stage 2 keeps no positive pair: empty lists
+    # stage 3 from the geometry-free stage 2: stage 2's new weights would be missing -> refused
+    plain = tmp_path / "plain"
+    train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "stage": "2", "init": init, "out": str(plain)}),
+               progress=False)
+    with pytest.raises(ValueError, match="does not fit"):
+        train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**geo, "stage": "3", "out": str(tmp_path / "g3"),
+                                                              "init": str(plain / "stage2" / "last.pt")}),
+                   progress=False)

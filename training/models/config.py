@@ -59,7 +59,8 @@ class PSSNConfig:
     """Point set selection network for ``n_fingers`` contacts.
 
     ks : sets kept after each stage (K1 points, K2 pairs, ...), one per stage; hidden : width of every
-    stage's hidden layer; normals_input : whether the cloud's normals are an input; the masks: pair normals
+    stage's hidden layer; normals_input : whether the cloud's normals are an input; set_geometry : whether
+    the later stages see the pairs' geometry and the hand feature; the masks: pair normals
     must oppose (n_i . n_j < pair_cos), triangles need sides > min_side_m, inner angles < max_angle_deg and
     normals within the friction cone (mu) of the contacts' plane.
     """
@@ -69,6 +70,13 @@ class PSSNConfig:
     #: The cloud's normals are an input: the first level's point features and what the masks test (the
     #: normal head still predicts them). False: the masks use the predicted normals (the paper's form).
     normals_input: bool = False
+    #: Each later stage also sees the geometry of every (member, candidate) pair -- distance, and the
+    #: normals against each other and the line between them -- and the hand feature, both through their own
+    #: slice of the first layer (split weights, as the features). False: features only (the paper's form).
+    set_geometry: bool = False
+    #: "paper": the heuristic masks as published; "recall": only tests the oracle's valid sets pass
+    #: (training.models.masks.stage_mask).
+    masks: str = "paper"
     hidden: int = 64
     pair_cos: float = -0.5
     mu: float = 0.42
@@ -79,6 +87,8 @@ class PSSNConfig:
     def __post_init__(self) -> None:
         if isinstance(self.encoder, dict):
             self.encoder = ObjectEncoderConfig(**self.encoder)
+        if self.masks not in ("paper", "recall"):
+            raise ValueError(f"masks must be 'paper' or 'recall', got {self.masks!r}")
         if not 2 <= self.n_fingers <= 5:
             raise ValueError(f"n_fingers must be 2..5, got {self.n_fingers}")
         if len(self.ks) == 1:

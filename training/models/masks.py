@@ -65,12 +65,47 @@ def spread_mask(p_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
     return far & ((n_cand.unsqueeze(1) * away).sum(-1) > 0)
 
 
+def apart_mask(p_set: torch.Tensor, p_cand: torch.Tensor, cfg: PSSNConfig) -> torch.Tensor:
+    """p_set : (B, K, 1, 3) first points, p_cand : (B, M, 3) -> (B, K, M): more than min_side_m apart."""
+    return (p_cand.unsqueeze(1) - p_set[:, :, :1]).norm(dim=-1) > cfg.min_side_m
+
+
+def loose_triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
+                        cfg: PSSNConfig) -> torch.Tensor:
+    """The triangle tests that oracle-valid triplets pass: sides, inner angles, and every normal pointing
+    away from the contacts' centroid (not out of each edge, nor the friction-cone test) -> (B, K, M)."""
+    a, b = p_set[:, :, 0].unsqueeze(2), p_set[:, :, 1].unsqueeze(2)  # (B, K, 1, 3)
+    na, nb = n_set[:, :, 0].unsqueeze(2), n_set[:, :, 1].unsqueeze(2)
+    c, nc = p_cand.unsqueeze(1), n_cand.unsqueeze(1)  # (B, 1, M, 3)
+    ab, bc, ca = b - a, c - b, a - c
+    lab, lbc, lca = ab.norm(dim=-1), bc.norm(dim=-1), ca.norm(dim=-1)
+    sides = torch.minimum(torch.minimum(lab, lbc), lca) > cfg.min_side_m
+    cmin, eps = math.cos(math.radians(cfg.max_angle_deg)), 1e-12
+    angles = ((-(ab * ca).sum(-1) / (lab * lca + eps) > cmin) & (-(ab * bc).sum(-1) / (lab * lbc + eps) > cmin)
+              & (-(bc * ca).sum(-1) / (lbc * lca + eps) > cmin))
+    g = (a + b + c) / 3.0
+    away = (((na * (a - g)).sum(-1) > 0) & ((nb * (b - g)).sum(-1) > 0) & ((nc * (c - g)).sum(-1) > 0))
+    return sides & angles & away
+
+
 def stage_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
                cfg: PSSNConfig) -> torch.Tensor:
-    """The mask for extending sets of m points (p_set, n_set : (B, K, m, 3)) by a candidate -> (B, K, M)."""
+    """The mask for extending sets of m points (p_set, n_set : (B, K, m, 3)) by a candidate -> (B, K, M).
+
+    ``cfg.masks`` "paper": the tests above at every stage. "recall": only tests that the oracle's valid
+    sets pass -- a 2-contact network keeps the opposing-normals test; with 3 or more contacts the first
+    pair need only be apart (sets are built in S1 order, so any two members of a triplet may come first,
+    and two fingers often press one face with parallel normals), and the triangle drops the edge and
+    friction-cone tests (:func:`loose_triangle_mask`). Measured on dataset v2's oracle-verified 3-finger
+    positives: the paper's triangle test passes 52 %, the loose one 95 %, and a random first pair passes
+    the opposing-normals test half the time (docs/design-notes.md, "Network").
+    """
     m = p_set.shape[2]
+    loose = cfg.masks == "recall"
     if m == 1:
+        if loose and cfg.n_fingers >= 3:
+            return apart_mask(p_set, p_cand, cfg)
         return pair_mask(n_set[:, :, 0], n_cand, cfg)
     if m == 2:
-        return triangle_mask(p_set, n_set, p_cand, n_cand, cfg)
+        return (loose_triangle_mask if loose else triangle_mask)(p_set, n_set, p_cand, n_cand, cfg)
     return spread_mask(p_set, p_cand, n_cand, cfg)

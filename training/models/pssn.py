@@ -15,38 +15,87 @@ valid set, so one pool serves stage 2 as well).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import torch
 from torch import nn
 
-from training.models.config import PSSNConfig
+from training.models.config import HAND_FEATURE_DIM, PSSNConfig
 from training.models.layers import gather, gather_rows, mlp
 from training.models.masks import stage_mask
 from training.models.pointnet2 import ObjectEncoder
 from unigrasp.inference.network_io import MASKED_BELOW, MASKED_LOGIT
 
+#: Channels of :func:`set_geometry` per set member, and the length that scales its distances (metres).
+GEOMETRY_CHANNELS = 4
+GEOMETRY_SCALE_M = 0.1
+
+
+def set_geometry(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor) -> torch.Tensor:
+    """p_set, n_set : (B, K, m, 3) the kept sets; p_cand, n_cand : (B, M, 3) -> (B, K, M, 4 m): per member j,
+    |c - p_j| / 0.1 m, n_c . n_j, n_j . u and n_c . u with u the unit vector from p_j to c."""
+    diff = p_cand[:, None, :, None, :] - p_set[:, :, None, :, :]  # (B, K, M, m, 3)
+    d = diff.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+    u = diff / d
+    nc, ns = n_cand[:, None, :, None, :], n_set[:, :, None, :, :]
+    g = torch.cat([d / GEOMETRY_SCALE_M, (nc * ns).sum(-1, keepdim=True), (ns * u).sum(-1, keepdim=True),
+                   (nc * u).sum(-1, keepdim=True)], dim=-1)  # (B, K, M, m, 4)
+    return g.flatten(3)
+
 
 class SetStage(nn.Module):
-    """Scores extensions of sets of ``m`` points by one candidate: [f_set (m C); f_cand (C)] -> hidden -> 1."""
+    """Scores extensions of sets of ``m`` points by one candidate: [f_set (m C); f_cand (C)] -> hidden -> 1,
+    and with ``geometry`` also [..; g (4 m); hand (H)] (g from :func:`set_geometry`)."""
 
-    def __init__(self, m: int, channels: int, hidden: int) -> None:
+    def __init__(self, m: int, channels: int, hidden: int, geometry: bool = False, hand_dim: int = 0) -> None:
         super().__init__()
         self.w_set = nn.Linear(m * channels, hidden)
         self.w_cand = nn.Linear(channels, hidden, bias=False)
+        self.w_geo = nn.Linear(GEOMETRY_CHANNELS * m, hidden, bias=False) if geometry else None
+        self.w_hand = nn.Linear(hand_dim, hidden, bias=False) if geometry else None
         self.norm = nn.LayerNorm(hidden)
         self.out = nn.Linear(hidden, 1)
 
-    def forward(self, f_set: torch.Tensor, f_cand: torch.Tensor) -> torch.Tensor:
-        """f_set (B, K, m C), f_cand (B, M, C) -> logits (B, K, M), split-weight form."""
+    def forward(self, f_set: torch.Tensor, f_cand: torch.Tensor, geo: torch.Tensor | None = None,
+                hand: torch.Tensor | None = None) -> torch.Tensor:
+        """f_set (B, K, m C), f_cand (B, M, C) [, geo (B, K, M, 4 m), hand (B, H)] -> logits (B, K, M),
+        split-weight form: only the geometry's few channels are laid out per (set, candidate)."""
         h = self.w_set(f_set).unsqueeze(2) + self.w_cand(f_cand).unsqueeze(1)
+        if self.w_geo is not None and self.w_hand is not None:
+            if geo is None or hand is None:
+                raise ValueError("this stage scores with the sets' geometry and the hand feature: pass both")
+            h = h + self.w_geo(geo) + self.w_hand(hand)[:, None, None, :]
         return self.out(torch.relu(self.norm(h))).squeeze(-1)
 
-    def concatenated(self, f_set: torch.Tensor, f_cand: torch.Tensor) -> torch.Tensor:
-        """The same logits from the materialised (B, K, M, (m + 1) C) concatenation (tests only)."""
+    def concatenated(self, f_set: torch.Tensor, f_cand: torch.Tensor, geo: torch.Tensor | None = None,
+                     hand: torch.Tensor | None = None) -> torch.Tensor:
+        """The same logits from the materialised (B, K, M, (m + 1) C [+ 4 m + H]) concatenation (tests only)."""
         K, M = f_set.shape[1], f_cand.shape[1]
-        x = torch.cat([f_set.unsqueeze(2).expand(-1, -1, M, -1), f_cand.unsqueeze(1).expand(-1, K, -1, -1)], -1)
-        W = torch.cat([self.w_set.weight, self.w_cand.weight], dim=1)
-        h = x @ W.T + self.w_set.bias
+        parts = [f_set.unsqueeze(2).expand(-1, -1, M, -1), f_cand.unsqueeze(1).expand(-1, K, -1, -1)]
+        weights = [self.w_set.weight, self.w_cand.weight]
+        if self.w_geo is not None and self.w_hand is not None and geo is not None and hand is not None:
+            parts += [geo, hand[:, None, None, :].expand(-1, K, M, -1)]
+            weights += [self.w_geo.weight, self.w_hand.weight]
+        x = torch.cat(parts, -1)
+        h = x @ torch.cat(weights, dim=1).T + self.w_set.bias
         return self.out(torch.relu(self.norm(h))).squeeze(-1)
+
+
+#: Teacher forcing: (stage, candidate sets of its list) -> marks over the list, or None.
+Forcing = Callable[[int, torch.Tensor], "torch.Tensor | None"]
+
+#: How far a marked entry's logit is lifted for the choice of the kept entries (teacher forcing).
+FORCE_LIFT = 1e6
+
+
+def _top(logits: torch.Tensor, k: int, marked: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+    """(scores, indices) of the top k of logits (B, M); marked (B, M) {0, 1} entries, where unmasked, are
+    taken first. The scores are the logits themselves."""
+    if marked is None:
+        return torch.topk(logits, k, dim=-1)
+    lift = torch.where(logits > MASKED_BELOW, marked.to(logits.dtype) * FORCE_LIFT, torch.zeros_like(logits))
+    _, idx = torch.topk(logits + lift, k, dim=-1)
+    return torch.gather(logits, 1, idx), idx
 
 
 class PSSN(nn.Module):
@@ -65,7 +114,8 @@ class PSSN(nn.Module):
         self.encoder = ObjectEncoder(cfg.encoder, cfg.normals_input)
         self.point_head = mlp([C, cfg.hidden, 1], last_act=False)
         self.normal_head = mlp([C, cfg.hidden, 3], last_act=False)
-        self.stages = nn.ModuleList(SetStage(m, C, cfg.hidden) for m in range(1, cfg.n_fingers))
+        self.stages = nn.ModuleList(SetStage(m, C, cfg.hidden, cfg.set_geometry, HAND_FEATURE_DIM)
+                                    for m in range(1, cfg.n_fingers))
 
     def stage_modules(self, stage: int) -> list[nn.Module]:
         """The modules trained in ``stage`` (1: encoder, point and normal heads; n: stage n's scorer)."""
@@ -74,10 +124,18 @@ class PSSN(nn.Module):
         return [self.stages[stage - 2]]
 
     def forward(self, points: torch.Tensor, centres: list[torch.Tensor], hand: torch.Tensor,
-                stages: int | None = None, normals: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+                stages: int | None = None, normals: torch.Tensor | None = None,
+                force: Forcing | None = None) -> dict[str, torch.Tensor]:
         """points (B, L, 3) metres, centres per level (B, n_l) int64, hand (B, 768); ``stages`` stops after
         that many stages (training an early stage need not run the later ones); normals (B, L, 3) the
-        cloud's unit normals, an input with ``cfg.normals_input`` (ignored without)."""
+        cloud's unit normals, an input with ``cfg.normals_input`` (ignored without).
+
+        force (training only, teacher forcing): ``force(n, sets)`` gets stage n's list as cloud-index sets --
+        (B, L, 1) for stage 1, (B, K_{n-1}, K1, n) extensions after -- and returns None or a {0, 1} tensor of
+        the list's shape without the last axis; marked entries (unmasked ones) are kept before any other,
+        with their logits as scores. Training stage n forces the labelled positives into stages 1..n-1, so
+        that stage n's list holds them (:func:`training.train_pssn.stage_loss`).
+        """
         cfg = self.cfg
         F0 = self.encoder(points, centres, hand, normals)  # (B, L, C)
         predicted = self.normal_head(F0)
@@ -85,10 +143,11 @@ class PSSN(nn.Module):
         masks_n = normals if cfg.normals_input and normals is not None else predicted
         logits1 = self.point_head(F0).squeeze(-1)
         K1 = cfg.ks[0]
-        scores, s1 = torch.topk(logits1, K1, dim=-1)  # (B, K1) best first
+        B, L = logits1.shape
+        every = torch.arange(L, device=points.device).reshape(1, L, 1).expand(B, -1, -1)
+        scores, s1 = _top(logits1, K1, None if force is None else force(1, every))  # (B, K1) best first
         F1, P1, N1 = gather(F0, s1), gather(points, s1), gather(masks_n, s1)
         out = {"normals": predicted, "logits1": logits1, "s1": s1}
-        B = points.shape[0]
         pos = torch.arange(K1, device=points.device)
         prev = pos.reshape(1, K1, 1).expand(B, -1, -1)  # stage 1's sets: the points of S1 themselves
         alive = torch.ones_like(scores, dtype=torch.bool)  # kept sets that passed every mask so far
@@ -96,13 +155,19 @@ class PSSN(nn.Module):
         for i, stage in enumerate(self.stages[: None if stages is None else stages - 1]):
             n, K = i + 2, prev.shape[1]
             f_set = gather(F1, prev).reshape(B, K, -1)
-            logits = stage(f_set, F1)  # (B, K, K1)
-            ok = stage_mask(gather(P1, prev), gather(N1, prev), P1, N1, cfg)
+            p_set, n_set = gather(P1, prev), gather(N1, prev)  # (B, K, n - 1, 3)
+            geo = set_geometry(p_set, n_set, P1, N1) if cfg.set_geometry else None
+            logits = stage(f_set, F1, geo, hand)  # (B, K, K1)
+            ok = stage_mask(p_set, n_set, P1, N1, cfg)
             ok = ok & (pos.reshape(1, 1, K1) > prev[:, :, -1:])  # increasing positions: each set once
             ok = ok & alive.unsqueeze(-1)  # a set kept only to fill K (all masked) has no extensions
             logits = torch.where(ok, logits, torch.full_like(logits, MASKED_LOGIT))
             keep = min(cfg.ks[n - 1], K * K1)
-            scores, flat = torch.topk(logits.reshape(B, -1), keep, dim=-1)
+            marked = None
+            if force is not None:
+                members = gather_rows(s1, prev).unsqueeze(2).expand(-1, -1, K1, -1)
+                marked = force(n, torch.cat([members, s1.reshape(B, 1, K1, 1).expand(-1, K, -1, -1)], dim=-1))
+            scores, flat = _top(logits.reshape(B, -1), keep, None if marked is None else marked.reshape(B, -1))
             rows, cols = flat // K1, flat % K1
             prev_rows = torch.gather(prev, 1, rows.unsqueeze(-1).expand(-1, -1, n - 1))
             out[f"logits{n}"], out[f"prev{n}"] = logits, prev

@@ -1,0 +1,188 @@
+"""The analytic baseline on every hand: success and time on held-out objects (issue 9's measure).
+
+Every catalog hand (the 5-finger Shadow with all five fingers, ``shadow``, and with thumb, index and
+middle, ``shadow-3f``) plans on the same held-out objects; 3-finger procedural grippers of a stream no
+dataset or tuning uses (stream 9) plan on a rotating share of them. One plan is ``plan_baseline`` as the
+service runs it for ``method=baseline``: estimated normals, the hand's proposals and the object heuristics,
+force closure by quality, then IK and collision in rank order until ``top_k`` (5) grasps are verified or
+the budget (the paper's 10 s) is spent, a table at z = 0. Success: at least one verified grasp among the
+five returned. Time: the plan's wall time, budget included when it finds fewer than five.
+
+Long: about an hour on one core. Rows are appended to ``--rows`` as they finish and a rerun skips the
+ones already there (resume); ``--workers`` plans in parallel processes.
+
+Run: ``python benchmarks/baseline.py [--objects 50] [--procedural 20 --procedural-objects 10] [--workers 1]``
+-> results/baseline.json and the section "Baseline per hand" of docs/RESULTS.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import ROOT, write_json, write_section
+from grasp import TABLE, test_instances
+
+from unigrasp.clouds.objects.instances import object_instance
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.model.loader import load_hand
+from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
+from unigrasp.hands.sources.procedural import generate_gripper, gripper_name, sample_spec
+
+TOP_K = 5
+TIMEOUT_S = 10.0
+HELD_OUT_STREAM = 9  # procedural grippers no dataset config, test or tuning run draws from
+TARGET_2F, TARGET_MANY, TARGET_MEDIAN_S = 0.90, 0.85, 2.0
+
+
+def held_out_objects(n: int) -> list[tuple[str, int]]:
+    """The first n (object, scale) pairs of the test split that build (benchmarks/grasp.py's draw)."""
+    out = []
+    for obj, scale in test_instances(n):
+        try:
+            object_instance(obj, scale)
+        except ValueError:
+            continue  # a broken object of the split
+        out.append((obj, scale))
+        if len(out) == n:
+            break
+    return out
+
+
+def procedural_3f(count: int, stream: int = HELD_OUT_STREAM) -> list[str]:
+    """Names of the first ``count`` 3-finger grippers of ``stream`` (``proc9_00004``)."""
+    names, seed = [], 0
+    while len(names) < count:
+        if sample_spec(seed, stream).n_fingers == 3:
+            names.append(gripper_name(seed, stream))
+        seed += 1
+    return names
+
+
+@lru_cache(maxsize=4)
+def _hand(name: str) -> Hand:
+    """A catalog hand or a procedural gripper (``proc9_00004``), cached per worker. (The dataset's own
+    loader lives in ``training``, which this folder's benchmarks/training.py shadows.)"""
+    m = re.match(r"^proc(\d+)_(\d+)$", name)
+    if m is None:
+        return load_catalog_hand(name)
+    gname, urdf = generate_gripper(int(m.group(2)), int(m.group(1)))
+    return load_hand(urdf.encode(), filename=gname + ".urdf")
+
+
+def _plan(job: tuple[str, str, int]) -> dict[str, object]:
+    """One (hand, object, scale) plan in a worker process."""
+    from unigrasp.grasp.baseline import plan_baseline
+
+    hand_name, obj, scale = job
+    hand = _hand(hand_name)
+    inst = object_instance(obj, scale)
+    cloud = inst.cloud()
+    res = plan_baseline(hand, cloud.points, None, top_k=TOP_K, support_plane=TABLE, timeout_s=TIMEOUT_S)
+    s = res.stats
+    return {"hand": hand_name, "fingers": hand.n_fingers, "instance": inst.instance_id, "object": obj,
+            "scale": scale, "found": len(res.grasps), "total_ms": res.timing_ms["total"],
+            "candidates_ms": res.timing_ms["candidates"], "timed_out": bool(res.timed_out),
+            "force_closure": int(s.force_closure), "ik_solved": int(s.ik_solved),
+            "collision_free": int(s.collision_free)}
+
+
+def _worker_init() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def summarise(rows: list[dict[str, object]]) -> list[dict[str, object]]:
+    """Per hand (procedural grippers pooled into one row): objects, success, median and p90 time."""
+    groups: dict[str, list[dict[str, object]]] = {}
+    for r in rows:
+        key = "procedural 3-finger (stream 9)" if str(r["hand"]).startswith("proc") else str(r["hand"])
+        groups.setdefault(key, []).append(r)
+    out = []
+    for key, rs in groups.items():
+        fingers = int(rs[0]["fingers"])  # type: ignore[call-overload]
+        found = np.array([int(r["found"]) > 0 for r in rs])  # type: ignore[call-overload]
+        ms = np.array([float(r["total_ms"]) for r in rs])  # type: ignore[arg-type]
+        target = TARGET_2F if fingers == 2 else TARGET_MANY
+        out.append({"hand": key, "fingers": fingers, "plans": len(rs),
+                    "hands": len({r["hand"] for r in rs}), "success": float(found.mean()),
+                    "median_s": float(np.median(ms) / 1e3), "p90_s": float(np.percentile(ms, 90) / 1e3),
+                    "median_s_found": float(np.median(ms[found]) / 1e3) if found.any() else None,
+                    "timed_out": float(np.mean([bool(r["timed_out"]) for r in rs])),
+                    "success_target": target,
+                    "meets": bool(found.mean() >= target and np.median(ms) / 1e3 <= TARGET_MEDIAN_S)})
+    return sorted(out, key=lambda r: (int(r["fingers"]), str(r["hand"])))  # type: ignore[call-overload]
+
+
+def section(summary: list[dict[str, object]], n_objects: int, n_proc: int, proc_objects: int) -> str:
+    lines = [f"The analytic baseline (`method=baseline`: estimated normals, the hand's proposals and the object "
+             f"heuristics, force closure by quality, IK and collision in rank order) asked for the top {TOP_K} "
+             f"grasps within the paper's {TIMEOUT_S:.0f} s, table at z = 0, on {n_objects} held-out objects (test "
+             f"split, one seeded scale each, fused 8-view clouds). {n_proc} procedural 3-finger grippers of "
+             f"stream {HELD_OUT_STREAM} (never used for data or tuning) plan on {proc_objects} of the objects each, "
+             "in rotation. Success: at least one verified grasp returned (every returned grasp passed IK, "
+             f"collision and force closure). Targets: success >= {TARGET_2F:.0%} for 2 fingers, >= "
+             f"{TARGET_MANY:.0%} for 3 or more, median time <= {TARGET_MEDIAN_S:.0f} s. Time includes the budget "
+             "spent when fewer than five are found; 'median when found' only counts plans that found one.", "",
+             "| hand | fingers | plans | success | target | median (s) | p90 (s) | median when found (s) | "
+             "budget spent | meets both |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for r in summary:
+        mf = "-" if r["median_s_found"] is None else f"{r['median_s_found']:.2f}"
+        lines.append(f"| {r['hand']} | {r['fingers']} | {r['plans']} | {r['success']:.0%} | "
+                     f"{r['success_target']:.0%} | {r['median_s']:.2f} | {r['p90_s']:.2f} | {mf} | "
+                     f"{r['timed_out']:.0%} | {'yes' if r['meets'] else 'no'} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--objects", type=int, default=50)
+    ap.add_argument("--procedural", type=int, default=20)
+    ap.add_argument("--procedural-objects", type=int, default=10)
+    ap.add_argument("--hands", nargs="*", default=None, help="catalog hands (default: the whole catalog)")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--rows", type=Path, default=ROOT / "runs" / "bench" / "baseline_rows.jsonl")
+    args = ap.parse_args()
+
+    objects = held_out_objects(args.objects)
+    hands = args.hands if args.hands is not None else list(catalog())
+    jobs = [(h, o, s) for h in hands for o, s in objects]
+    for i, name in enumerate(procedural_3f(args.procedural)):
+        for j in range(args.procedural_objects):
+            o, s = objects[(i * args.procedural_objects + j) % len(objects)]
+            jobs.append((name, o, s))
+    args.rows.parent.mkdir(parents=True, exist_ok=True)
+    done: dict[tuple[str, str, int], dict[str, object]] = {}
+    if args.rows.exists():
+        for line in args.rows.read_text().splitlines():
+            r = json.loads(line)
+            done[(r["hand"], r["object"], int(r["scale"]))] = r
+    todo = [j for j in jobs if j not in done]
+    print(f"{len(jobs)} plans, {len(jobs) - len(todo)} already in {args.rows}", flush=True)
+    with args.rows.open("a") as f, ProcessPoolExecutor(args.workers, initializer=_worker_init) as pool:
+        for r in tqdm(pool.map(_plan, todo), total=len(todo), desc="baseline", unit="plan"):
+            f.write(json.dumps(r) + "\n")
+            f.flush()
+            done[(str(r["hand"]), str(r["object"]), int(r["scale"]))] = r  # type: ignore[call-overload]
+    rows = [done[j] for j in jobs]
+    summary = summarise(rows)
+    for r in summary:
+        print(f"{r['hand']:32s} {r['success']:.0%} median {r['median_s']:.2f} s", flush=True)
+    write_json("baseline", {"top_k": TOP_K, "timeout_s": TIMEOUT_S, "objects": len(objects),
+                            "procedural_stream": HELD_OUT_STREAM, "summary": summary, "rows": rows})
+    write_section("Baseline per hand", "python benchmarks/baseline.py",
+                  section(summary, len(objects), args.procedural, args.procedural_objects))
+
+
+if __name__ == "__main__":
+    main()
