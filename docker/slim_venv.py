@@ -14,6 +14,7 @@ Each step removes only what a running service never reads, and prints what it sa
    ``libx.so.6``, ``libx.so.6.0.5``) become symlinks to one of them;
 4. cmeel shared libraries that no shared object in the venv links (``DT_NEEDED``, transitively): boost's log,
    wave, unit-test, locale, ... libraries ship with every boost wheel, pinocchio and coal link a few of them;
+   and onnxruntime's C API library (33 MiB), which its Python binding, a full copy of the runtime, never loads;
 5. bytecode: every ``__pycache__`` (pip compiles every module it installs). The Dockerfile's runtime stage then
    imports what the server imports, as root, which writes bytecode for exactly those modules;
 6. symbols: ``strip --strip-unneeded`` on every ELF shared object (when ``strip`` is installed), kept only where
@@ -205,6 +206,23 @@ def unlinked_cmeel_libraries(site: Path) -> int:
     return sum(_remove(p) for name, p in candidates.items() if name not in seen)
 
 
+def unlinked_onnxruntime_c_api(site: Path) -> int:
+    """onnxruntime's C API library (``capi/libonnxruntime.so.X``, for programs written against the C API):
+    the Python binding carries its own copy of the runtime and does not load it. Removed only when no shared
+    object in the venv names it in ``DT_NEEDED``."""
+    capi = site / "onnxruntime" / "capi"
+    libs = [p for p in capi.glob("libonnxruntime.so*") if p.is_file() or p.is_symlink()]
+    if not libs:
+        return 0
+    names = {p.name for p in libs} | {"libonnxruntime.so", "libonnxruntime.so.1"}
+    for so in _shared_objects(site):
+        if so.parent == capi and so.name in names:
+            continue
+        if names & set(needed(so.read_bytes())):
+            return 0
+    return sum(_remove(p) for p in libs)
+
+
 # ---- 5. bytecode -------------------------------------------------------------------------------------------------
 
 
@@ -279,6 +297,7 @@ def main(venv: str) -> None:
     saved.update(trim(site))
     saved["identical shared libraries"] = dedupe(site)
     saved["cmeel libraries nothing links"] = unlinked_cmeel_libraries(site)
+    saved["onnxruntime's C API library (the Python binding has its own)"] = unlinked_onnxruntime_c_api(site)
     saved["bytecode (the runtime stage compiles what the server imports)"] = bytecode(site)
     saved["symbols (strip --strip-unneeded)"], kept = strip(site)
     for what, n in saved.items():
