@@ -25,6 +25,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
@@ -61,7 +62,8 @@ def held_out_objects(n: int) -> list[tuple[str, int]]:
 
 def procedural_3f(count: int, stream: int = HELD_OUT_STREAM) -> list[str]:
     """Names of the first ``count`` 3-finger grippers of ``stream`` (``proc9_00004``)."""
-    names, seed = [], 0
+    names: list[str] = []
+    seed = 0
     while len(names) < count:
         if sample_spec(seed, stream).n_fingers == 3:
             names.append(gripper_name(seed, stream))
@@ -80,7 +82,7 @@ def _hand(name: str) -> Hand:
     return load_hand(urdf.encode(), filename=gname + ".urdf")
 
 
-def _plan(job: tuple[str, str, int]) -> dict[str, object]:
+def _plan(job: tuple[str, str, int]) -> dict[str, Any]:
     """One (hand, object, scale) plan in a worker process."""
     from unigrasp.grasp.baseline import plan_baseline
 
@@ -101,29 +103,37 @@ def _worker_init() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def summarise(rows: list[dict[str, object]]) -> list[dict[str, object]]:
+def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per hand (procedural grippers pooled into one row): objects, success, median and p90 time."""
-    groups: dict[str, list[dict[str, object]]] = {}
+    groups: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         key = "procedural 3-finger (stream 9)" if str(r["hand"]).startswith("proc") else str(r["hand"])
         groups.setdefault(key, []).append(r)
     out = []
     for key, rs in groups.items():
-        fingers = int(rs[0]["fingers"])  # type: ignore[call-overload]
-        found = np.array([int(r["found"]) > 0 for r in rs])  # type: ignore[call-overload]
-        ms = np.array([float(r["total_ms"]) for r in rs])  # type: ignore[arg-type]
+        fingers = int(rs[0]["fingers"])
+        found = np.array([int(r["found"]) > 0 for r in rs])
+        ms = np.array([float(r["total_ms"]) for r in rs])
         target = TARGET_2F if fingers == 2 else TARGET_MANY
+        failed = [r for r in rs if int(r["found"]) == 0]
+        why = {"budget spent": sum(bool(r["timed_out"]) for r in failed),
+               "no set in force closure": sum(not r["timed_out"] and int(r["force_closure"]) == 0
+                                              for r in failed),
+               "no IK solution": sum(not r["timed_out"] and int(r["force_closure"]) > 0
+                                     and int(r["ik_solved"]) == 0 for r in failed),
+               "every solution collides": sum(not r["timed_out"] and int(r["ik_solved"]) > 0
+                                              for r in failed)}
         out.append({"hand": key, "fingers": fingers, "plans": len(rs),
                     "hands": len({r["hand"] for r in rs}), "success": float(found.mean()),
                     "median_s": float(np.median(ms) / 1e3), "p90_s": float(np.percentile(ms, 90) / 1e3),
                     "median_s_found": float(np.median(ms[found]) / 1e3) if found.any() else None,
                     "timed_out": float(np.mean([bool(r["timed_out"]) for r in rs])),
-                    "success_target": target,
+                    "success_target": target, "failures": why,
                     "meets": bool(found.mean() >= target and np.median(ms) / 1e3 <= TARGET_MEDIAN_S)})
-    return sorted(out, key=lambda r: (int(r["fingers"]), str(r["hand"])))  # type: ignore[call-overload]
+    return sorted(out, key=lambda r: (int(r["fingers"]), str(r["hand"])))
 
 
-def section(summary: list[dict[str, object]], n_objects: int, n_proc: int, proc_objects: int) -> str:
+def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_objects: int) -> str:
     lines = [f"The analytic baseline (`method=baseline`: estimated normals, the hand's proposals and the object "
              f"heuristics, force closure by quality, IK and collision in rank order) asked for the top {TOP_K} "
              f"grasps within the paper's {TIMEOUT_S:.0f} s, table at z = 0, on {n_objects} held-out objects (test "
@@ -132,15 +142,18 @@ def section(summary: list[dict[str, object]], n_objects: int, n_proc: int, proc_
              "in rotation. Success: at least one verified grasp returned (every returned grasp passed IK, "
              f"collision and force closure). Targets: success >= {TARGET_2F:.0%} for 2 fingers, >= "
              f"{TARGET_MANY:.0%} for 3 or more, median time <= {TARGET_MEDIAN_S:.0f} s. Time includes the budget "
-             "spent when fewer than five are found; 'median when found' only counts plans that found one.", "",
+             "spent when fewer than five are found; 'median when found' only counts plans that found one. Failed "
+             "plans by cause: the budget ran out (t), candidates ran out with none in force closure (fc), with "
+             "none solved by IK (ik), or with every IK solution colliding (col).", "",
              "| hand | fingers | plans | success | target | median (s) | p90 (s) | median when found (s) | "
-             "budget spent | meets both |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "budget spent | failed: t / fc / ik / col | meets both |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in summary:
         mf = "-" if r["median_s_found"] is None else f"{r['median_s_found']:.2f}"
         lines.append(f"| {r['hand']} | {r['fingers']} | {r['plans']} | {r['success']:.0%} | "
                      f"{r['success_target']:.0%} | {r['median_s']:.2f} | {r['p90_s']:.2f} | {mf} | "
-                     f"{r['timed_out']:.0%} | {'yes' if r['meets'] else 'no'} |")
+                     f"{r['timed_out']:.0%} | {' / '.join(str(v) for v in r['failures'].values())} | "
+                     f"{'yes' if r['meets'] else 'no'} |")
     return "\n".join(lines)
 
 
@@ -162,7 +175,7 @@ def main() -> None:
             o, s = objects[(i * args.procedural_objects + j) % len(objects)]
             jobs.append((name, o, s))
     args.rows.parent.mkdir(parents=True, exist_ok=True)
-    done: dict[tuple[str, str, int], dict[str, object]] = {}
+    done: dict[tuple[str, str, int], dict[str, Any]] = {}
     if args.rows.exists():
         for line in args.rows.read_text().splitlines():
             r = json.loads(line)
@@ -173,7 +186,7 @@ def main() -> None:
         for r in tqdm(pool.map(_plan, todo), total=len(todo), desc="baseline", unit="plan"):
             f.write(json.dumps(r) + "\n")
             f.flush()
-            done[(str(r["hand"]), str(r["object"]), int(r["scale"]))] = r  # type: ignore[call-overload]
+            done[(str(r["hand"]), str(r["object"]), int(r["scale"]))] = r
     rows = [done[j] for j in jobs]
     summary = summarise(rows)
     for r in summary:
