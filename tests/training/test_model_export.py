@@ -13,9 +13,13 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("onnxscript")
 
 from model_export.bundle import export_models  # noqa: E402
-from model_export.parity import SCORE_TOL, fixture_clouds, session  # noqa: E402
+from model_export.parity import fixture_clouds, session  # noqa: E402
 from unigrasp.inference.network_io import MASKED_BELOW, network_inputs, sample_centres  # noqa: E402
 from unigrasp.inference.sessions import read_manifest, sha256_file  # noqa: E402
+
+#: The issue's bound: these random-weight networks meet it (the shipped 3-finger one does not: 8e-4, see
+#: model_export.parity.SCORE_TOL).
+SCORE_TOL = 1e-4
 
 
 @pytest.fixture(scope="module")

@@ -60,11 +60,13 @@ class SetStage(nn.Module):
                 hand: torch.Tensor | None = None) -> torch.Tensor:
         """f_set (B, K, m C), f_cand (B, M, C) [, geo (B, K, M, 4 m), hand (B, H)] -> logits (B, K, M),
         split-weight form: only the geometry's few channels are laid out per (set, candidate)."""
-        h = self.w_set(f_set).unsqueeze(2) + self.w_cand(f_cand).unsqueeze(1)
-        if self.w_geo is not None and self.w_hand is not None:
-            if geo is None or hand is None:
-                raise ValueError("this stage scores with the sets' geometry and the hand feature: pass both")
-            h = h + self.w_geo(geo) + self.w_hand(hand)[:, None, None, :]
+        a = self.w_set(f_set)  # (B, K, hidden)
+        if self.w_geo is None or self.w_hand is None:
+            return self.out(torch.relu(self.norm(a.unsqueeze(2) + self.w_cand(f_cand).unsqueeze(1)))).squeeze(-1)
+        if geo is None or hand is None:
+            raise ValueError("this stage scores with the sets' geometry and the hand feature: pass both")
+        a = a + self.w_hand(hand).unsqueeze(1)  # the hand's term joins the set's before the broadcast
+        h = a.unsqueeze(2) + self.w_cand(f_cand).unsqueeze(1) + self.w_geo(geo)
         return self.out(torch.relu(self.norm(h))).squeeze(-1)
 
     def concatenated(self, f_set: torch.Tensor, f_cand: torch.Tensor, geo: torch.Tensor | None = None,
