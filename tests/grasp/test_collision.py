@@ -91,6 +91,27 @@ def test_grasp_of_a_small_box_between_open_jaws_is_free_and_closed_jaws_are_not(
     assert hand_collides(hand, R, t, x, cloud).tolist() == [False, True]
 
 
+def test_a_batch_answers_as_its_candidates_one_by_one() -> None:
+    """Candidates that already collide skip the later links: the batch must still answer exactly as each
+    candidate alone, for clouds shared by the batch and per candidate."""
+    hand = load_catalog_hand("allegro-3f")
+    rng = np.random.default_rng(4)
+    B = 24
+    x = rng.uniform(hand.lower, hand.upper, size=(B, hand.dof))
+    R = np.eye(3)[None].repeat(B, 0)
+    t = rng.normal(scale=0.03, size=(B, 3))
+    palm = hand.meshes_at(hand.central)[hand.palm_link]
+    cloud = _box_cloud(palm.bounds.mean(0) + np.array([0.0, 0.0, 0.08]), (0.06, 0.05, 0.07))
+    table = (np.array([0.0, 0.0, 1.0]), float(palm.bounds[0, 2]) - 0.02)
+    for support in (None, table):
+        batch = hand_collides(hand, R, t, x, cloud, support)
+        alone = [bool(hand_collides(hand, R[b:b + 1], t[b:b + 1], x[b:b + 1], cloud, support)[0]) for b in range(B)]
+        assert batch.tolist() == alone
+        assert 0 < batch.sum() < B  # both answers occur
+        per = hand_collides(hand, R, t, x, np.broadcast_to(cloud, (B, *cloud.shape)).copy(), support)
+        assert per.tolist() == alone
+
+
 def test_support_plane() -> None:
     hand = load_catalog_hand("panda-hand")
     R = np.eye(3)[None].repeat(2, 0)

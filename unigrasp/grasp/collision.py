@@ -189,14 +189,20 @@ def hand_collides(
     lo_all, hi_all = model.box[:, 0] + LINK_TOL_M, model.box[:, 1] - LINK_TOL_M  # boxes shrunk by the least tol
     for g in range(len(model.groups)):
         # Per link: its bounding sphere keeps the (candidate, point) pairs that can touch it, those go into
-        # the link frame, R^T (p - t), and the pieces' boxes reject most of them.
+        # the link frame, R^T (p - t), and the pieces' boxes reject most of them. Candidates that already
+        # collide are not tested again (the answer is an OR over links; most rejected grasps hit early).
+        act = np.flatnonzero(~hit)
+        if not len(act):
+            break
+        Pa = P[None] if P.ndim == 2 else Pb[act]  # (1 or A, P, 3)
         reach = max(model.group_radius[g] - LINK_TOL_M, 0.0)
-        diff = Pb - cw[:, g, None, :]
-        bb, pp = np.nonzero(np.einsum("bpi,bpi->bp", diff, diff) < reach**2)
-        if not len(bb):
+        diff = Pa - cw[act, g, None, :]
+        ba, pp = np.nonzero(np.einsum("bpi,bpi->bp", diff, diff) < reach**2)
+        if not len(ba):
             continue
-        if len(bb) > DENSE_FRACTION * Pb.shape[0] * Pb.shape[1]:  # most points near: transform them all at once
-            q = np.matmul(Pb - tw[:, g, None, :], Rw[:, g])[bb, pp]
+        bb = act[ba]
+        if len(bb) > DENSE_FRACTION * len(act) * Pb.shape[1]:  # most points near: transform them all at once
+            q = np.matmul(Pa - tw[act, g, None, :], Rw[act, g])[ba, pp]
         else:
             q = np.einsum("nji,nj->ni", Rw[bb, g], Pb[bb, pp] - tw[bb, g])
         s0, s1 = model.group_start[g], model.group_start[g + 1]
