@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The shipped models, from nothing: dataset v2, the gripper autoencoder, PSSN for 2 and 3 contacts stage by
-# stage, the accuracy table, then the ONNX export into models/ with its manifest. About two hours on
+# stage, the accuracy table, then the ONNX export into models/ with its manifest. About two and a half hours on
 # 2 CPU cores (README: the measured times); every step resumes where it stopped, so
 # running it again after an interruption continues. Run from the repository root with the train extra:
 #   pip install -e ".[data,train]" && bash training/ship.sh [data autoencoder pssn accuracy export]
