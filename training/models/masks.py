@@ -31,12 +31,17 @@ def pair_mask(n_set: torch.Tensor, n_cand: torch.Tensor, cfg: PSSNConfig) -> tor
     return (n_set @ n_cand.transpose(1, 2)) < cfg.pair_cos
 
 
-def triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
-                  cfg: PSSNConfig) -> torch.Tensor:
-    """p_set, n_set : (B, K, 2, 3) the pairs; p_cand, n_cand : (B, M, 3) -> (B, K, M) bool."""
-    a, b = p_set[:, :, 0].unsqueeze(2), p_set[:, :, 1].unsqueeze(2)  # (B, K, 1, 3)
+Vertices = tuple[torch.Tensor, torch.Tensor, torch.Tensor]
+
+
+def _triangle(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
+              cfg: PSSNConfig) -> tuple[Vertices, Vertices, torch.Tensor]:
+    """The triangles (pair, candidate) as broadcastable vertices a, b (B, K, 1, 3) and c (B, 1, M, 3), their
+    normals, and (B, K, M) whether every side is longer than min_side_m and every inner angle under
+    max_angle_deg."""
+    a, b = p_set[:, :, 0].unsqueeze(2), p_set[:, :, 1].unsqueeze(2)
     na, nb = n_set[:, :, 0].unsqueeze(2), n_set[:, :, 1].unsqueeze(2)
-    c, nc = p_cand.unsqueeze(1), n_cand.unsqueeze(1)  # (B, 1, M, 3)
+    c, nc = p_cand.unsqueeze(1), n_cand.unsqueeze(1)
     ab, bc, ca = b - a, c - b, a - c
     lab, lbc, lca = ab.norm(dim=-1), bc.norm(dim=-1), ca.norm(dim=-1)
     sides = torch.minimum(torch.minimum(lab, lbc), lca) > cfg.min_side_m
@@ -47,6 +52,14 @@ def triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor
     cos_b = -(ab * bc).sum(-1) / (lab * lbc + eps)
     cos_c = -(bc * ca).sum(-1) / (lbc * lca + eps)
     angles = (cos_a > cmin) & (cos_b > cmin) & (cos_c > cmin)
+    return (a, b, c), (na, nb, nc), sides & angles
+
+
+def triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
+                  cfg: PSSNConfig) -> torch.Tensor:
+    """p_set, n_set : (B, K, 2, 3) the pairs; p_cand, n_cand : (B, M, 3) -> (B, K, M) bool."""
+    (a, b, c), (na, nb, nc), shape_ok = _triangle(p_set, n_set, p_cand, n_cand, cfg)
+    ab, bc, ca = b - a, c - b, a - c
     # normals point out of the triangle: n_a . (a - b) > 0 and n_a . (a - c) > 0, and so on
     out = (((na * -ab).sum(-1) > 0) & ((na * ca).sum(-1) > 0)
            & ((nb * ab).sum(-1) > 0) & ((nb * -bc).sum(-1) > 0)
@@ -54,7 +67,7 @@ def triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor
     u = _unit(torch.cross(ab.expand_as(ca), -ca, dim=-1))
     s = math.sin(math.atan(cfg.mu))
     cone = (((na * u).sum(-1).abs() < s) & ((nb * u).sum(-1).abs() < s) & ((nc * u).sum(-1).abs() < s))
-    return sides & angles & out & cone
+    return shape_ok & out & cone
 
 
 def spread_mask(p_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor, cfg: PSSNConfig) -> torch.Tensor:
@@ -74,18 +87,10 @@ def loose_triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.
                         cfg: PSSNConfig) -> torch.Tensor:
     """The triangle tests that oracle-valid triplets pass: sides, inner angles, and every normal pointing
     away from the contacts' centroid (not out of each edge, nor the friction-cone test) -> (B, K, M)."""
-    a, b = p_set[:, :, 0].unsqueeze(2), p_set[:, :, 1].unsqueeze(2)  # (B, K, 1, 3)
-    na, nb = n_set[:, :, 0].unsqueeze(2), n_set[:, :, 1].unsqueeze(2)
-    c, nc = p_cand.unsqueeze(1), n_cand.unsqueeze(1)  # (B, 1, M, 3)
-    ab, bc, ca = b - a, c - b, a - c
-    lab, lbc, lca = ab.norm(dim=-1), bc.norm(dim=-1), ca.norm(dim=-1)
-    sides = torch.minimum(torch.minimum(lab, lbc), lca) > cfg.min_side_m
-    cmin, eps = math.cos(math.radians(cfg.max_angle_deg)), 1e-12
-    angles = ((-(ab * ca).sum(-1) / (lab * lca + eps) > cmin) & (-(ab * bc).sum(-1) / (lab * lbc + eps) > cmin)
-              & (-(bc * ca).sum(-1) / (lbc * lca + eps) > cmin))
+    (a, b, c), (na, nb, nc), shape_ok = _triangle(p_set, n_set, p_cand, n_cand, cfg)
     g = (a + b + c) / 3.0
     away = (((na * (a - g)).sum(-1) > 0) & ((nb * (b - g)).sum(-1) > 0) & ((nc * (c - g)).sum(-1) > 0))
-    return sides & angles & away
+    return shape_ok & away
 
 
 def stage_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
