@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -66,21 +67,29 @@ def same_run(a: dict[str, Any], b: dict[str, Any], inert: tuple[str, ...] = ()) 
     return _without(a, RESUMABLE + inert) == _without(b, RESUMABLE + inert)
 
 
+def load_weights(model: nn.Module, state: dict[str, Any], where: str | Path,
+                 missing_ok: Collection[str] = ()) -> None:
+    """Load ``state`` into model; it may lack only the parameters named in ``missing_ok`` (they keep their
+    fresh values) and may hold nothing the model does not have."""
+    missing, unexpected = model.load_state_dict(state, strict=False)
+    foreign = [k for k in missing if k not in missing_ok]
+    if unexpected or foreign:
+        raise ValueError(f"{where} does not fit this model: missing {foreign}, unexpected {unexpected}")
+
+
 def resume(out: Path, kind: str, config: dict[str, Any], model: nn.Module,
            optim: torch.optim.Optimizer, inert: tuple[str, ...] = (),
-           missing_ok: tuple[str, ...] = ()) -> tuple[int, History]:
+           missing_ok: Collection[str] = ()) -> tuple[int, History]:
     """Load ``out/last.pt`` into model and optimiser if it is this run's; (0, {}) when there is none.
     inert : dotted config keys that this run does not use (a checkpoint may differ in them, or lack them);
-    missing_ok : prefixes of parameters this run does not train, which such a checkpoint may lack."""
+    missing_ok : names of parameters this run does not train, which such a checkpoint may lack."""
     path = out / "last.pt"
     if not path.is_file():
         return 0, {}
     ck = load_checkpoint(path, kind)
     if not same_run(ck.config, config, inert):
         raise ValueError(f"{path} belongs to another configuration; use another out folder or delete it")
-    missing, unexpected = model.load_state_dict(ck.model, strict=False)
-    if unexpected or any(not k.startswith(missing_ok) for k in missing):
-        raise ValueError(f"{path} does not fit this model: missing {missing}, unexpected {unexpected}")
+    load_weights(model, ck.model, path, missing_ok)
     if ck.optim is not None:
         optim.load_state_dict(ck.optim)
     return ck.step, ck.history

@@ -17,11 +17,10 @@ from torch.utils.data import DataLoader
 
 from training.config import PSSNTrainConfig, config_dict
 from training.data.pssn_dataset import PSSNDataset, collate
-from training.loop import Checkpoint, load_checkpoint, plot_curves, record, resume, write_metrics
+from training.loop import Checkpoint, load_checkpoint, load_weights, plot_curves, record, resume, write_metrics
 from training.losses import listnet, normal_loss, stage_labels
 from training.models.config import HAND_FEATURE_DIM, AutoencoderConfig
-from training.models.layers import gather_rows
-from training.models.pssn import PSSN, Forcing
+from training.models.pssn import PSSN, Forcing, extension_sets
 
 KIND = "pssn"
 #: Settings stage 1 does not use (they shape the later stages only): a stage-1 run resumes across them.
@@ -52,17 +51,17 @@ def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
     return feature
 
 
+def list_labels(positives: list[list[torch.Tensor]], L: int, n: int, sets: torch.Tensor) -> torch.Tensor:
+    """{0, 1} labels of stage n's list: sets (B, ..., n) cloud indices against each sample's positives of
+    that stage -> (B, ...)."""
+    return torch.stack([stage_labels(sets[b], positives[b][n - 1], L) for b in range(len(positives))])
+
+
 def positive_marks(positives: list[list[torch.Tensor]], L: int, before: int) -> Forcing:
     """Teacher forcing for training stage ``before``: marks the labelled positives of every earlier stage's
     list (their members for stage 1, their sub-sets after), so that they are kept and stage ``before``'s
     list holds the positives; that stage itself and later ones are not forced."""
-
-    def marks(n: int, sets: torch.Tensor) -> torch.Tensor | None:
-        if n >= before:
-            return None
-        return torch.stack([stage_labels(sets[b], positives[b][n - 1], L) for b in range(len(positives))])
-
-    return marks
+    return lambda n, sets: None if n >= before else list_labels(positives, L, n, sets)
 
 
 def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: float,
@@ -78,18 +77,22 @@ def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: fl
     force = positive_marks(positives, L, stage) if teacher_forcing and stage > 1 else None
     out = model(points, centres, hand, stages=stage, normals=batch["normals"], force=force)
     if stage == 1:
-        labels = torch.stack([stage_labels(torch.arange(L).unsqueeze(-1), p[0], L) for p in positives])
-        rank = listnet(out["logits1"], labels)
+        every = torch.arange(L).reshape(1, L, 1).expand(len(positives), -1, -1)
+        rank = listnet(out["logits1"], list_labels(positives, L, 1, every))
         nl = normal_loss(out["normals"], batch["normals"])
         return {"rank": rank, "normal": nl, "total": rank + normal_weight * nl}
-    s1, prev, logits = out["s1"], out[f"prev{stage}"], out[f"logits{stage}"]  # (B, K1), (B, K, n-1), (B, K, K1)
-    B, K, K1 = logits.shape
-    members = gather_rows(s1, prev).unsqueeze(2).expand(-1, -1, K1, -1)
-    cand = s1.reshape(B, 1, K1, 1).expand(-1, K, -1, -1)
-    sets = torch.cat([members, cand], dim=-1)  # (B, K, K1, n) cloud indices
-    labels = torch.stack([stage_labels(sets[b], positives[b][stage - 1], L) for b in range(B)])
+    logits = out[f"logits{stage}"]  # (B, K, K1)
+    labels = list_labels(positives, L, stage, extension_sets(out["s1"], out[f"prev{stage}"]))
+    B = logits.shape[0]
     rank = listnet(logits.reshape(B, -1), labels.reshape(B, -1))
     return {"rank": rank, "total": rank}
+
+
+def stage_parameters(model: PSSN, first: int) -> set[str]:
+    """Names of the parameters that stages ``first`` .. N train."""
+    mine = {id(p) for s in range(first, model.cfg.n_fingers + 1) for m in model.stage_modules(s)
+            for p in m.parameters()}
+    return {name for name, p in model.named_parameters() if id(p) in mine}
 
 
 def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
@@ -105,12 +108,7 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     if cfg.init is not None:
         # The stage trained now and later ones may be new to the checkpoint (their parameters start fresh);
         # the frozen earlier stages may not.
-        missing, unexpected = model.load_state_dict(load_checkpoint(cfg.init, KIND).model, strict=False)
-        trained = {id(p) for s in range(cfg.stage, n + 1) for m in model.stage_modules(s) for p in m.parameters()}
-        named = dict(model.named_parameters())
-        foreign = [k for k in missing if k not in named or id(named[k]) not in trained]
-        if unexpected or foreign:
-            raise ValueError(f"{cfg.init} does not fit this model: missing {foreign}, unexpected {unexpected}")
+        load_weights(model, load_checkpoint(cfg.init, KIND).model, cfg.init, stage_parameters(model, cfg.stage))
     elif cfg.stage > 1:
         raise ValueError(f"stage {cfg.stage} needs init: the checkpoint of stage {cfg.stage - 1}")
     for p in model.parameters():
@@ -125,7 +123,7 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     conf = config_dict(cfg)
     first = cfg.stage == 1
     step, history = resume(out, KIND, conf, model, optim, STAGE1_INERT if first else (),
-                           ("stages.",) if first else ())
+                           stage_parameters(model, 2) if first else ())
     data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder),
                        verified_only=cfg.verified_only)
     gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step)

@@ -83,6 +83,14 @@ class SetStage(nn.Module):
         return self.out(torch.relu(self.norm(h))).squeeze(-1)
 
 
+def extension_sets(s1: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
+    """The cloud-index sets of a later stage's list: s1 (B, K1) the stage-1 points, prev (B, K, n - 1) the
+    kept sets as positions in S1 -> (B, K, K1, n), each kept set extended by every point of S1."""
+    B, K, K1 = prev.shape[0], prev.shape[1], s1.shape[1]
+    members = gather_rows(s1, prev).unsqueeze(2).expand(-1, -1, K1, -1)
+    return torch.cat([members, s1.reshape(B, 1, K1, 1).expand(-1, K, -1, -1)], dim=-1)
+
+
 #: Teacher forcing: (stage, candidate sets of its list) -> marks over the list, or None.
 Forcing = Callable[[int, torch.Tensor], "torch.Tensor | None"]
 
@@ -165,10 +173,7 @@ class PSSN(nn.Module):
             ok = ok & alive.unsqueeze(-1)  # a set kept only to fill K (all masked) has no extensions
             logits = torch.where(ok, logits, torch.full_like(logits, MASKED_LOGIT))
             keep = min(cfg.ks[n - 1], K * K1)
-            marked = None
-            if force is not None:
-                members = gather_rows(s1, prev).unsqueeze(2).expand(-1, -1, K1, -1)
-                marked = force(n, torch.cat([members, s1.reshape(B, 1, K1, 1).expand(-1, K, -1, -1)], dim=-1))
+            marked = None if force is None else force(n, extension_sets(s1, prev))
             scores, flat = _top(logits.reshape(B, -1), keep, None if marked is None else marked.reshape(B, -1))
             rows, cols = flat // K1, flat % K1
             prev_rows = torch.gather(prev, 1, rows.unsqueeze(-1).expand(-1, -1, n - 1))
