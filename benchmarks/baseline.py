@@ -20,44 +20,30 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import ROOT, write_json, write_section
-from grasp import TABLE, test_instances
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# The dataset's hand loader first: benchmarks/grasp.py puts this folder on the path, where
+# benchmarks/training.py would shadow the training package (the workers fork with it imported).
+from training.data.hands import load_dataset_hand  # noqa: I001
+
+from benchmarks.common import ROOT, write_json, write_section
+from benchmarks.grasp import TABLE, held_out_objects
 
 from unigrasp.clouds.objects.instances import object_instance
-from unigrasp.hands.model.hand import Hand
-from unigrasp.hands.model.loader import load_hand
-from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
-from unigrasp.hands.sources.procedural import generate_gripper, gripper_name, sample_spec
+from unigrasp.hands.sources.catalog import catalog
+from unigrasp.hands.sources.procedural import gripper_name, sample_spec
 
 TOP_K = 5
 TIMEOUT_S = 10.0
 HELD_OUT_STREAM = 9  # procedural grippers no dataset config, test or tuning run draws from
 TARGET_2F, TARGET_MANY, TARGET_MEDIAN_S = 0.90, 0.85, 2.0
-
-
-def held_out_objects(n: int) -> list[tuple[str, int]]:
-    """The first n (object, scale) pairs of the test split that build (benchmarks/grasp.py's draw)."""
-    out = []
-    for obj, scale in test_instances(n):
-        try:
-            object_instance(obj, scale)
-        except ValueError:
-            continue  # a broken object of the split
-        out.append((obj, scale))
-        if len(out) == n:
-            break
-    return out
 
 
 def procedural_3f(count: int, stream: int = HELD_OUT_STREAM) -> list[str]:
@@ -71,23 +57,12 @@ def procedural_3f(count: int, stream: int = HELD_OUT_STREAM) -> list[str]:
     return names
 
 
-@lru_cache(maxsize=4)
-def _hand(name: str) -> Hand:
-    """A catalog hand or a procedural gripper (``proc9_00004``), cached per worker. (The dataset's own
-    loader lives in ``training``, which this folder's benchmarks/training.py shadows.)"""
-    m = re.match(r"^proc(\d+)_(\d+)$", name)
-    if m is None:
-        return load_catalog_hand(name)
-    gname, urdf = generate_gripper(int(m.group(2)), int(m.group(1)))
-    return load_hand(urdf.encode(), filename=gname + ".urdf")
-
-
 def _plan(job: tuple[str, str, int]) -> dict[str, Any]:
     """One (hand, object, scale) plan in a worker process."""
     from unigrasp.grasp.baseline import plan_baseline
 
     hand_name, obj, scale = job
-    hand = _hand(hand_name)
+    hand = load_dataset_hand(hand_name)
     inst = object_instance(obj, scale)
     cloud = inst.cloud()
     res = plan_baseline(hand, cloud.points, None, top_k=TOP_K, support_plane=TABLE, timeout_s=TIMEOUT_S)

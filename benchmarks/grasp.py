@@ -215,18 +215,27 @@ def test_instances(n: int, seed: int = 0) -> list[tuple[str, int]]:
     return [(ids[i], int(rng.integers(0, 5))) for i in chosen[: n * 2]]
 
 
+def held_out_objects(n: int) -> list[tuple[str, int]]:
+    """The first n (object, scale) pairs of the test split that build (one seeded scale each)."""
+    out = []
+    for obj, scale in test_instances(n):
+        try:
+            object_instance(obj, scale)
+        except ValueError:
+            continue  # a broken object of the split
+        out.append((obj, scale))
+        if len(out) == n:
+            break
+    return out
+
+
 def bench_oracle_and_baseline(n_objects: int) -> tuple[list[dict[str, object]], list[dict[str, object]]]:
     hands = {"2 fingers": load_catalog_hand("panda-hand"), "3 fingers": load_catalog_hand("allegro-3f")}
     clouds = []
-    for obj, scale in test_instances(n_objects):
-        try:
-            inst = object_instance(obj, scale)
-        except ValueError:
-            continue  # a skipped (broken) object
+    for obj, scale in held_out_objects(n_objects):
+        inst = object_instance(obj, scale)
         rc = inst.cloud()
         clouds.append((inst.instance_id, rc.points, rc.normals))
-        if len(clouds) == n_objects:
-            break
     oracle_rows, base_rows = [], []
     for label, hand in hands.items():
         # Oracle cost per candidate: 256 candidates of the first cloud that pass force closure, of its heuristics.
