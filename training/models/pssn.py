@@ -154,8 +154,10 @@ class PSSN(nn.Module):
         logits1 = self.point_head(F0).squeeze(-1)
         K1 = cfg.ks[0]
         B, L = logits1.shape
-        every = torch.arange(L, device=points.device).reshape(1, L, 1).expand(B, -1, -1)
-        scores, s1 = _top(logits1, K1, None if force is None else force(1, every))  # (B, K1) best first
+        marked1 = None
+        if force is not None:  # stage 1's list: every point of the cloud
+            marked1 = force(1, torch.arange(L, device=points.device).reshape(1, L, 1).expand(B, -1, -1))
+        scores, s1 = _top(logits1, K1, marked1)  # (B, K1) best first
         F1, P1, N1 = gather(F0, s1), gather(points, s1), gather(masks_n, s1)
         out = {"normals": predicted, "logits1": logits1, "s1": s1}
         pos = torch.arange(K1, device=points.device)
