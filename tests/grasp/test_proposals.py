@@ -12,11 +12,11 @@ from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import (
     COS_TOL,
-    DIST_TOL_M,
     _canonical,
     _edge_cosines,
     _finger_columns,
     _mixed,
+    dist_tol,
     hand_shapes,
     propose,
 )
@@ -34,7 +34,7 @@ def _fits(hand, cloud: Cloud, sets: np.ndarray) -> np.ndarray:
     """(M,) True where every side and every normal-edge cosine of a set agree with one shape of the hand."""
     D, E = _edge_cosines(cloud.points[sets], -cloud.normals[sets])  # (M, k, k)
     Dh, Eh = hand_shapes(hand)
-    return ((np.abs(D[:, None] - Dh[None]) < DIST_TOL_M + 1e-6).all(axis=(2, 3)) & (
+    return ((np.abs(D[:, None] - Dh[None]) < dist_tol(hand.n_fingers) + 1e-6).all(axis=(2, 3)) & (
         np.abs(E[:, None] - Eh[None]) < COS_TOL + 1e-6).all(axis=(2, 3))).any(axis=1)
 
 
@@ -54,7 +54,8 @@ def test_proposals_match_a_tip_shape_of_the_hand(name: str, k: int, least: int, 
     p, _ = hand.tip_frames(np.vstack([hand.configurations(), rng.uniform(hand.lower, hand.upper, (4000, hand.dof))]))
     Dt = np.linalg.norm(p[:, :, None] - p[:, None], axis=-1)
     Ds = np.linalg.norm(cloud.points[sets][:, :, None] - cloud.points[sets][:, None], axis=-1)
-    assert ((Ds >= Dt.min(0) - DIST_TOL_M) & (Ds <= Dt.max(0) + DIST_TOL_M)).all()
+    tol = dist_tol(k)
+    assert ((Ds >= Dt.min(0) - tol) & (Ds <= Dt.max(0) + tol)).all()
     # seeded: the same call gives the same sets
     np.testing.assert_array_equal(sets, propose(hand, cloud.points, cloud.normals, max_sets=300))
 

@@ -238,7 +238,7 @@ def test_schema_2_round_trip(ray_built):
         assert len(load_sample(ref, verified_only=True).positives[-1])
 
 
-def test_four_fingers_get_proposals_and_drawn_sets(ray_built, tmp_path):
+def test_four_fingers_get_proposals_and_drawn_sets(ray_built, tmp_path, monkeypatch):
     """Beyond the paper's heuristics (4 and 5 fingers) a hand's rows are its proposals and uniformly drawn sets
     (origin 1 and 2), written and read back in schema 2."""
     from training.data.generate import ORIGIN_RANDOM, hand_tree
@@ -246,6 +246,9 @@ def test_four_fingers_get_proposals_and_drawn_sets(ray_built, tmp_path):
 
     cfg, _ = ray_built
     cfg = dataclasses.replace(cfg, max_triplets=300, checks_per_pair=8, audit_per_pair=4)
+    # The schema is the claim here, not the table: the allegro takes none of the tiny build's proposals from
+    # above the table (unigrasp.grasp.proposals drops them), so its table test is widened to keep them.
+    monkeypatch.setattr("unigrasp.grasp.proposals.TABLE_SLACK_M", 1.0)
     inst_path = sorted((Path(cfg.out) / "instances" / "test").glob("*.h5"))[0]
     inst = read_shard(inst_path)
     h = hand_tree(cfg, inst, "allegro")

@@ -158,8 +158,9 @@ DESIGN.md section 6 and `training/data/shards.py` for the schema.
 ## The 5 mm relaxation and label agreement
 
 Per (instance, hand) the oracle checks a sample of `checks_per_pair` = {cfg.get('checks_per_pair')} of the
-force-closure sets that pass the tip-distance filter; every other passing set is labelled by the
-relaxation (positive iff a stored valid set lies within 5 mm of it point by point). The audit re-checks
+force-closure sets that pass the tip-distance and table-clearance filters (`unigrasp.grasp.clearance`);
+every other passing set is labelled by the relaxation (positive iff a stored valid set lies within 5 mm
+of it point by point). The audit re-checks
 `audit_per_pair` = {cfg.get('audit_per_pair')} relaxation-labelled sets per pair with the oracle (half drawn
 among the relaxation's positives, so the strata are reported separately; audited sets keep their
 relaxation label).

@@ -22,6 +22,7 @@ from training.data.hands import load_dataset_hand, tip_distance_filter, tip_dist
 from training.data.labels import relaxed_witness, spread_sample, stage_labels
 from training.data.shards import SCHEMA_VERSION, Tree, read_shard, shard_problem, write_shard
 from unigrasp.constants import N_POINTS, OBJECT_SCALES_M, OBJECT_SEED
+from unigrasp.grasp.clearance import clears_support
 from unigrasp.grasp.oracle import Cloud, validate
 
 #: The table every object rests on: normal . x = offset (z = 0), the oracle's support plane.
@@ -35,7 +36,12 @@ ORIGIN_HEURISTIC, ORIGIN_PROPOSAL, ORIGIN_RANDOM = 0, 1, 2
 
 _INSTANCE_FIELDS = ("seed", "max_pairs", "max_triplets")
 _PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pair", "range_samples",
-                "range_margin_m", "relax_tol_m", "oracle_batch", "proposals_per_pair", "proposal_check_share")
+                "range_margin_m", "relax_tol_m", "oracle_batch", "proposals_per_pair", "proposal_check_share",
+                "proposal_configs")
+#: The revision of the code that labels (oracle, filters, proposals) within a schema: part of every shard's key,
+#: so that a build after a change to how sets are labelled recomputes the shards instead of keeping old labels.
+#: 2: the table clearance filter, table-aware IK selection, proposals with the out-of-plane test and the table.
+LABELS_REVISION = 2
 
 
 def stable_seed(*parts: object) -> int:
@@ -45,6 +51,8 @@ def stable_seed(*parts: object) -> int:
 
 def _key(cfg: DatasetConfig, fields: tuple[str, ...]) -> str:
     ident = {"schema": SCHEMA_VERSION, "L": N_POINTS, **{f: getattr(cfg, f) for f in fields}}
+    if fields is _PAIR_FIELDS:
+        ident["labels"] = LABELS_REVISION
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -170,7 +178,8 @@ def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
     key = f"k{k}"
     heur = np.asarray(inst["fc"][key]["sets"] if key in inst["fc"] else np.zeros((0, k)), dtype=np.int64)
     heur = heur.reshape(-1, k)
-    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=cfg.proposals_per_pair)
+    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=cfg.proposals_per_pair,
+                    configs=cfg.proposal_configs, support_plane=TABLE)
             if cfg.proposals_per_pair else np.zeros((0, k), np.int64))
     # 4 and 5 fingers: no heuristic sets (the paper has none), uniformly drawn ones instead, as the baseline
     drawn = (draw_sets(len(cloud.points), k, cfg.max_triplets, stable_seed(seed, "random")) if key not in inst["fc"]
@@ -220,7 +229,9 @@ def hand_tree(cfg: DatasetConfig, inst: Tree, name: str) -> Tree:
     n_heur = len(sets) - len(extra["sets"])
     origin = np.r_[np.full(n_heur, ORIGIN_HEURISTIC, np.uint8), extra.pop("origin")]
     P = cloud.points[sets]
-    passing = np.flatnonzero(tip_distance_filter(ranges, P)) if len(sets) else np.zeros(0, np.int64)
+    passing = (np.flatnonzero(tip_distance_filter(ranges, P)
+                              & clears_support(hand, cloud.points, cloud.normals, sets, TABLE))
+               if len(sets) else np.zeros(0, np.int64))
     rng = np.random.default_rng(seed)
     check = _choose_checks(rng, passing, origin, cfg.checks_per_pair, cfg.proposal_check_share)
     valid, sol = _check(hand, cloud, sets[check], cfg.oracle_batch, seed)

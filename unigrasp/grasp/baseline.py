@@ -85,12 +85,13 @@ def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.nd
 
 
 def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES,
-                  proposals: bool = True) -> Ranking:
+                  proposals: bool = True, support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
     """The baseline's ranking: heuristic sets and the hand's proposals in force closure, each by quality,
     interleaved (see the module docstring). ``proposals=False``: the heuristics alone, by quality. The
     scores are the qualities' running minimum along the ranking (non-increasing, as a ranker's scores).
 
-    ``enumerated`` counts the sets of both sources after the merge (API ``stats.candidates``).
+    ``enumerated`` counts the sets of both sources after the merge (API ``stats.candidates``). With a
+    ``support_plane`` the proposals are only those the hand can take from above it (see ``propose``).
     """
     k = hand.n_fingers
     # Draw chunks sized to the need: a small candidate budget is met by one small chunk of draws.
@@ -98,7 +99,7 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     heur = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
                                  chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
     n_prop = min(MAX_PROPOSALS, max(max_candidates // 2, 1))
-    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=n_prop)
+    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=n_prop, support_plane=support_plane)
             if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
     sets, from_hand = merge_candidates(prop, heur)
     fc, quality = closure_of(cloud, sets)
@@ -128,7 +129,7 @@ def plan_baseline(
     nrm = estimate_normals(pts) if normals is None else np.asarray(normals, dtype=float)
     cloud = Cloud(pts, nrm)
     t_pre = time.perf_counter()
-    ranking = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates)
+    ranking = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane)
     t_cand = time.perf_counter()
     done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k, deadline=t0 + timeout_s,
                          support_plane=support_plane, seed=seed, batch=batch,

@@ -144,6 +144,42 @@ def _depth_beyond(q: np.ndarray, planes: np.ndarray, tol: np.ndarray) -> np.ndar
     return out
 
 
+def _lowest(model: HandCollisionModel, Rw: np.ndarray, tw: np.ndarray, support_plane: tuple[np.ndarray, float]
+            ) -> np.ndarray:
+    """(B,) signed height above the plane ``normal . p = offset`` of the lowest hull vertex of the links at
+    world poses Rw (B, G, 3, 3), tw (B, G, 3)."""
+    nrm = np.asarray(support_plane[0], dtype=float)
+    scale = float(np.linalg.norm(nrm))
+    nrm = nrm / scale
+    u = np.einsum("blji,j->bli", Rw, nrm)  # the plane normal in each link frame
+    out = np.full(len(Rw), np.inf)
+    for g in range(len(model.groups)):  # links, each vectorised over the batch
+        v = model.verts[model.vert_start[model.group_start[g]] : model.vert_start[model.group_start[g + 1]]]
+        lowest = (u[:, g] @ v.T).min(axis=1) + tw[:, g] @ nrm  # support function of the link's pieces
+        out = np.minimum(out, lowest - float(support_plane[1]) / scale)
+    return out
+
+
+def lowest_point(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, support_plane: tuple[np.ndarray, float]
+                 ) -> np.ndarray:
+    """(B,) signed height above the support plane of the hand's lowest point at root poses (R, t) (B, 3, 3),
+    (B, 3) and joints x (B, d) (cheap: one support function per link; +inf for a hand without geometry)."""
+    model = collision_model(hand)
+    if not len(model.links) or not len(R):
+        return np.full(len(R), np.inf)
+    Rl, pl = hand.tree.link_poses(np.atleast_2d(x), model.groups)
+    Rw = np.einsum("bij,bljk->blik", R, Rl)
+    tw = np.einsum("bij,blj->bli", R, pl) + t[:, None]
+    return _lowest(model, Rw, tw, support_plane)
+
+
+def below_plane(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, support_plane: tuple[np.ndarray, float]
+                ) -> np.ndarray:
+    """(B,) bool: does the hand reach more than LINK_TOL_M below the support plane (the table part of
+    :func:`hand_collides`)?"""
+    return lowest_point(hand, R, t, x, support_plane) < -LINK_TOL_M
+
+
 def hand_collides(
     hand: Hand,
     R: np.ndarray,
@@ -176,13 +212,7 @@ def hand_collides(
         contacts = np.einsum("bij,bkj->bki", R, p) + t[:, None]
     contacts = np.asarray(contacts, dtype=float)
     if support_plane is not None:
-        nrm = np.asarray(support_plane[0], dtype=float)
-        nrm = nrm / np.linalg.norm(nrm)
-        u = np.einsum("blji,j->bli", Rw, nrm)  # the plane normal in each link frame
-        for g in range(len(model.groups)):
-            v = model.verts[model.vert_start[model.group_start[g]] : model.vert_start[model.group_start[g + 1]]]
-            lowest = (u[:, g] @ v.T).min(axis=1) + tw[:, g] @ nrm  # support function of the link's pieces
-            hit |= lowest - float(support_plane[1]) < -LINK_TOL_M
+        hit |= _lowest(model, Rw, tw, support_plane) < -LINK_TOL_M
     P = np.asarray(points, dtype=float)
     Pb = np.broadcast_to(P, (B, *P.shape[-2:])) if P.ndim == 2 else P
     cw = np.einsum("blij,lj->bli", Rw, model.group_centre) + tw  # (B, G, 3) sphere centres in the world

@@ -111,6 +111,11 @@ def explain(
                           f"has a contact below the support plane{where}: the hand would have to enter the table. "
                           "The plane is normal . x = offset with the normal pointing up, out of the table: check "
                           "its sign and offset, and that the cloud is in the same frame"))
+    elif support_plane is not None and stats.too_low >= stats.force_closure:
+        hints.append(Hint("too-close-to-support", f"every one of the {stats.force_closure} candidates in force "
+                          "closure has a contact too close to the support plane for this hand's fingertips to "
+                          "touch it without entering the table: the object is too flat for this hand, or it lies "
+                          "lower than the plane says"))
     if evaluated == 0 and stats.timed_out:
         hints.append(Hint("budget-spent-before-ik", f"the time budget{budget} ran out before the verifier checked "
                           f"any of the {stats.force_closure} candidates in force closure (ranking took it all): "
@@ -136,7 +141,9 @@ def explain(
         hints.append(Hint("budget-spent", f"the time budget{budget} ran out after {evaluated} of the "
                           f"{stats.force_closure} candidates in force closure were checked, with {returned} of "
                           f"{top_k} grasps found: raise --timeout to look further"))
-    elif evaluated >= stats.force_closure:
-        hints.append(Hint("candidates-exhausted", f"every one of the {stats.force_closure} candidates in force closure "
-                          f"was checked and {returned} of {top_k} are valid: try another --seed or a denser cloud"))
+    elif evaluated >= stats.force_closure - stats.too_low and evaluated:
+        low = f" ({stats.too_low} more were too close to the support plane)" if stats.too_low else ""
+        hints.append(Hint("candidates-exhausted", f"every one of the {stats.force_closure - stats.too_low} candidates "
+                          f"in force closure{low} was checked and {returned} of {top_k} are valid: try another --seed "
+                          "or a denser cloud"))
     return hints

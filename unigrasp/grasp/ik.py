@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
+from unigrasp.grasp.collision import below_plane
 from unigrasp.grasp.ik_kernel import as_tuple, kabsch_centred, kernel_data, lm_kernel
 from unigrasp.hands.model.hand import Hand
 
@@ -69,6 +70,7 @@ class IKResult:
     success : (B,) bool; pos_err : (B, k) metres; ang_err : (B, k) degrees; residual : (B,) max pos_err.
     R : (B, 3, 3), t : (B, 3) root pose in the contacts' frame; x : (B, d) independent joint values;
     assignment : (B, k) contact index assigned to each finger (finger i touches contact assignment[b, i]).
+    clear : (B,) bool, the solution keeps every link above the support plane (None when none was given).
     """
 
     success: np.ndarray
@@ -79,6 +81,16 @@ class IKResult:
     t: np.ndarray
     x: np.ndarray
     assignment: np.ndarray
+    clear: np.ndarray | None = None
+
+    @property
+    def good(self) -> np.ndarray:
+        """(B,) bool: solved, and above the support plane when there is one."""
+        return self.success if self.clear is None else self.success & self.clear
+
+
+#: The fields of an IKResult that hold one solution per candidate (copied together when merging).
+SOLUTION_FIELDS = ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment")
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -345,14 +357,15 @@ def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None) -> 
 
 def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, iterations: int, rolls: int,
                  prefer: np.ndarray | None = None, assign: np.ndarray | None = None,
-                 backend: str = "compiled") -> IKResult:
+                 backend: str = "compiled", support_plane: tuple[np.ndarray, float] | None = None) -> IKResult:
     """Every (assignment, seed, roll) problem of every candidate, solved in one batch; best per candidate.
 
     seeds : (J, d) joint seeds for every candidate, or (B, J, d) per candidate.
     assign : (B, A, k) the finger-to-contact assignments to try per candidate (default: all cyclic ones).
-    Best: a successful problem over a failed one; among successes the one whose approach direction
-    is closest to ``prefer`` (B, 3) when given, else the lowest residual; among failures the lowest
-    residual."""
+    Best: a successful problem over a failed one; with a ``support_plane``, among successes one whose
+    links all stay above it (:func:`unigrasp.grasp.collision.below_plane`) over one that enters it; then the
+    one whose approach direction is closest to ``prefer`` (B, 3) when given, else the lowest residual;
+    among failures the lowest residual."""
     B, k, _ = c.shape
     d = hand.dof
     if assign is None:
@@ -390,12 +403,19 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
         pref = np.repeat(np.asarray(prefer, dtype=float).reshape(-1, 3), A * Jn * S, axis=0)
         pref = pref / np.maximum(np.linalg.norm(pref, axis=1, keepdims=True), 1e-12)
         score = np.where(ok, -np.einsum("ni,ni->n", approach, pref), score)
+    clear = None
+    if support_plane is not None:  # a solution through the table loses to every one above it
+        solved = np.flatnonzero(ok)
+        clear = np.zeros(N, dtype=bool)
+        clear[solved] = ~below_plane(hand, R[solved], t[solved], x[solved], support_plane)
+        score[solved] += 10.0 * ~clear[solved]
     per = A * Jn * S
     best = np.argmin(score.reshape(B, per), axis=1) + np.arange(B) * per
     a_idx = (best % per) // (Jn * S)
     return IKResult(
         success=ok[best], pos_err=pos[best], ang_err=ang[best], residual=pos[best].max(1),
         R=R[best], t=t[best], x=x[best], assignment=assign[np.arange(B), a_idx],
+        clear=None if clear is None else clear[best],
     )
 
 
@@ -411,6 +431,7 @@ def solve_ik(
     seed: int = 0,
     prefer: np.ndarray | None = None,
     backend: str = "compiled",
+    support_plane: tuple[np.ndarray, float] | None = None,
 ) -> IKResult:
     """IK for B candidate contact sets at once.
 
@@ -420,7 +441,8 @@ def solve_ik(
     (assignment, roll, seed) combination is solved; candidates still unsolved get a second round with
     ``retry_seeds`` random joint seeds (seeded by ``seed``). The best per candidate is returned: among
     its successful solutions the one whose approach direction (``hand.approach`` in the world) is
-    closest to ``prefer`` (3,) or (B, 3) -- e.g. down onto a table -- else the lowest residual.
+    closest to ``prefer`` (3,) or (B, 3) -- e.g. down onto a table -- else the lowest residual; with a
+    ``support_plane`` (normal, offset), solutions that keep every link above it come first.
     backend : "compiled" (the numba kernel) or "reference" (the same LM in plain numpy), see LM_BACKENDS.
     """
     if backend not in LM_BACKENDS:
@@ -439,23 +461,25 @@ def solve_ik(
         # Round 0: only the assignment that fits the hand's tip layout best; the others for what it misses.
         order = rank_assignments(hand, c, m)
         all_assign = assignments(k)
-        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, all_assign[order[:, :1]], backend)
-        fail = np.flatnonzero(~res.success)
+        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, all_assign[order[:, :1]], backend,
+                           support_plane)
+        fail = np.flatnonzero(~res.good)  # unsolved, or solved only through the table
         if len(fail):
             again = _solve_stage(hand, c[fail], m[fail], seeds, iterations, rolls,
-                                 None if pref is None else pref[fail], all_assign[order[fail, 1:]], backend)
+                                 None if pref is None else pref[fail], all_assign[order[fail, 1:]], backend,
+                                 support_plane)
             _merge(res, again, fail)
     else:
-        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, backend=backend)
+        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, backend=backend, support_plane=support_plane)
     rng = np.random.default_rng(seed)
     for round_ in range(RETRY_ROUNDS if hand.dof > 0 and retry_seeds > 0 else 0):
-        fail = np.flatnonzero(~res.success)
+        fail = np.flatnonzero(~res.good)
         if not len(fail):
             break
         more = _hold(hand, rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof)), free)
         retry_assign = None if k < 3 else all_assign[order[fail, :RETRY_ASSIGNMENTS]]
         again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail],
-                             retry_assign, backend)
+                             retry_assign, backend, support_plane)
         _merge(res, again, fail)
     return res
 
@@ -471,7 +495,12 @@ def _hold(hand: Hand, seeds: np.ndarray, free: np.ndarray) -> np.ndarray:
 
 
 def _merge(res: IKResult, again: IKResult, rows: np.ndarray) -> None:
-    """Take ``again``'s solutions for res[rows] where they succeed or have a lower residual."""
-    take = again.success | (again.residual < res.residual[rows])
-    for name in ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment"):
+    """Take ``again``'s solutions for res[rows] where they are better: above the support plane over through
+    it, solved over unsolved, and between two unsolved ones the lower residual."""
+    rank_new = again.good.astype(int) + again.success
+    rank_old = res.good[rows].astype(int) + res.success[rows]
+    take = (rank_new > rank_old) | ((rank_new == 0) & (rank_old == 0) & (again.residual < res.residual[rows]))
+    for name in SOLUTION_FIELDS:
         getattr(res, name)[rows[take]] = getattr(again, name)[take]
+    if res.clear is not None and again.clear is not None:
+        res.clear[rows[take]] = again.clear[take]

@@ -17,7 +17,7 @@ import numpy as np
 
 from unigrasp.grasp.collision import hand_collides
 from unigrasp.grasp.force_closure import force_closure
-from unigrasp.grasp.ik import IKResult, solve_ik
+from unigrasp.grasp.ik import SOLUTION_FIELDS, IKResult, solve_ik
 from unigrasp.hands.model.hand import Hand
 
 #: Rounds of re-solving colliding IK solutions from new random seeds, and seeds per round.
@@ -114,7 +114,7 @@ def validate(
             prefer = -np.asarray(support_plane[0], dtype=float)[None].repeat(len(ik_index), 0)
         else:
             prefer = cloud.centroid - p[ik_index].mean(1)
-        res = solve_ik(hand, p[ik_index], n[ik_index], seed=seed, prefer=prefer)
+        res = solve_ik(hand, p[ik_index], n[ik_index], seed=seed, prefer=prefer, support_plane=support_plane)
         ik_ok[ik_index] = res.success
         solved = np.flatnonzero(res.success)
         pk = p[ik_index]  # (F, k, 3) the contact points of the sets in closure
@@ -130,12 +130,14 @@ def validate(
                 break
             seeds = rng.uniform(hand.lower, hand.upper, size=(RETRY_SEEDS, hand.dof))
             alt = solve_ik(hand, p[ik_index[again]], n[ik_index[again]], x_seeds=seeds, retry_seeds=0,
-                           prefer=prefer[again], seed=int(rng.integers(1 << 31)))
+                           prefer=prefer[again], seed=int(rng.integers(1 << 31)), support_plane=support_plane)
             hit_alt = ~alt.success | hand_collides(hand, alt.R, alt.t, alt.x, cloud.points, support_plane,
                                                    contacts=_assigned(pk[again], alt.assignment))
             fixed = np.flatnonzero(~hit_alt)
-            for name in ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment"):
+            for name in SOLUTION_FIELDS:
                 getattr(res, name)[again[fixed]] = getattr(alt, name)[fixed]
+            if res.clear is not None:
+                res.clear[again[fixed]] = True
             free[ik_index[again[fixed]]] = True
             hit[np.searchsorted(solved, again[fixed])] = False
     return Verdict(valid=fc & ik_ok & free, force_closure=fc, quality=quality, ik_success=ik_ok,

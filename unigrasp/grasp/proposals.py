@@ -6,7 +6,7 @@ Random force-closure sets almost never fit a hand with few joints (each fingerti
 Shapes. At a configuration the k tips have pairwise distances d_ab and pad-edge cosines
 c_ab = n_a . (t_b - t_a) / d_ab (n_a the pad normal); rigid motions keep both. A pool of POOL_CONFIGS
 configurations (central, boundary corners, seeded uniform) is reduced to ``CONFIGS`` shapes by
-farthest-point sampling in the space of (d / DIST_TOL_M, c / COS_TOL): the shapes kept cover the pool
+farthest-point sampling in the space of (d / dist_tol(k), c / COS_TOL): the shapes kept cover the pool
 in units of the matching tolerance, so few configurations stand for many. Shapes whose pads all face
 each other come first (see :func:`_shapes`). They are computed once per hand and cached.
 
@@ -22,6 +22,17 @@ alternatives). The loops run over configurations and fingers, never over candida
 twice the wanted number of sets is found (configurations are taken in coverage order, so an early stop
 keeps the spread ones). Sets are kept in finger order (column a is touched by finger a), deduplicated
 up to the cyclic shifts the IK tries, and capped.
+
+Three fingers: the cosines fix each pad normal's components along the two edges from its tip, not the
+sign of its component out of the tips' plane, so a hand whose pads face up into the triangle matched
+sets whose surfaces face down (then 85 % of the Robotiq 3-finger's and 56 % of the Jaco's failed proposals
+had every tip on its contact and a pad 30-50 degrees off). That component is matched too (OUT_TOL), as
+the third point is chosen (:func:`_side_filter`).
+
+The support plane (a table). Given one, a set is proposed only if the hand, at the configuration it
+matched and posed on the set as the IK seeds it, stays above the plane within TABLE_SLACK_M (:func:`_above`):
+for three fingers the pose is nearly fixed by the contacts, and most triplets of a low object can only
+be taken from under the table.
 
 Proposals are candidates, not grasps: the validity oracle still decides.
 """
@@ -44,8 +55,11 @@ SEARCH_POINTS = 256
 #: Hand shapes (configurations) matched, chosen by coverage from a pool of POOL_CONFIGS.
 CONFIGS = 96
 POOL_CONFIGS = 4096
-#: Side lengths match within this (twice the contact tolerance: both ends may be off by 5 mm).
-DIST_TOL_M = 2 * CONTACT_TOL_M
+#: Side lengths match within this for 2 and 3 fingers, a little over the contact tolerance (twice it, 1 cm,
+#: let through sets the IK could not solve), and within DIST_TOL_MANY_M for 4 and 5 (their 6 and 10 sides
+#: must all match one of the sampled shapes at once, which at 6 mm few sets do). See :func:`dist_tol`.
+DIST_TOL_M = 0.006
+DIST_TOL_MANY_M = 2 * CONTACT_TOL_M
 #: Normal-edge cosines match within this.
 COS_TOL = 0.3
 #: Proposals kept per configuration, at most.
@@ -59,6 +73,14 @@ BRANCH = 2
 _SHAPES: dict[int, tuple[Any, ...]] = {}  # id(hand) -> (weakref, key, shapes): the last hands' shapes
 _SHAPES_MAX = 64
 _SHAPES_LOCK = threading.Lock()  # the service calls propose from worker threads
+#: Out-of-plane components (see :func:`_out_of_plane`) match within this, for 3 fingers (with more, the
+#: plane of the first three alone cut the proposals of the Allegro and the Shadow hands to a few).
+OUT_TOL = 0.5
+#: Three points span a plane when their cross product is at least this fraction of the first side squared.
+PLANE_MIN = 0.1
+#: With a support plane, a set is proposed only if the hand, at the configuration it matched and posed on
+#: it as the IK seed, reaches no further below the plane than this (the IK moves it a little).
+TABLE_SLACK_M = 0.01
 #: Fingers supported.
 MIN_FINGERS, MAX_FINGERS = 2, 5
 
@@ -69,6 +91,27 @@ def _edge_cosines(p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     D = np.linalg.norm(diff, axis=-1)
     E = np.einsum("...id,...ijd->...ij", n, diff) / np.maximum(D, 1e-9)
     return D, E
+
+
+def dist_tol(k: int) -> float:
+    """The side-length tolerance of k-finger shapes (DIST_TOL_M, or DIST_TOL_MANY_M for 4 and 5 fingers)."""
+    return DIST_TOL_M if k <= 3 else DIST_TOL_MANY_M
+
+
+def _out_of_plane(p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """(..., k) n_a . u of each point's normal against the unit normal u of the plane through points 0, 1, 2
+    (p, n : (..., k, 3)); NaN where the three are nearly on a line, or for fewer than 3 points.
+
+    The cosines E fix a normal's components along the edges from its point, which for three points leaves
+    the sign of its component out of their plane free: a pad facing up and one facing down match alike.
+    This is that component."""
+    if p.shape[-2] < 3:
+        return np.full(p.shape[:-1], np.nan)
+    u = np.cross(p[..., 1, :] - p[..., 0, :], p[..., 2, :] - p[..., 0, :])
+    area = np.linalg.norm(u, axis=-1, keepdims=True)
+    scale = np.maximum(np.linalg.norm(p[..., 1, :] - p[..., 0, :], axis=-1, keepdims=True), 1e-9) ** 2
+    u = np.where(area > PLANE_MIN * scale, u / np.maximum(area, 1e-18), np.nan)
+    return np.einsum("...ki,...i->...k", n, u)
 
 
 def _coverage_order(F: np.ndarray, n: int) -> np.ndarray:
@@ -116,16 +159,17 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
         Xm, pm, padm = _mixed(X, p, pad, cols, pool, rng)
         X, p, pad = np.vstack([X, Xm]), np.concatenate([p, pm]), np.concatenate([pad, padm])
     D, E = _edge_cosines(p, pad)
+    Op = _out_of_plane(p, pad)
     iu = np.triu_indices(k, 1)
     off = ~np.eye(k, dtype=bool)
-    F = np.concatenate([D[:, iu[0], iu[1]] / DIST_TOL_M, E[:, off] / COS_TOL], axis=1)
+    F = np.concatenate([D[:, iu[0], iu[1]] / dist_tol(k), E[:, off] / COS_TOL], axis=1)
     worst = E[:, off].min(axis=1)
     facing = np.flatnonzero(worst > -COS_TOL)
     rest = np.setdiff1d(np.arange(len(X)), facing)
     rest = rest[np.argsort(-worst[rest], kind="stable")]
     pick = facing[_coverage_order(F[facing], n)] if len(facing) else np.zeros(0, np.int64)
     pick = np.concatenate([pick, rest[: n - len(pick)]])
-    shape = {"X": X[pick], "tips": p[pick], "pads": pad[pick], "D": D[pick], "E": E[pick]}
+    shape = {"X": X[pick], "tips": p[pick], "pads": pad[pick], "D": D[pick], "E": E[pick], "O": Op[pick]}
     for v in shape.values():
         v.flags.writeable = False
     with _SHAPES_LOCK:
@@ -200,15 +244,21 @@ def _cap(rows: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.ndarray,
-          rng: np.random.Generator) -> np.ndarray:
-    """Sets (<= PER_CONFIG, k) of search-point indices in finger order matching one shape Dh, Eh (k, k)."""
+          rng: np.random.Generator, pn: tuple[np.ndarray, np.ndarray] | None = None,
+          Oh: np.ndarray | None = None) -> np.ndarray:
+    """Sets (<= PER_CONFIG, k) of search-point indices in finger order matching one shape Dh, Eh (k, k).
+
+    With the search points and pad-side normals ``pn`` ((L, 3), (L, 3)) and the shape's out-of-plane
+    components Oh (k,) (3+ fingers, :func:`_out_of_plane`), sets whose normals leave the plane of their
+    first three points on the other side than the hand's pads (beyond OUT_TOL) are not grown."""
     k = len(Dh)
+    tol = dist_tol(k)
     cache: dict[tuple[int, int], np.ndarray] = {}
 
     def side(a: int, b: int) -> np.ndarray:
         """(L, L) bool: point pairs (i, j) that can take fingers (a, b), a < b."""
         if (a, b) not in cache:
-            cache[a, b] = ((np.abs(D - Dh[a, b]) < DIST_TOL_M) & (np.abs(E - Eh[a, b]) < COS_TOL)
+            cache[a, b] = ((np.abs(D - Dh[a, b]) < tol) & (np.abs(E - Eh[a, b]) < COS_TOL)
                            & (np.abs(ET - Eh[b, a]) < COS_TOL))
         return cache[a, b]
 
@@ -223,6 +273,8 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
             mask &= side(a, f)[rows[:, a]]
         for a in range(f):  # distinct points
             mask[np.arange(len(rows)), rows[:, a]] = False
+        if pn is not None and Oh is not None and k == 3:
+            _side_filter(rows, mask, f, pn[0], pn[1], Oh)
         live = np.flatnonzero(mask.any(axis=1))  # partial sets that some point extends
         keep = _cap(live, PARTIAL_CAP if f < k - 1 else PER_CONFIG, rng)
         r, c = _pick(mask[keep], 1 if f == k - 1 else BRANCH, rng)
@@ -230,8 +282,49 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
     return rows.reshape(-1, k)
 
 
+def _side_filter(rows: np.ndarray, mask: np.ndarray, f: int, P: np.ndarray, N: np.ndarray, Oh: np.ndarray) -> None:
+    """Clear the entries of mask (R, L) (point j may take finger f >= 2 after partial set r) whose normals
+    leave the plane of the set's first three points on the other side than the hand's pads: the shape's
+    out-of-plane components Oh (k,) (:func:`_out_of_plane`) within OUT_TOL. Only the admissible entries are
+    evaluated; where the plane, or the shape's, is degenerate (NaN), the entry stays."""
+    r, j = np.nonzero(mask)
+    if not len(r):
+        return
+    rr = rows[r]
+    third = j if f == 2 else rr[:, 2]
+    trio = np.stack([rr[:, 0], rr[:, 1], third], axis=1)  # (M, 3)
+    Ot = _out_of_plane(P[trio], N[trio])  # (M, 3)
+    bad = np.zeros(len(r), dtype=bool)
+    if f == 2:
+        for a in range(3):
+            bad |= np.abs(Ot[:, a] - Oh[a]) >= OUT_TOL  # NaN compares False: passes
+    else:
+        u = np.cross(P[rr[:, 1]] - P[rr[:, 0]], P[rr[:, 2]] - P[rr[:, 0]])
+        u = u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-18)
+        o = np.where(np.isnan(Ot[:, 0]), np.nan, np.einsum("mi,mi->m", N[j], u))
+        bad |= np.abs(o - Oh[f]) >= OUT_TOL
+    mask[r[bad], j[bad]] = False
+
+
+def _above(hand: Hand, shape: dict[str, np.ndarray], s: int, c: np.ndarray, m: np.ndarray,
+           support_plane: tuple[np.ndarray, float]) -> np.ndarray:
+    """(R,) bool: sets with contacts c and outward normals m (R, k, 3) where the hand, at the configuration
+    s it matched and posed onto them as the IK's seed would pose it (two fingers: at one of its rolls about
+    the contact axis), stays within TABLE_SLACK_M of the support plane."""
+    from unigrasp.grasp.collision import lowest_point
+    from unigrasp.grasp.ik import seed_poses
+
+    x = np.broadcast_to(shape["X"][s], (len(c), hand.dof))
+    frames = (np.broadcast_to(shape["tips"][s], c.shape), np.broadcast_to(shape["pads"][s], c.shape))
+    R, t = seed_poses(hand, c, x, normals=m, frames=frames)  # (R, S, ...): 2 fingers try the IK's S rolls
+    S = R.shape[1]
+    low = lowest_point(hand, R.reshape(-1, 3, 3), t.reshape(-1, 3), np.repeat(x, S, axis=0), support_plane)
+    return low.reshape(-1, S).max(axis=1) >= -TABLE_SLACK_M
+
+
 def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 0,
-            max_sets: int = 2000, configs: int = CONFIGS, search_points: int = SEARCH_POINTS) -> np.ndarray:
+            max_sets: int = 2000, configs: int = CONFIGS, search_points: int = SEARCH_POINTS,
+            support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
     """Contact sets (M, k) of cloud indices, in finger order, shaped like the hand's tips; k = 2 .. 5.
 
     points, normals : (P, 3), normals outward. Returns at most ``max_sets`` distinct sets (seeded; distinct
@@ -246,17 +339,22 @@ def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 
     if len(pts) < k:
         return np.zeros((0, k), dtype=np.int64)
     sub = farthest_point_sample(pts, min(search_points, len(pts)))
-    D, E = _edge_cosines(pts[sub], -nrm[sub])  # a pad at i presses along -m_i
+    P, N = pts[sub], -nrm[sub]  # a pad at i presses along -m_i
+    D, E = _edge_cosines(P, N)
     D, E = D.astype(np.float32), E.astype(np.float32)
     ET = np.ascontiguousarray(E.T)
     shape = _shapes(hand, n=configs, seed=seed)
     Dh, Eh = shape["D"], shape["E"]
     rng = np.random.default_rng(seed)
     found: list[np.ndarray] = []
+    config: list[np.ndarray] = []
     total = 0
     for s in range(len(Dh)):  # configurations, not candidates
-        rows = _grow(D, E, ET, Dh[s].astype(np.float32), Eh[s].astype(np.float32), rng)
+        rows = _grow(D, E, ET, Dh[s].astype(np.float32), Eh[s].astype(np.float32), rng, (P, N), shape["O"][s])
+        if support_plane is not None and len(rows):
+            rows = rows[_above(hand, shape, s, P[rows], -N[rows], support_plane)]
         found.append(rows)
+        config.append(np.full(len(rows), s))
         total += len(rows)
         if total >= 2 * max_sets:
             break

@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from unigrasp.constants import CONTACT_TOL_M
+from unigrasp.grasp.clearance import clears_support
 from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.response import Grasp
@@ -32,8 +33,10 @@ class VerifyStats:
     candidates : ranked sets; force_closure : of them, in force closure; ik_solved, collision_free :
     of the sets the oracle reached before stopping; timed_out : the time budget ran out first.
     below_support : of the sets in force closure, those with a contact more than CONTACT_TOL_M below
-    the support plane (no hand reaches it without entering the table); not part of API.md ``stats``,
-    it feeds the hints of :mod:`unigrasp.grasp.explain`.
+    the support plane (no hand reaches it without entering the table); too_low : of them, those with a
+    contact too close to the plane for any of this hand's fingers (:mod:`unigrasp.grasp.clearance`), not
+    given to the oracle. Neither is part of API.md ``stats``; they feed the hints of
+    :mod:`unigrasp.grasp.explain`.
     """
 
     candidates: int = 0
@@ -42,6 +45,7 @@ class VerifyStats:
     collision_free: int = 0
     timed_out: bool = False
     below_support: int = 0
+    too_low: int = 0
 
     def as_dict(self) -> dict[str, int | bool]:
         """The API's ``stats`` object (API.md): exactly its five keys."""
@@ -105,6 +109,10 @@ def verify_ranked(
     stats = VerifyStats(candidates=len(sets), force_closure=int(np.count_nonzero(fc)))
     todo = np.flatnonzero(fc)  # rank order is kept: flatnonzero is ascending
     stats.below_support = int(np.count_nonzero(below_support(cloud, sets[todo], support_plane)))
+    # Sets with a contact too close to the table for any finger skip the oracle (it would reject them).
+    clear = clears_support(hand, cloud.points, cloud.normals, sets[todo], support_plane)
+    stats.too_low = int(np.count_nonzero(~clear))
+    todo = todo[clear]
     grasps: list[Grasp] = []
     order: list[int] = []
     evaluated = 0

@@ -16,11 +16,12 @@ procedural_per_instance: 16
 test_with_train_hands: true
 max_pairs: 12000
 max_triplets: 12000
-checks_per_pair: 96
+checks_per_pair: 144
 valid_cap: 64
 audit_per_pair: 16
 proposals_per_pair: 384
-proposal_check_share: 0.5
+proposal_check_share: 0.75
+proposal_configs: 256
 hands_per_unit: 4
 range_samples: 2000
 oracle_batch: 256
