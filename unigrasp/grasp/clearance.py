@@ -37,15 +37,16 @@ ELEVATIONS = 91
 ROLLS = 72
 #: How much lower than its need a contact may lie: the collision test's tolerance below the plane. (The IK
 #: may leave a pad CONTACT_TOL_M off its contact, but adding that too rejected a third fewer of the sets
-#: the oracle rejects, and with this slack 1 of 10 071 oracle-valid dataset sets was rejected.)
+#: the oracle rejects, and with this slack 1 of 9951 oracle-valid catalog sets of dataset v2 was rejected.)
 SLACK_M = LINK_TOL_M
 
 
-def _elevations() -> np.ndarray:
+def elevations() -> np.ndarray:
+    """The grid of outward-normal elevations above the plane (radians) the tables are computed on."""
     return np.linspace(-np.pi / 2, np.pi / 2, ELEVATIONS)
 
 
-def _phalanx_vertices(hand: Hand, f: int) -> np.ndarray:
+def phalanx_vertices(hand: Hand, f: int) -> np.ndarray:
     """(V, 3) hull vertices of the pieces rigid with finger f's tip link, in the tip link frame."""
     model = collision_model(hand)
     tip = int(hand.tip_links[f])
@@ -65,18 +66,31 @@ def _phalanx_vertices(hand: Hand, f: int) -> np.ndarray:
 
 
 def clearance_table(hand: Hand) -> np.ndarray:
-    """need : (k, ELEVATIONS) metres, finger f's least contact height at each outward-normal elevation
-    (see the module docstring; before the tolerances). Cached on the hand."""
+    """need : (k, ELEVATIONS) metres, finger f's least contact height at each outward-normal elevation, the
+    least of :func:`exact_need` within NORMAL_TOL_DEG (the IK's tilt) of it. Cached on the hand."""
     cached = hand.info.get("clearance_table")
     if isinstance(cached, np.ndarray):
         return cached
+    el = elevations()
+    need = exact_need(hand)
+    # The IK may tilt the pad by up to NORMAL_TOL_DEG: the least need within that angle of each elevation.
+    reach = np.abs(el[:, None] - el[None]) <= np.radians(NORMAL_TOL_DEG)  # (E, E)
+    need = np.where(reach[None], need[:, None, :], np.inf).min(axis=2)
+    need.flags.writeable = False
+    hand.info["clearance_table"] = need
+    return need
+
+
+def exact_need(hand: Hand) -> np.ndarray:
+    """(k, ELEVATIONS) metres: need(m_u) of the module docstring per finger, the pad exactly against the
+    surface, at the elevations ``arcsin(m_u)`` of :func:`elevations` (0 for a finger without geometry)."""
     k = hand.n_fingers
-    el = _elevations()
+    el = elevations()
     mu, s = np.sin(el), np.cos(el)  # m . u and the tangential share
     th = np.linspace(0.0, 2 * np.pi, ROLLS, endpoint=False)
     need = np.zeros((k, ELEVATIONS))
     for f in range(k):  # fingers (a handful), each vectorised over vertices, rolls and elevations
-        V = _phalanx_vertices(hand, f)
+        V = phalanx_vertices(hand, f)
         if not len(V):
             continue
         n = hand.tip_normals[f] / np.linalg.norm(hand.tip_normals[f])
@@ -88,11 +102,6 @@ def clearance_table(hand: Hand) -> np.ndarray:
         tang = np.cos(th)[:, None] * wa + np.sin(th)[:, None] * wb  # (ROLLS, V)
         depth = mu[:, None, None] * wn[None, None] - s[:, None, None] * tang[None]  # (E, ROLLS, V)
         need[f] = depth.max(axis=2).min(axis=1)
-    # The IK may tilt the pad by up to NORMAL_TOL_DEG: the least need within that angle of each elevation.
-    reach = np.abs(el[:, None] - el[None]) <= np.radians(NORMAL_TOL_DEG)  # (E, E)
-    need = np.where(reach[None], need[:, None, :], np.inf).min(axis=2)
-    need.flags.writeable = False
-    hand.info["clearance_table"] = need
     return need
 
 
