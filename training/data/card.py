@@ -100,6 +100,20 @@ def _table(header: list[str], rows: list[list[Any]], right_from: int = 1) -> str
     return "\n".join("| " + " | ".join(map(str, r)) + " |" for r in [header, align, *rows])
 
 
+#: The agreement with the oracle a label source needs before training may use it (the dataset's target).
+AGREEMENT_TARGET = 0.95
+
+
+def _label_sources(c: dict[str, Any]) -> str:
+    """Which label sources training should use, from the measured agreement."""
+    if c["agreement"] >= AGREEMENT_TARGET:
+        return (f"The relaxation agrees with the oracle on at least {100 * AGREEMENT_TARGET:.0f} % of audited sets: "
+                "both label sources are usable.")
+    return (f"**Label sources kept for training: the oracle's only.** The relaxation agrees with it on "
+            f"{100 * c['agreement']:.1f} % of audited sets, under the {100 * AGREEMENT_TARGET:.0f} % target, so the "
+            "shipped training configs read verified labels only (`verified_only: true`, training/config.py).")
+
+
 def card_markdown(c: dict[str, Any]) -> str:
     """The card as markdown."""
     cfg, t, i = c["config"], c["totals"], c["instances"]
@@ -171,7 +185,7 @@ Relaxation negatives are the weak labels (a set far from every *stored* valid se
 `<hand>/source` in each shard tells oracle labels (1) from relaxation labels (2), and `<hand>/verified`
 is 0 for every label the oracle did not check (schema 2): a relaxation positive has no pose or joints
 of its own (`<hand>/relaxed_positive/witness` names the stored valid set within 5 mm that labelled it),
-so training can weight or drop them (`load_sample(..., verified_only=True)`).
+so training can weight or drop them (`load_sample(..., verified_only=True)`). {_label_sources(c)}
 
 ## Positives per hand and stage
 
