@@ -105,6 +105,19 @@ def test_support_plane_above_the_object(panda: Hand) -> None:
     assert res.stats.below_support == 0 and len(res.grasps) == 1 and _codes(panda, res, 1, pts, TABLE) == []
 
 
+def test_object_too_flat_for_the_fingers(panda: Hand) -> None:
+    """A 5 mm plate: every pair in force closure has a contact too low for the Panda's fingers (unigrasp.grasp.
+    clearance), none goes to the oracle and the hint says why; a 1 cm plate still gets a grasp."""
+    pts, nrm = _box((0.05, 0.04, 0.005))
+    res = plan_baseline(panda, pts, nrm, top_k=1, support_plane=TABLE, timeout_s=5.0, max_candidates=300)
+    assert res.stats.force_closure > 0 and res.stats.too_low == res.stats.force_closure
+    assert res.candidates_evaluated == 0 and not res.grasps
+    assert _codes(panda, res, 1, pts, TABLE) == ["too-close-to-support"]
+    pts, nrm = _box((0.05, 0.04, 0.01))
+    res = plan_baseline(panda, pts, nrm, top_k=1, support_plane=TABLE, timeout_s=5.0, max_candidates=300)
+    assert 0 < res.stats.too_low < res.stats.force_closure and len(res.grasps) == 1
+
+
 def test_no_time_left_for_the_verifier(panda: Hand) -> None:
     pts, nrm = _box((0.05, 0.04, 0.08))
     res = plan_baseline(panda, pts, nrm, top_k=1, support_plane=TABLE, timeout_s=0.0, max_candidates=300)
