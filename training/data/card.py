@@ -219,11 +219,62 @@ def throughput_table(c: dict[str, Any]) -> str:
                   [row], 2)
 
 
-def write_card(root: Path, out: Path | None = None) -> tuple[Path, dict[str, Any]]:
-    """Write ``card.md`` (or ``out``) and ``card.json`` beside the shards; returns the markdown path and numbers."""
+#: Issue 9's dataset targets: every catalog training hand of 2 or 3 fingers at least this share valid of its
+#: checked sets and this many stored valid sets; procedural 3-finger hands this share; the build this long.
+TARGET_VALID, TARGET_STORED, TARGET_PROCEDURAL_3F, TARGET_WALL_S = 0.05, 1000, 0.02, 3600.0
+
+
+def targets_markdown(c: dict[str, Any]) -> str:
+    """The card's numbers against the dataset targets, met or missed, one line each."""
+    lines = []
+    for r in c["hands"]:
+        if r["split"] != "train" or r["k"] not in (2, 3):
+            continue
+        rate = r["n_valid_checked"] / max(r["n_checked"], 1)
+        if r["hand"].startswith("procedural"):
+            if r["k"] == 3:
+                ok = rate >= TARGET_PROCEDURAL_3F
+                lines.append(f"- {r['hand']}: {100 * rate:.1f} % valid of checked (target "
+                             f"{100 * TARGET_PROCEDURAL_3F:.0f} %): {'met' if ok else '**missed**'}")
+            continue
+        ok = rate >= TARGET_VALID and r["n_stored"] >= TARGET_STORED
+        lines.append(f"- {r['hand']}: {100 * rate:.1f} % valid of checked, {r['n_stored']} stored (targets "
+                     f"{100 * TARGET_VALID:.0f} %, {TARGET_STORED}): {'met' if ok else '**missed**'}")
+    ok = c["agreement"] >= AGREEMENT_TARGET
+    lines.append(f"- relaxation agreement {100 * c['agreement']:.1f} % (target {100 * AGREEMENT_TARGET:.0f} %): "
+                 + ("met" if ok else "**missed** (training keeps the oracle's labels only, see above)"))
+    ok = c["wall_s"] <= TARGET_WALL_S
+    lines.append(f"- build time {c['wall_s'] / 60:.1f} min on {c['runs'][-1]['workers'] if c['runs'] else '?'} "
+                 f"(target {TARGET_WALL_S / 60:.0f} min): {'met' if ok else '**missed**'}")
+    return "\n".join(lines)
+
+
+def compare_markdown(before: dict[str, Any], after: dict[str, Any]) -> str:
+    """Valid rates and stored valid sets per (split, hand), ``before`` (an earlier build's card.json) -> this one."""
+    old = {(r["split"], r["hand"]): r for r in before["hands"]}
+    rows = []
+    for r in after["hands"]:
+        o = old.get((r["split"], r["hand"]))
+        if o is None:
+            continue
+        rows.append([r["split"], r["hand"],
+                     f"{_pct(o['n_valid_checked'], o['n_checked'])} -> {_pct(r['n_valid_checked'], r['n_checked'])}",
+                     f"{o['n_stored']} -> {r['n_stored']}", f"{o['n_checked']} -> {r['n_checked']}"])
+    return _table(["split", "hand", "valid of checked", "stored valid sets", "checked"], rows, 2)
+
+
+def write_card(root: Path, out: Path | None = None, before: Path | None = None) -> tuple[Path, dict[str, Any]]:
+    """Write ``card.md`` (or ``out``) and ``card.json`` beside the shards; returns the markdown path and numbers.
+    ``before``: an earlier build's card.json, compared per hand at the end of the card."""
     c = collect(root)
     out = Path(out) if out is not None else Path(root) / "card.md"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(card_markdown(c))
+    text = card_markdown(c) + f"\n## Against the targets\n\n{targets_markdown(c)}\n"
+    if before is not None:
+        b = json.loads(Path(before).read_text())
+        text += (f"\n## Before -> after\n\nThis build against `{before}` (built "
+                 f"{b['runs'][-1]['finished'] if b.get('runs') else '?'}, config {b['config'].get('name')}):\n\n"
+                 f"{compare_markdown(b, c)}\n")
+    out.write_text(text)
     (Path(root) / "card.json").write_text(json.dumps(c, indent=1, default=lambda o: float(np.asarray(o))) + "\n")
     return out, c

@@ -59,11 +59,13 @@ def card_cmd(
     folder: Annotated[Path, typer.Argument(help="a dataset folder (the config's out)")],
     out: Annotated[Path | None, typer.Option("-o", "--out", help="markdown file (default FOLDER/card.md)")] = None,
     results: Annotated[bool, typer.Option(help="also write the throughput row to docs/RESULTS.md (repo root)")] = False,
+    before: Annotated[Path | None, typer.Option(help="an earlier card.json: valid rates before -> after")] = None,
 ) -> None:
-    """Counts, positives per hand and stage, generation time, relaxation rate, label agreement, size."""
+    """Counts, positives per hand and stage, generation time, relaxation rate, label agreement, size; the
+    dataset targets met or missed; with --before, the per-hand change against an earlier build."""
     from training.data.card import throughput_table, write_card
 
-    path, c = write_card(folder, out)
+    path, c = write_card(folder, out, before)
     if results:
         import sys
 
