@@ -21,11 +21,11 @@ sys.path.insert(0, str(ROOT))
 import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks.common import machine, write_json, write_section  # noqa: E402
 from training.data.generate import SOURCE_ORACLE, TABLE  # noqa: E402
 from training.data.hands import load_dataset_hand  # noqa: E402
 from training.data.shards import read_shard  # noqa: E402
 from unigrasp.grasp.clearance import SLACK_M, clears_support  # noqa: E402
-from benchmarks.common import machine, write_json, write_section  # noqa: E402
 
 SLACKS_M = (0.007, 0.004, 0.002, 0.0)
 CATALOG = ("allegro-3f", "jaco-3f", "robotiq-3f", "panda-hand", "pr2-gripper", "wsg-50", "robotiq-2f-140")
