@@ -77,9 +77,17 @@ def card_cmd(
             typer.echo("error: --results needs the repository's benchmarks/ (run from the repo root)", err=True)
             raise typer.Exit(2) from None
         name = c["config"].get("name", "dataset")
+        try:  # the build's --out, when it was not the config file's own
+            from training.data.config import config_path, load_config
+
+            default_out = load_config(config_path(name)).out
+        except (OSError, ValueError):
+            default_out = None
+        build_out = "" if default_out is not None and Path(default_out) == Path(folder) else f" --out {folder}"
+        compared = f" --before {before}" if before is not None else ""
         write_section(f"Dataset generation ({name})",
-                      f"unigrasp dataset build --config {name} && unigrasp dataset card "
-                      f"{folder} -o {out or path} --results", throughput_table(c))
+                      f"unigrasp dataset build --config {name}{build_out} && unigrasp dataset card "
+                      f"{folder} -o {out or path} --results{compared}", throughput_table(c))
     typer.echo(f"{c['totals']['pairs']} (instance, hand) pairs, {c['totals']['positives']} positives, "
                f"{c['wall_s']:.0f} s, agreement {100 * c['agreement']:.1f} % -> {path}")
 
