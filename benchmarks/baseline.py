@@ -78,8 +78,31 @@ def _worker_init() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per hand (procedural grippers pooled into one row): objects, success, median and p90 time."""
+def fits(rows: list[dict[str, Any]]) -> list[bool]:
+    """Per plan: does the object fit the hand (its narrowest width, unigrasp.grasp.explain.narrowest_width of the
+    same cloud, at most the hand's widest fingertip spread, hand_opening)? An object wider than that has no
+    grasp for this hand at all."""
+    from unigrasp.grasp.explain import hand_opening, narrowest_width
+
+    width: dict[tuple[str, int], float] = {}
+    opening: dict[str, float] = {}
+    out = []
+    for r in rows:
+        key = (str(r["object"]), int(r["scale"]))
+        if key not in width:
+            width[key] = narrowest_width(object_instance(*key).cloud().points)
+        if r["hand"] not in opening:
+            opening[str(r["hand"])] = hand_opening(load_dataset_hand(str(r["hand"])))
+        out.append(width[key] <= opening[str(r["hand"])])
+    return out
+
+
+def summarise(rows: list[dict[str, Any]], fit: list[bool] | None = None) -> list[dict[str, Any]]:
+    """Per hand (procedural grippers pooled into one row): objects, success, median and p90 time; with ``fit``
+    (per row, :func:`fits`) also the success on the objects that fit the hand."""
+    fit = fit if fit is not None else [True] * len(rows)
+    for r, f in zip(rows, fit, strict=True):
+        r["fits"] = bool(f)
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         key = "procedural 3-finger (stream 9)" if str(r["hand"]).startswith("proc") else str(r["hand"])
@@ -98,8 +121,11 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                                      and int(r["ik_solved"]) == 0 for r in failed),
                "every solution collides": sum(not r["timed_out"] and int(r["ik_solved"]) > 0
                                               for r in failed)}
+        fitting = np.array([bool(r["fits"]) for r in rs])
         out.append({"hand": key, "fingers": fingers, "plans": len(rs),
                     "hands": len({r["hand"] for r in rs}), "success": float(found.mean()),
+                    "fitting_plans": int(fitting.sum()),
+                    "success_fitting": float(found[fitting].mean()) if fitting.any() else None,
                     "median_s": float(np.median(ms) / 1e3), "p90_s": float(np.percentile(ms, 90) / 1e3),
                     "median_s_found": float(np.median(ms[found]) / 1e3) if found.any() else None,
                     "timed_out": float(np.mean([bool(r["timed_out"]) for r in rs])),
@@ -119,14 +145,18 @@ def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_obj
              f"{TARGET_MANY:.0%} for 3 or more, median time <= {TARGET_MEDIAN_S:.0f} s. Time includes the budget "
              "spent when fewer than five are found; 'median when found' only counts plans that found one. Failed "
              "plans by cause: the budget ran out (t), candidates ran out with none in force closure (fc), with "
-             "none solved by IK (ik), or with every IK solution colliding (col).", "",
-             "| hand | fingers | plans | success | target | median (s) | p90 (s) | median when found (s) | "
-             "budget spent | failed: t / fc / ik / col | meets both |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "none solved by IK (ik), or with every IK solution colliding (col). 'Objects that fit': plans whose "
+             "object's narrowest width is at most the hand's widest fingertip spread (the others have no grasp "
+             "for this hand); the targets are on all plans.", "",
+             "| hand | fingers | plans | success | target | objects that fit: plans, success | median (s) | p90 (s) "
+             "| median when found (s) | budget spent | failed: t / fc / ik / col | meets both |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in summary:
         mf = "-" if r["median_s_found"] is None else f"{r['median_s_found']:.2f}"
+        sf = "-" if r["success_fitting"] is None else f"{r['success_fitting']:.0%}"
         lines.append(f"| {r['hand']} | {r['fingers']} | {r['plans']} | {r['success']:.0%} | "
-                     f"{r['success_target']:.0%} | {r['median_s']:.2f} | {r['p90_s']:.2f} | {mf} | "
+                     f"{r['success_target']:.0%} | {r['fitting_plans']}, {sf} | {r['median_s']:.2f} | "
+                     f"{r['p90_s']:.2f} | {mf} | "
                      f"{r['timed_out']:.0%} | {' / '.join(str(v) for v in r['failures'].values())} | "
                      f"{'yes' if r['meets'] else 'no'} |")
     return "\n".join(lines)
@@ -163,7 +193,7 @@ def main() -> None:
             f.flush()
             done[(str(r["hand"]), str(r["object"]), int(r["scale"]))] = r
     rows = [done[j] for j in jobs]
-    summary = summarise(rows)
+    summary = summarise(rows, fits(rows))
     for r in summary:
         print(f"{r['hand']:32s} {r['success']:.0%} median {r['median_s']:.2f} s", flush=True)
     write_json("baseline", {"top_k": TOP_K, "timeout_s": TIMEOUT_S, "objects": len(objects),
