@@ -9,7 +9,7 @@ from boxes import box_on_table
 from scipy.spatial.transform import Rotation
 
 from unigrasp.grasp.clearance import clearance_table, clears_support, elevations, exact_need
-from unigrasp.grasp.collision import below_plane, distal_links
+from unigrasp.grasp.collision import LINK_TOL_M, below_plane, collision_model, distal_links, reaches_below
 from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.ik import solve_ik
 from unigrasp.grasp.oracle import Cloud, validate
@@ -113,3 +113,27 @@ def test_jaco_proposals_taken_from_above_the_table_validate_more_often() -> None
         assert len(sets)
         rates.append(validate(hand, cloud, sets[:128], support_plane=TABLE).valid.mean())
     assert rates[1] > rates[0], rates
+
+
+@pytest.mark.parametrize("name", ["robotiq-3f", "jaco-3f"])  # jaco-3f: links of 4512 hull vertices
+def test_reaches_below_equals_every_vertex(name: str) -> None:
+    """The spheres-then-coarse-vertices plane test against every hull vertex of every piece, at three depths
+    and for one configuration shared by all poses as well as one per pose."""
+    hand = load_catalog_hand(name)
+    rng = np.random.default_rng(0)
+    B = 300
+    R = Rotation.random(B, random_state=1).as_matrix()
+    t = rng.uniform([-0.1, -0.1, -0.05], [0.1, 0.1, 0.25], (B, 3))
+    model = collision_model(hand)
+    for x in (rng.uniform(hand.lower, hand.upper, (B, hand.dof)), hand.central[None]):
+        Rl, pl = hand.tree.link_poses(np.broadcast_to(x, (B, hand.dof)), model.links)  # one pose per piece
+        brute = np.full(B, np.inf)
+        for s in range(len(model.links)):
+            v = model.verts[model.vert_start[s]:model.vert_start[s + 1]]
+            world = np.einsum("bij,bkj->bki", R, np.einsum("bij,vj->bvi", Rl[:, s], v) + pl[:, s, None]) + t[:, None]
+            brute = np.minimum(brute, world[..., 2].min(axis=1))
+        for depth in (0.0, 0.002, 0.01):
+            expect = brute < -depth
+            assert 20 < expect.sum() < B - 20  # both kinds of pose are tested
+            np.testing.assert_array_equal(reaches_below(hand, R, t, x, TABLE, depth), expect)
+        np.testing.assert_array_equal(below_plane(hand, R, t, x, TABLE), brute < -LINK_TOL_M)

@@ -39,6 +39,8 @@ CONTACT_REGION_M = 0.01
 LINK_TOL_M = 0.002
 #: Above this fraction of (candidate, point) pairs near a link, all points go into its frame in one product.
 DENSE_FRACTION = 0.1
+#: Hull vertices per link in the support-plane test's first pass (HandCollisionModel.coarse).
+COARSE_VERTICES = 64
 #: Points tested against a piece's planes per matrix product (bounds the temporary memory).
 CHUNK_POINTS = 8192
 
@@ -55,7 +57,9 @@ class HandCollisionModel:
     inside (padding rows never bind); n_facets : (S,); verts : (V, 3) hull vertices of all pieces, piece s
     owning rows vert_start[s] : vert_start[s + 1]; centre : (S, 3), radius : (S,) bounding spheres;
     box : (S, 2, 3) bounding boxes; excess : (S,) how far a piece may reach outside its exact hull
-    (planes reduced, see :mod:`unigrasp.grasp.convex`). All in link frames.
+    (planes reduced, see :mod:`unigrasp.grasp.convex`). Per link, for the support-plane test: coarse, rows
+    coarse_start[g] : coarse_start[g + 1], at most COARSE_VERTICES of its pieces' hull vertices (farthest
+    point sampled), every one of which lies within coarse_gap[g] of one of them. All in link frames.
     """
 
     groups: np.ndarray
@@ -72,6 +76,9 @@ class HandCollisionModel:
     radius: np.ndarray
     box: np.ndarray
     excess: np.ndarray
+    coarse: np.ndarray
+    coarse_start: np.ndarray
+    coarse_gap: np.ndarray
 
 
 def distal_links(hand: Hand) -> dict[str, int]:
@@ -130,6 +137,7 @@ def collision_model(hand: Hand) -> HandCollisionModel:
         centre=centre,
         radius=np.array([np.linalg.norm(v - c, axis=1).max() for v, c in zip(verts, centre, strict=True)]),
         box=np.stack([lo, hi], axis=1), excess=np.array([p.excess for p in pieces]),
+        **_coarse_vertices(verts, group_start),
     )
     hand.info["collision_model"] = model
     return model
@@ -144,40 +152,72 @@ def _depth_beyond(q: np.ndarray, planes: np.ndarray, tol: np.ndarray) -> np.ndar
     return out
 
 
-def _lowest(model: HandCollisionModel, Rw: np.ndarray, tw: np.ndarray, support_plane: tuple[np.ndarray, float]
-            ) -> np.ndarray:
-    """(B,) signed height above the plane ``normal . p = offset`` of the lowest hull vertex of the links at
-    world poses Rw (B, G, 3, 3), tw (B, G, 3)."""
+def _coarse_vertices(verts: list[np.ndarray], group_start: np.ndarray) -> dict[str, np.ndarray]:
+    """Per link (pieces group_start[g] : group_start[g + 1] of verts): up to COARSE_VERTICES of its hull vertices
+    and the largest distance of any of them to the nearest one kept (HandCollisionModel.coarse*)."""
+    from unigrasp.clouds.fps import farthest_point_sample
+
+    coarse, start, gap = [], [0], []
+    for a, b in pairwise(group_start):
+        v = np.vstack(verts[a:b])
+        keep = v[farthest_point_sample(v, min(COARSE_VERTICES, len(v)))] if len(v) > COARSE_VERTICES else v
+        d = np.full(len(v), np.inf)
+        for c in range(0, len(keep), 64):  # bounded memory: (V, 64) at a time
+            d = np.minimum(d, np.linalg.norm(v[:, None] - keep[None, c:c + 64], axis=2).min(axis=1))
+        coarse.append(keep)
+        start.append(start[-1] + len(keep))
+        gap.append(float(d.max()) if len(d) else 0.0)
+    return {"coarse": np.vstack(coarse) if coarse else np.zeros((0, 3)), "coarse_start": np.array(start),
+            "coarse_gap": np.array(gap)}
+
+
+def _reaches(model: HandCollisionModel, Rw: np.ndarray, tw: np.ndarray, support_plane: tuple[np.ndarray, float],
+             depth: float) -> np.ndarray:
+    """(B,) bool: some hull vertex of the links at world poses Rw (B, G, 3, 3), tw (B, G, 3) lies more than depth
+    below the plane ``normal . p = offset``. Exact: per link, its bounding sphere clears most poses, its coarse
+    vertices (within coarse_gap of every vertex) decide most of the rest, all its vertices the remainder."""
     nrm = np.asarray(support_plane[0], dtype=float)
     scale = float(np.linalg.norm(nrm))
     nrm = nrm / scale
+    off = float(support_plane[1]) / scale
     u = np.einsum("blji,j->bli", Rw, nrm)  # the plane normal in each link frame
-    out = np.full(len(Rw), np.inf)
-    for g in range(len(model.groups)):  # links, each vectorised over the batch
-        v = model.verts[model.vert_start[model.group_start[g]] : model.vert_start[model.group_start[g + 1]]]
-        lowest = (u[:, g] @ v.T).min(axis=1) + tw[:, g] @ nrm  # support function of the link's pieces
-        out = np.minimum(out, lowest - float(support_plane[1]) / scale)
+    h0 = tw @ nrm - off  # (B, G) height of each link frame's origin
+    sphere = np.einsum("bli,li->bl", u, model.group_centre) + h0 - model.group_radius
+    out = np.zeros(len(Rw), dtype=bool)
+    for g in range(len(model.groups)):  # links; each only for the poses still undecided
+        todo = np.flatnonzero(~out & (sphere[:, g] < -depth))
+        if not len(todo):
+            continue
+        c = model.coarse[model.coarse_start[g]:model.coarse_start[g + 1]]
+        low = (u[todo, g] @ c.T).min(axis=1) + h0[todo, g]  # >= the true lowest point, by at most the gap
+        out[todo[low < -depth]] = True
+        unsure = todo[(low >= -depth) & (low - model.coarse_gap[g] < -depth)]
+        if len(unsure):
+            v = model.verts[model.vert_start[model.group_start[g]]:model.vert_start[model.group_start[g + 1]]]
+            out[unsure] = (u[unsure, g] @ v.T).min(axis=1) + h0[unsure, g] < -depth
     return out
 
 
-def lowest_point(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, support_plane: tuple[np.ndarray, float]
-                 ) -> np.ndarray:
-    """(B,) signed height above the support plane of the hand's lowest point at root poses (R, t) (B, 3, 3),
-    (B, 3) and joints x (B, d) (cheap: one support function per link; +inf for a hand without geometry)."""
+def reaches_below(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, support_plane: tuple[np.ndarray, float],
+                  depth: float = LINK_TOL_M) -> np.ndarray:
+    """(B,) bool: does the hand, at root poses (R, t) (B, 3, 3), (B, 3) and joints x (B, d) -- or one
+    configuration (1, d) for every pose -- reach more than ``depth`` below the support plane? With the default
+    depth this is the table part of :func:`hand_collides`."""
     model = collision_model(hand)
     if not len(model.links) or not len(R):
-        return np.full(len(R), np.inf)
-    Rl, pl = hand.tree.link_poses(np.atleast_2d(x), model.groups)
-    Rw = np.einsum("bij,bljk->blik", R, Rl)
-    tw = np.einsum("bij,blj->bli", R, pl) + t[:, None]
-    return _lowest(model, Rw, tw, support_plane)
+        return np.zeros(len(R), dtype=bool)
+    x = np.atleast_2d(x)
+    Rl, pl = hand.tree.link_poses(x, model.groups)  # one configuration (1, d) serves every pose
+    Rw = np.einsum("bij,bljk->blik", R, np.broadcast_to(Rl, (len(R), *Rl.shape[1:])))
+    tw = np.einsum("bij,blj->bli", R, np.broadcast_to(pl, (len(R), *pl.shape[1:]))) + t[:, None]
+    return _reaches(model, Rw, tw, support_plane, depth)
 
 
 def below_plane(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, support_plane: tuple[np.ndarray, float]
                 ) -> np.ndarray:
     """(B,) bool: does the hand reach more than LINK_TOL_M below the support plane (the table part of
     :func:`hand_collides`)?"""
-    return lowest_point(hand, R, t, x, support_plane) < -LINK_TOL_M
+    return reaches_below(hand, R, t, x, support_plane, LINK_TOL_M)
 
 
 def hand_collides(
@@ -212,7 +252,7 @@ def hand_collides(
         contacts = np.einsum("bij,bkj->bki", R, p) + t[:, None]
     contacts = np.asarray(contacts, dtype=float)
     if support_plane is not None:
-        hit |= _lowest(model, Rw, tw, support_plane) < -LINK_TOL_M
+        hit |= _reaches(model, Rw, tw, support_plane, LINK_TOL_M)
     P = np.asarray(points, dtype=float)
     Pb = np.broadcast_to(P, (B, *P.shape[-2:])) if P.ndim == 2 else P
     cw = np.einsum("blij,lj->bli", Rw, model.group_centre) + tw  # (B, G, 3) sphere centres in the world

@@ -311,15 +311,16 @@ def _above(hand: Hand, shape: dict[str, np.ndarray], s: int, c: np.ndarray, m: n
     """(R,) bool: sets with contacts c and outward normals m (R, k, 3) where the hand, at the configuration
     s it matched and posed onto them as the IK's seed would pose it (two fingers: at one of its rolls about
     the contact axis), stays within TABLE_SLACK_M of the support plane."""
-    from unigrasp.grasp.collision import lowest_point
+    from unigrasp.grasp.collision import reaches_below
     from unigrasp.grasp.ik import seed_poses
 
     x = np.broadcast_to(shape["X"][s], (len(c), hand.dof))
     frames = (np.broadcast_to(shape["tips"][s], c.shape), np.broadcast_to(shape["pads"][s], c.shape))
     R, t = seed_poses(hand, c, x, normals=m, frames=frames)  # (R, S, ...): 2 fingers try the IK's S rolls
     S = R.shape[1]
-    low = lowest_point(hand, R.reshape(-1, 3, 3), t.reshape(-1, 3), np.repeat(x, S, axis=0), support_plane)
-    return low.reshape(-1, S).max(axis=1) >= -TABLE_SLACK_M
+    low = reaches_below(hand, R.reshape(-1, 3, 3), t.reshape(-1, 3), shape["X"][s][None], support_plane,
+                        TABLE_SLACK_M)
+    return ~low.reshape(-1, S).all(axis=1)
 
 
 def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 0,
