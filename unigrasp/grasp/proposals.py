@@ -320,7 +320,7 @@ def _above(hand: Hand, shape: dict[str, np.ndarray], s: int, c: np.ndarray, m: n
     S = R.shape[1]
     low = reaches_below(hand, R.reshape(-1, 3, 3), t.reshape(-1, 3), shape["X"][s][None], support_plane,
                         TABLE_SLACK_M)
-    keep: np.ndarray = ~low.reshape(-1, S).all(axis=1)
+    keep: np.ndarray = np.logical_not(np.all(low.reshape(-1, S), axis=1))
     return keep
 
 
