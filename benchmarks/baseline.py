@@ -146,8 +146,8 @@ def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_obj
              "spent when fewer than five are found; 'median when found' only counts plans that found one. Failed "
              "plans by cause: the budget ran out (t), candidates ran out with none in force closure (fc), with "
              "none solved by IK (ik), or with every IK solution colliding (col). 'Objects that fit': plans whose "
-             "object's narrowest width is at most the hand's widest fingertip spread (the others have no grasp "
-             "for this hand); the targets are on all plans.", "",
+             "object's narrowest width is at most the hand's widest fingertip spread (the others are too wide "
+             "for this hand as a whole, though a handle or a rim may still fit); the targets are on all plans.", "",
              "| hand | fingers | plans | success | target | objects that fit: plans, success | median (s) | p90 (s) "
              "| median when found (s) | budget spent | failed: t / fc / ik / col | meets both |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
