@@ -24,6 +24,7 @@ import numpy as np  # noqa: E402
 from benchmarks.common import machine, write_json, write_section  # noqa: E402
 from training.data.generate import SOURCE_ORACLE, TABLE  # noqa: E402
 from training.data.hands import load_dataset_hand  # noqa: E402
+from training.data.samples import candidate_sets  # noqa: E402
 from training.data.shards import read_shard  # noqa: E402
 from unigrasp.grasp.clearance import SLACK_M, clears_support  # noqa: E402
 
@@ -52,9 +53,8 @@ def main() -> None:
             for h in present:
                 g = f[h]
                 k = int(g.attrs["k"])
-                key = f"k{k}"
-                heur = np.asarray(inst["fc"][key]["sets"]).reshape(-1, k) if key in inst["fc"] else np.zeros((0, k))
-                sets = np.concatenate([heur, np.asarray(g["extra/sets"]).reshape(-1, k)]).astype(np.int64)
+                fc = inst["fc"].get(f"k{k}", {}).get("sets", np.zeros((0, k)))
+                sets = candidate_sets(fc, g, k)
                 checked = np.flatnonzero(g["source"][:] == SOURCE_ORACLE)
                 valid = g["label"][:][checked] == 1
                 hand = load_dataset_hand(h)

@@ -18,8 +18,7 @@ import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmarks.common import machine, write_json, write_section  # noqa: E402
-
-SOURCE_ORACLE = 1  # training/data/generate.py
+from training.data.generate import SOURCE_ORACLE  # noqa: E402
 
 
 def main() -> None:

@@ -91,3 +91,11 @@ def homogeneous(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, p
     return T
+
+
+def unit_plane(plane: tuple[np.ndarray, float]) -> tuple[np.ndarray, float]:
+    """A plane ``normal . x = offset`` with its normal made unit (and the offset scaled with it), so that
+    ``x @ normal - offset`` is the signed distance above it."""
+    n = np.asarray(plane[0], dtype=float)
+    scale = max(float(np.linalg.norm(n)), 1e-12)
+    return n / scale, float(plane[1]) / scale

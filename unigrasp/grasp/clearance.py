@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from unigrasp.constants import NORMAL_TOL_DEG
+from unigrasp.geometry import unit_plane
 from unigrasp.grasp.collision import LINK_TOL_M, collision_model
 from unigrasp.hands.model.hand import Hand
 
@@ -112,10 +113,8 @@ def clears_support(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np
     sets = np.asarray(sets, dtype=int).reshape(-1, hand.n_fingers)
     if support_plane is None or not len(sets):
         return np.ones(len(sets), dtype=bool)
-    u = np.asarray(support_plane[0], dtype=float)
-    scale = max(float(np.linalg.norm(u)), 1e-12)
-    u = u / scale
-    height = points @ u - float(support_plane[1]) / scale  # (P,)
+    u, offset = unit_plane(support_plane)
+    height = points @ u - offset  # (P,)
     elev = np.arcsin(np.clip(normals @ u, -1.0, 1.0))
     g = np.clip(np.rint((elev + np.pi / 2) / np.pi * (ELEVATIONS - 1)).astype(int), 0, ELEVATIONS - 1)
     need = clearance_table(hand).min(axis=0)  # any finger may take the contact

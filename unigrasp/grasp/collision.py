@@ -28,6 +28,7 @@ from itertools import pairwise
 import numpy as np
 
 from unigrasp.constants import CONTACT_TOL_M
+from unigrasp.geometry import unit_plane
 from unigrasp.grasp.convex import convex_pieces
 from unigrasp.hands.model.hand import Hand
 
@@ -176,10 +177,7 @@ def _reaches(model: HandCollisionModel, Rw: np.ndarray, tw: np.ndarray, support_
     """(B,) bool: some hull vertex of the links at world poses Rw (B, G, 3, 3), tw (B, G, 3) lies more than depth
     below the plane ``normal . p = offset``. Exact: per link, its bounding sphere clears most poses, its coarse
     vertices (within coarse_gap of every vertex) decide most of the rest, all its vertices the remainder."""
-    nrm = np.asarray(support_plane[0], dtype=float)
-    scale = float(np.linalg.norm(nrm))
-    nrm = nrm / scale
-    off = float(support_plane[1]) / scale
+    nrm, off = unit_plane(support_plane)
     u = np.einsum("blji,j->bli", Rw, nrm)  # the plane normal in each link frame
     h0 = tw @ nrm - off  # (B, G) height of each link frame's origin
     sphere = np.einsum("bli,li->bl", u, model.group_centre) + h0 - model.group_radius

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from unigrasp.clouds.check import MAX_SPAN_M, units_problem
+from unigrasp.geometry import unit_plane
 from unigrasp.grasp.verify import VerifyStats
 from unigrasp.hands.model.hand import Hand
 
@@ -104,8 +105,8 @@ def explain(
     if support_plane is not None and stats.below_support >= stats.force_closure:
         where = ""
         if points is not None:
-            n = np.asarray(support_plane[0], dtype=float)
-            height = (np.asarray(points, dtype=float) @ n - float(support_plane[1])) / max(np.linalg.norm(n), 1e-12)
+            n, offset = unit_plane(support_plane)
+            height = np.asarray(points, dtype=float) @ n - offset
             where = f" ({int(np.count_nonzero(height < 0))} of {len(height)} cloud points lie below it)"
         hints.append(Hint("below-support-plane", f"every one of the {stats.force_closure} candidates in force closure "
                           f"has a contact below the support plane{where}: the hand would have to enter the table. "

@@ -249,8 +249,8 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
     """Sets (<= PER_CONFIG, k) of search-point indices in finger order matching one shape Dh, Eh (k, k).
 
     With the search points and pad-side normals ``pn`` ((L, 3), (L, 3)) and the shape's out-of-plane
-    components Oh (k,) (3+ fingers, :func:`_out_of_plane`), sets whose normals leave the plane of their
-    first three points on the other side than the hand's pads (beyond OUT_TOL) are not grown."""
+    components Oh (k,) (:func:`_out_of_plane`), a 3-finger set whose normals leave the plane of its points
+    on the other side than the hand's pads (beyond OUT_TOL) is not grown."""
     k = len(Dh)
     tol = dist_tol(k)
     cache: dict[tuple[int, int], np.ndarray] = {}
@@ -274,7 +274,7 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
         for a in range(f):  # distinct points
             mask[np.arange(len(rows)), rows[:, a]] = False
         if pn is not None and Oh is not None and k == 3:
-            _side_filter(rows, mask, f, pn[0], pn[1], Oh)
+            _side_filter(rows, mask, pn[0], pn[1], Oh)
         live = np.flatnonzero(mask.any(axis=1))  # partial sets that some point extends
         keep = _cap(live, PARTIAL_CAP if f < k - 1 else PER_CONFIG, rng)
         r, c = _pick(mask[keep], 1 if f == k - 1 else BRANCH, rng)
@@ -282,27 +282,19 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
     return rows.reshape(-1, k)
 
 
-def _side_filter(rows: np.ndarray, mask: np.ndarray, f: int, P: np.ndarray, N: np.ndarray, Oh: np.ndarray) -> None:
-    """Clear the entries of mask (R, L) (point j may take finger f >= 2 after partial set r) whose normals
-    leave the plane of the set's first three points on the other side than the hand's pads: the shape's
-    out-of-plane components Oh (k,) (:func:`_out_of_plane`) within OUT_TOL. Only the admissible entries are
+def _side_filter(rows: np.ndarray, mask: np.ndarray, P: np.ndarray, N: np.ndarray, Oh: np.ndarray) -> None:
+    """Clear the entries of mask (R, L) (point j may take the third finger after the pair rows (R, 2)) whose
+    normals leave the plane of the three points on the other side than the hand's pads: the shape's
+    out-of-plane components Oh (3,) (:func:`_out_of_plane`) within OUT_TOL. Only the admissible entries are
     evaluated; where the plane, or the shape's, is degenerate (NaN), the entry stays."""
     r, j = np.nonzero(mask)
     if not len(r):
         return
-    rr = rows[r]
-    third = j if f == 2 else rr[:, 2]
-    trio = np.stack([rr[:, 0], rr[:, 1], third], axis=1)  # (M, 3)
+    trio = np.stack([rows[r, 0], rows[r, 1], j], axis=1)  # (M, 3)
     Ot = _out_of_plane(P[trio], N[trio])  # (M, 3)
     bad = np.zeros(len(r), dtype=bool)
-    if f == 2:
-        for a in range(3):
-            bad |= np.abs(Ot[:, a] - Oh[a]) >= OUT_TOL  # NaN compares False: passes
-    else:
-        u = np.cross(P[rr[:, 1]] - P[rr[:, 0]], P[rr[:, 2]] - P[rr[:, 0]])
-        u = u / np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-18)
-        o = np.where(np.isnan(Ot[:, 0]), np.nan, np.einsum("mi,mi->m", N[j], u))
-        bad |= np.abs(o - Oh[f]) >= OUT_TOL
+    for a in range(3):
+        bad |= np.abs(Ot[:, a] - Oh[a]) >= OUT_TOL  # NaN compares False: passes
     mask[r[bad], j[bad]] = False
 
 

@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from unigrasp.constants import CONTACT_TOL_M
+from unigrasp.geometry import unit_plane
 from unigrasp.grasp.clearance import clears_support
 from unigrasp.grasp.force_closure import force_closure
 from unigrasp.grasp.oracle import Cloud, validate
@@ -60,9 +61,8 @@ def below_support(cloud: Cloud, sets: np.ndarray, support_plane: tuple[np.ndarra
     """(K,) bool: the (K, k) index sets with a contact more than CONTACT_TOL_M below the support plane."""
     if support_plane is None or not len(sets):
         return np.zeros(len(sets), dtype=bool)
-    normal = np.asarray(support_plane[0], dtype=float)
-    scale = max(float(np.linalg.norm(normal)), 1e-12)
-    height = (cloud.points[sets] @ normal - float(support_plane[1])) / scale  # (K, k)
+    normal, offset = unit_plane(support_plane)
+    height = cloud.points[sets] @ normal - offset  # (K, k)
     return (height < -CONTACT_TOL_M).any(axis=1)
 
 
