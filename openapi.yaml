@@ -479,6 +479,20 @@ components:
           maxItems: 3
           minItems: 3
           title: Normal
+        pad_offset:
+          anyOf:
+          - prefixItems:
+            - type: number
+            - type: number
+            - type: number
+            type: array
+            maxItems: 3
+            minItems: 3
+          - type: 'null'
+          title: Pad Offset
+          description: 'the point of the finger''s tip link, in that link''s frame, that touches the contact:
+            its contact frame offset, or the distal end of the same pad (a low object near a table is
+            taken with the pads'' ends); null when ik is false'
       type: object
       required:
       - finger

@@ -119,6 +119,10 @@ class Contact(BaseModel):
     index: int = Field(description="index into the points as sent")
     point: Vec3
     normal: Vec3
+    pad_offset: Vec3 | None = Field(
+        None, description="the point of the finger's tip link, in that link's frame, that touches the contact: "
+                          "its contact frame offset, or the distal end of the same pad (a low object near a "
+                          "table is taken with the pads' ends); null when ik is false")
 
 
 class Pose(BaseModel):

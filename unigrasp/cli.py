@@ -371,8 +371,10 @@ def grasp_render(
                 continue
             R, t = pose_from_json(g["hand_pose"])
             x = np.array([q[j] for j in h.tree.independent])
+            pads = [c.get("pad_offset") for c in g["contacts"]]
             found.append(Grasp(np.array([c["index"] for c in g["contacts"]]), R, t, x, g["quality"], g["score"],
-                               (g["ik_error_mm"] or 0.0) / 1e3))
+                               (g["ik_error_mm"] or 0.0) / 1e3,
+                               None if any(p is None for p in pads) else np.array(pads, dtype=float)))
     scenes = [p for p in (out if out.suffix.lower() == ".glb" else None, glb) if p is not None]
     if out.suffix.lower() != ".glb":
         typer.echo(str(render_grasps(h, points, normals, found, out, columns=columns)))

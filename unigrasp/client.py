@@ -66,6 +66,7 @@ class Contact(TypedDict):
     index: int
     point: list[float]
     normal: list[float]
+    pad_offset: list[float] | None
 
 
 class Pose(TypedDict):

@@ -1,5 +1,6 @@
-"""The validity oracle on a sphere and a box, with a 2- and a 3-finger hand: the grasps it accepts are
-grasps a person would accept (closure, tips on the contacts, nothing through the object or the table)."""
+"""The validity oracle on a sphere and a box, with a 2- and a 3-finger hand, and on a box too low for a
+gripper's pad centres: the grasps it accepts are grasps a person would accept (closure, the touching pad
+points on the contacts, nothing through the object or the table)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import trimesh
 
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
 from unigrasp.grasp.collision import CONTACT_REGION_M, LINK_TOL_M, TIP_TOL_M, distal_links
+from unigrasp.grasp.ik import pad_offsets
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
@@ -16,8 +18,9 @@ TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 
 
 def _object(kind: str) -> tuple[trimesh.Trimesh, Cloud]:
-    mesh = trimesh.creation.icosphere(subdivisions=4, radius=0.03) if kind == "sphere" else (
-        trimesh.creation.box(extents=(0.05, 0.05, 0.05)))
+    mesh = {"sphere": lambda: trimesh.creation.icosphere(subdivisions=4, radius=0.03),
+            "box": lambda: trimesh.creation.box(extents=(0.05, 0.05, 0.05)),
+            "low box": lambda: trimesh.creation.box(extents=(0.05, 0.05, 0.016))}[kind]()
     mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])  # resting on the table
     pts, face = trimesh.sample.sample_surface_even(mesh, 2048, seed=0)
     return mesh, Cloud(np.asarray(pts), mesh.face_normals[face])
@@ -36,7 +39,8 @@ def _candidates(cloud: Cloud, k: int, n: int, seed: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize(("hand_name", "kind"), [("panda-hand", "sphere"), ("panda-hand", "box"),
-                                                 ("allegro-3f", "sphere"), ("allegro-3f", "box")])
+                                                 ("allegro-3f", "sphere"), ("allegro-3f", "box"),
+                                                 ("sawyer-gripper", "low box")])
 def test_accepted_grasps_are_sound(hand_name: str, kind: str) -> None:
     hand = load_catalog_hand(hand_name)
     mesh, cloud = _object(kind)
@@ -45,12 +49,20 @@ def test_accepted_grasps_are_sound(hand_name: str, kind: str) -> None:
     assert v.valid.sum() >= 5, f"only {v.valid.sum()} valid of {len(sets)} ({v.force_closure.sum()} in closure)"
     assert np.all(v.force_closure[v.valid] & v.ik_success[v.valid] & v.collision_free[v.valid])
     distal = distal_links(hand)
+    pads = [int(v.solution(int(b))[5]) for b in np.flatnonzero(v.valid)]  # type: ignore[index]
+    if kind == "low box":  # 16 mm high: the Sawyer's pad centres are 17 mm above its fingertips' ends
+        assert all(pads), "a pad centre touched a contact on the low box without entering the table"
+    else:
+        assert not any(pads), "the distal pad points are for grasps the pad centres cannot take"
     for b in np.flatnonzero(v.valid)[:8]:
         sol = v.solution(int(b))
         assert sol is not None
-        R, t, x, assign, residual = sol
-        p, n = hand.tip_frames(x)
-        pw, nw = p[0] @ R.T + t, n[0] @ R.T
+        R, t, x, assign, residual, pad = sol
+        # The touching points, from the link poses and the pad offsets (not from hand.tip_frames).
+        Rl, pl = hand.tree.link_poses(x[None], hand.tip_links)
+        p = np.einsum("kij,kj->ki", Rl[0], pad_offsets(hand, pad)) + pl[0]
+        n = np.einsum("kij,kj->ki", Rl[0], hand.tip_normals)
+        pw, nw = p @ R.T + t, n @ R.T
         c, m = cloud.points[sets[b][assign]], cloud.normals[sets[b][assign]]
         assert np.all(np.linalg.norm(pw - c, axis=1) < CONTACT_TOL_M) and residual < CONTACT_TOL_M
         assert np.all(np.einsum("ki,ki->k", nw, -m) > np.cos(np.radians(NORMAL_TOL_DEG)))

@@ -79,3 +79,30 @@ def test_pads_of_curling_fingers_are_the_generators_pads(seed: int) -> None:
         assert angle.max() < 1.0 and dist.max() < 5e-4, (angle, dist)
     else:
         assert angle.max() < 20.0 and dist.max() < 4e-3, (angle, dist)
+
+
+def test_the_distal_pad_point_is_on_the_same_face_towards_the_fingertip() -> None:
+    """The pad box spans z 40..60 mm of the tip frame, its contact at the middle (z 50 mm): the distal point
+    is on the same face (x = R + PAD, normal +x), DISTAL_EDGE_M short of its end (z 60 mm), a few mm
+    from the contact; a trimesh query (no code shared) puts it on the tip's surface."""
+    import trimesh
+
+    hand = loader.load_hand(URDF.encode(), filename="padded.urdf")
+    d = np.asarray(hand.distal_offsets)
+    assert np.allclose(d[:, 0], R + PAD, atol=1e-6) and np.allclose(d[:, 1], 0.0, atol=1e-6)
+    end = 0.06 - pads.DISTAL_EDGE_M
+    assert np.all(d[:, 2] > 0.05 + pads.DISTAL_MIN_SHIFT_M - 1e-9) and np.all(d[:, 2] <= end + 1e-9), d[:, 2]
+    assert np.all(d[:, 2] >= end - 2 * pads.DISTAL_STEP_M), d[:, 2]
+    for k, f in enumerate(hand.fingers):
+        _, dist, _ = trimesh.proximity.closest_point(hand.link_meshes[f.tip_link], d[k][None])
+        assert dist[0] < 1e-6
+
+
+def test_given_contact_frames_have_no_distal_point() -> None:
+    """A contact frame the user gives is where the finger touches: no second point is made for it."""
+    from unigrasp.hands.model.options import ContactFrameSpec, HandOptions
+
+    spec = HandOptions(contact_frames={t: ContactFrameSpec((R + PAD, 0.0, 0.05), (1.0, 0.0, 0.0))
+                                       for t in ("left", "right")})
+    hand = loader.load_hand(URDF.encode(), filename="padded.urdf", options=spec)
+    assert np.array_equal(hand.distal_offsets, hand.tip_offsets)

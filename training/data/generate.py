@@ -41,7 +41,8 @@ _PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pa
 #: The revision of the code that labels (oracle, filters, proposals) within a schema: part of every shard's key,
 #: so that a build after a change to how sets are labelled recomputes the shards instead of keeping old labels.
 #: 2: the table clearance filter, table-aware IK selection, proposals with the out-of-plane test and the table.
-LABELS_REVISION = 2
+#: 3: IK may touch with the pads' distal points where the pad centres would enter the table (valid/pad).
+LABELS_REVISION = 3
 
 
 def stable_seed(*parts: object) -> int:
@@ -149,11 +150,12 @@ def _ranges(name: str, n: int, margin: float) -> np.ndarray:
 
 def _check(hand: Any, cloud: Cloud, sets: np.ndarray, batch: int, seed: int
            ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Oracle verdicts (B,) of sets (B, k) in batches, and IK solutions (R, t, x, assignment, residual), (B, ...)."""
+    """Oracle verdicts (B,) of sets (B, k) in batches, and IK solutions (R, t, x, assignment, residual, pad),
+    (B, ...); ``pad`` 1 where the pads' distal points touch (unigrasp.grasp.ik.IKResult.pad)."""
     B, d, k = len(sets), hand.dof, hand.n_fingers
     valid = np.zeros(B, dtype=bool)
     sol = {"R": np.zeros((B, 3, 3)), "t": np.zeros((B, 3)), "x": np.zeros((B, d)),
-           "assignment": np.zeros((B, k), np.int32), "residual": np.full(B, np.inf)}
+           "assignment": np.zeros((B, k), np.int32), "residual": np.full(B, np.inf), "pad": np.zeros(B, np.uint8)}
     for s in range(0, B, batch):
         v = validate(hand, cloud, sets[s:s + batch], support_plane=TABLE, seed=seed)
         valid[s:s + batch] = v.valid

@@ -4,12 +4,13 @@ Normals are estimated (PCA of 30 neighbours, oriented away from the centroid) un
 sets come from two sources: the paper's heuristics on the object (:mod:`unigrasp.grasp.heuristics`; for 4
 and 5 fingers, which the paper does not cover, uniformly drawn sets) and the hand's own tip shapes
 (:func:`unigrasp.grasp.proposals.propose`, 2 to 5 fingers), which are what makes hands with few joints
-(Robotiq 3-finger, Jaco) reachable at all. They are merged (a heuristic set that is a proposal's points
-is dropped: the proposal keeps its finger order), filtered by force closure and ranked: each source by
-quality, best first, the two interleaved one for one (a quality-only order would put the hand's sets
-behind thousands of heuristic ones of higher quality that the hand cannot reach). The validity oracle
-then checks them in batches, in that order, until ``top_k`` are valid or the time runs out (10 s, as in
-the paper).
+(Robotiq 3-finger, Jaco) reachable at all; where the hand's usual shapes propose few sets in force
+closure, more of its configurations are matched (MORE_CONFIGS). They are merged (a heuristic set that is
+a proposal's points is dropped: the proposal keeps its finger order), filtered by force closure and
+ranked: each source by quality, best first, the two interleaved one for one (a quality-only order would
+put the hand's sets behind thousands of heuristic ones of higher quality that the hand cannot reach).
+The validity oracle then checks them in batches, in that order, until ``top_k`` are valid or the time
+runs out (10 s, as in the paper).
 """
 
 from __future__ import annotations
@@ -34,6 +35,11 @@ MAX_CANDIDATES = 20_000
 #: Hand-driven proposals per cloud, at most (and at most half of ``max_candidates``, so the force-closure
 #: cost of a small candidate budget, the service's 2000 triplets or 500 five-finger sets, grows by half).
 MAX_PROPOSALS = 2000
+#: When fewer than MIN_CLOSED_PROPOSALS proposals are in force closure, the hand's shapes are matched again
+#: over MORE_CONFIGS configurations (issue 9: on held-out objects where a 3-finger hand found none, 96
+#: configurations proposed 0-15 sets in closure and 256 proposed 7-45, at 0.3-0.7 s more).
+MIN_CLOSED_PROPOSALS = 32
+MORE_CONFIGS = 256
 
 
 @dataclass
@@ -99,8 +105,13 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     heur = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
                                  chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
     n_prop = min(MAX_PROPOSALS, max(max_candidates // 2, 1))
-    prop = (propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=n_prop, support_plane=support_plane)
-            if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
+    prop = np.zeros((0, k), dtype=np.int64)
+    if proposals and MIN_FINGERS <= k <= MAX_FINGERS:
+        prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=n_prop, support_plane=support_plane)
+        if len(prop) < n_prop and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS:
+            more = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=n_prop, support_plane=support_plane,
+                           configs=MORE_CONFIGS)
+            prop = np.concatenate([prop, more])[:n_prop]  # duplicates go in the merge below
     sets, from_hand = merge_candidates(prop, heur)
     fc, quality = closure_of(cloud, sets)
     by_quality = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]

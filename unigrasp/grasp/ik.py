@@ -17,6 +17,10 @@ Kabsch on the assigned points and pad normals for 3+ fingers (the assignment tri
 that fits best, normals included); for 2 fingers the contact axis is matched and the free rotation
 about it is sampled.
 
+With a support plane, a candidate solved only through it is solved again touching with each pad's
+distal point (:attr:`Hand.distal_offsets`, the same pad face nearer the fingertip's end: a gripper picks a
+low object off a table with the ends of its pads); ``IKResult.pad`` says which point touches.
+
 The LM itself runs compiled (:mod:`unigrasp.grasp.ik_kernel`, numba), problem by problem; the plain
 numpy version over the whole batch, :func:`lm_reference`, is kept as its reference (``backend=
 "reference"``) and both give the same solutions to rounding (tests/grasp/test_ik_kernel.py).
@@ -24,12 +28,13 @@ numpy version over the whole batch, :func:`lm_reference`, is kept as its referen
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
-from unigrasp.grasp.collision import below_plane
+from unigrasp.grasp.collision import below_plane, collision_model
 from unigrasp.grasp.ik_kernel import as_tuple, kabsch_centred, kernel_data, lm_kernel
 from unigrasp.hands.model.hand import Hand
 
@@ -71,6 +76,8 @@ class IKResult:
     R : (B, 3, 3), t : (B, 3) root pose in the contacts' frame; x : (B, d) independent joint values;
     assignment : (B, k) contact index assigned to each finger (finger i touches contact assignment[b, i]).
     clear : (B,) bool, the solution keeps every link above the support plane (None when none was given).
+    pad : (B,) int8, which point of each pad touches: 0 the contact offsets (``hand.tip_offsets``), 1 the
+    distal pad points (``hand.distal_offsets``); see :func:`pad_offsets`.
     """
 
     success: np.ndarray
@@ -82,6 +89,7 @@ class IKResult:
     x: np.ndarray
     assignment: np.ndarray
     clear: np.ndarray | None = None
+    pad: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=np.int8))
 
     @property
     def good(self) -> np.ndarray:
@@ -90,7 +98,27 @@ class IKResult:
 
 
 #: The fields of an IKResult that hold one solution per candidate (copied together when merging).
-SOLUTION_FIELDS = ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment")
+SOLUTION_FIELDS = ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment", "pad")
+
+
+def pad_offsets(hand: Hand, pad: int) -> np.ndarray:
+    """(k, 3) the points of the pads that touch, in the tip link frames, for ``IKResult.pad`` value ``pad``."""
+    return np.asarray(hand.distal_offsets if pad else hand.tip_offsets)
+
+
+def distal_hand(hand: Hand) -> Hand | None:
+    """The hand touching with its distal pad points (``tip_offsets = hand.distal_offsets``), or None when no
+    finger has one. Built once and cached on the hand; it shares the hand's collision model."""
+    cached = hand.info.get("distal_hand")
+    if isinstance(cached, Hand) or cached is False:
+        return cached or None
+    if np.allclose(hand.distal_offsets, hand.tip_offsets):
+        hand.info["distal_hand"] = False
+        return None
+    variant = dataclasses.replace(hand, tip_offsets=np.array(hand.distal_offsets),
+                                  info={"collision_model": collision_model(hand)})
+    hand.info["distal_hand"] = variant
+    return variant
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -415,7 +443,7 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     return IKResult(
         success=ok[best], pos_err=pos[best], ang_err=ang[best], residual=pos[best].max(1),
         R=R[best], t=t[best], x=x[best], assignment=assign[np.arange(B), a_idx],
-        clear=None if clear is None else clear[best],
+        clear=None if clear is None else clear[best], pad=np.zeros(B, dtype=np.int8),
     )
 
 
@@ -432,6 +460,7 @@ def solve_ik(
     prefer: np.ndarray | None = None,
     backend: str = "compiled",
     support_plane: tuple[np.ndarray, float] | None = None,
+    distal: bool = True,
 ) -> IKResult:
     """IK for B candidate contact sets at once.
 
@@ -444,6 +473,9 @@ def solve_ik(
     closest to ``prefer`` (3,) or (B, 3) -- e.g. down onto a table -- else the lowest residual; with a
     ``support_plane`` (normal, offset), solutions that keep every link above it come first.
     backend : "compiled" (the numba kernel) or "reference" (the same LM in plain numpy), see LM_BACKENDS.
+    distal : with a ``support_plane``, candidates solved only through it are solved again, the same way,
+    touching with the pads' distal points (:func:`distal_hand`); where that stays above the plane it is
+    taken, with ``pad`` 1.
     """
     if backend not in LM_BACKENDS:
         raise ValueError(f"backend must be one of {sorted(LM_BACKENDS)}, got {backend!r}")
@@ -481,6 +513,15 @@ def solve_ik(
         again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail],
                              retry_assign, backend, support_plane)
         _merge(res, again, fail)
+    low = distal_hand(hand) if distal and support_plane is not None else None
+    if low is not None and res.clear is not None:
+        rows = np.flatnonzero(res.success & ~res.clear)  # solved, but only through the table
+        if len(rows):
+            again = solve_ik(low, c[rows], m[rows], x_seeds=x_seeds, retry_seeds=retry_seeds, iterations=iterations,
+                             rolls=rolls, seed=seed, prefer=None if pref is None else pref[rows], backend=backend,
+                             support_plane=support_plane, distal=False)
+            again.pad[:] = 1
+            _merge(res, again, rows)
     return res
 
 

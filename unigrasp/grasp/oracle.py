@@ -66,12 +66,14 @@ class Verdict:
     ik: IKResult | None
     ik_index: np.ndarray
 
-    def solution(self, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float] | None:
-        """(R, t, x, assignment, residual) of candidate b, or None without an IK solution."""
+    def solution(self, b: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, int] | None:
+        """(R, t, x, assignment, residual, pad) of candidate b, or None without an IK solution (``pad``:
+        which pad points touch, :attr:`unigrasp.grasp.ik.IKResult.pad`)."""
         if self.ik is None or not self.ik_success[b]:
             return None
         i = int(np.flatnonzero(self.ik_index == b)[0])
-        return self.ik.R[i], self.ik.t[i], self.ik.x[i], self.ik.assignment[i], float(self.ik.residual[i])
+        return (self.ik.R[i], self.ik.t[i], self.ik.x[i], self.ik.assignment[i], float(self.ik.residual[i]),
+                int(self.ik.pad[i]))
 
 
 def _assigned(points: np.ndarray, assignment: np.ndarray) -> np.ndarray:

@@ -70,7 +70,7 @@ PAIR_CAP = 4096
 PARTIAL_CAP = 256
 #: Points tried per partial set for each inner finger (the last finger takes one).
 BRANCH = 2
-_SHAPES: dict[int, tuple[Any, ...]] = {}  # id(hand) -> (weakref, key, shapes): the last hands' shapes
+_SHAPES: dict[tuple[int, int], tuple[Any, ...]] = {}  # (id(hand), n) -> (weakref, key, shapes): the last ones
 _SHAPES_MAX = 64
 _SHAPES_LOCK = threading.Lock()  # the service calls propose from worker threads
 #: Out-of-plane components (see :func:`_out_of_plane`) match within this, for 3 fingers (with more, the
@@ -146,7 +146,7 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     """
     key = (n, seed, pool, hand.tip_offsets.tobytes(), hand.tip_normals.tobytes(), hand.lower.tobytes(),
            hand.upper.tobytes())
-    hit = _SHAPES.get(id(hand))
+    hit = _SHAPES.get((id(hand), n))
     if hit is not None and hit[0]() is hand and hit[1] == key:
         return hit[2]
     rng = np.random.default_rng(seed)
@@ -175,7 +175,7 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     with _SHAPES_LOCK:
         while len(_SHAPES) >= _SHAPES_MAX:
             _SHAPES.pop(next(iter(_SHAPES)))
-        _SHAPES[id(hand)] = (weakref.ref(hand), key, shape)
+        _SHAPES[(id(hand), n)] = (weakref.ref(hand), key, shape)
     return shape
 
 
@@ -302,17 +302,29 @@ def _above(hand: Hand, shape: dict[str, np.ndarray], s: int, c: np.ndarray, m: n
            support_plane: tuple[np.ndarray, float]) -> np.ndarray:
     """(R,) bool: sets with contacts c and outward normals m (R, k, 3) where the hand, at the configuration
     s it matched and posed onto them as the IK's seed would pose it (two fingers: at one of its rolls about
-    the contact axis), stays within TABLE_SLACK_M of the support plane."""
+    the contact axis), stays within TABLE_SLACK_M of the support plane -- touching with the pad centres, or
+    (where those enter the table) with the pads' distal points, as the IK may (:func:`unigrasp.grasp.ik.
+    distal_hand`)."""
     from unigrasp.grasp.collision import reaches_below
-    from unigrasp.grasp.ik import seed_poses
+    from unigrasp.grasp.ik import distal_hand, seed_poses
 
     x = np.broadcast_to(shape["X"][s], (len(c), hand.dof))
-    frames = (np.broadcast_to(shape["tips"][s], c.shape), np.broadcast_to(shape["pads"][s], c.shape))
-    R, t = seed_poses(hand, c, x, normals=m, frames=frames)  # (R, S, ...): 2 fingers try the IK's S rolls
-    S = R.shape[1]
-    low = reaches_below(hand, R.reshape(-1, 3, 3), t.reshape(-1, 3), shape["X"][s][None], support_plane,
-                        TABLE_SLACK_M)
-    keep: np.ndarray = np.logical_not(np.all(low.reshape(-1, S), axis=1))
+
+    def clear(rows: np.ndarray, tips: np.ndarray, pads: np.ndarray) -> np.ndarray:
+        cr = c[rows]
+        frames = (np.broadcast_to(tips, cr.shape), np.broadcast_to(pads, cr.shape))
+        R, t = seed_poses(hand, cr, x[rows], normals=m[rows], frames=frames)  # 2 fingers: the IK's S rolls
+        low = reaches_below(hand, R.reshape(-1, 3, 3), t.reshape(-1, 3), shape["X"][s][None], support_plane,
+                            TABLE_SLACK_M)
+        out: np.ndarray = np.logical_not(np.all(low.reshape(len(cr), -1), axis=1))
+        return out
+
+    keep = clear(np.arange(len(c)), shape["tips"][s], shape["pads"][s])
+    variant = distal_hand(hand)
+    if variant is not None and not keep.all():
+        rows = np.flatnonzero(~keep)
+        tips, pads = variant.tip_frames(shape["X"][s][None])
+        keep[rows] = clear(rows, tips[0], pads[0])
     return keep
 
 

@@ -19,7 +19,10 @@ class Grasp:
     """One grasp: IK-verified, or (``R is None``) a ranked contact set returned without IK.
 
     indices : (k,) cloud indices of the contacts, in finger order (finger i touches indices[i]);
-    R : (3, 3), t : (3,) hand root pose; x : (d,) independent joint values; ik_error_m : the IK residual.
+    R : (3, 3), t : (3,) hand root pose; x : (d,) independent joint values; ik_error_m : the IK residual;
+    pads : (k, 3) the point of each finger's tip link (its frame) that touches its contact: the contact
+    offset, or the pad's distal point (:attr:`Hand.distal_offsets`); None without IK, or when unknown
+    (then the contact offsets).
     """
 
     indices: np.ndarray
@@ -29,14 +32,18 @@ class Grasp:
     quality: float
     score: float
     ik_error_m: float | None
+    pads: np.ndarray | None = None
 
 
 def grasp_json(hand: Hand, points: np.ndarray, normals: np.ndarray, g: Grasp, rank: int) -> dict[str, Any]:
     """One grasp as the API's JSON object."""
+    posed = g.R is not None and g.t is not None and g.x is not None
+    pads = (g.pads if g.pads is not None else hand.tip_offsets) if posed else None
     contacts = [
         {"finger": f.name, "index": int(i), "point": [float(v) for v in points[i]],
-         "normal": [float(v) for v in normals[i]]}
-        for f, i in zip(hand.fingers, g.indices, strict=True)
+         "normal": [float(v) for v in normals[i]],
+         "pad_offset": None if pads is None else [float(v) for v in pads[f_i]]}
+        for f_i, (f, i) in enumerate(zip(hand.fingers, g.indices, strict=True))
     ]
     out: dict[str, Any] = {"rank": rank, "score": float(g.score), "quality": float(g.quality), "contacts": contacts,
                            "hand_pose": None, "joint_positions": None, "approach": None, "ik_error_mm": None}

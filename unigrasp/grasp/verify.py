@@ -19,6 +19,7 @@ from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.geometry import unit_plane
 from unigrasp.grasp.clearance import clears_support
 from unigrasp.grasp.force_closure import force_closure
+from unigrasp.grasp.ik import pad_offsets
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.response import Grasp
 from unigrasp.hands.model.hand import Hand
@@ -128,10 +129,10 @@ def verify_ranked(
         for b in np.flatnonzero(verdict.valid):
             sol = verdict.solution(int(b))
             assert sol is not None  # valid implies an IK solution
-            R, t, x, assign, residual = sol
+            R, t, x, assign, residual, pad = sol
             c = int(chunk[b])
             grasps.append(Grasp(indices=sets[c][assign], R=R, t=t, x=x, quality=float(quality[c]),
-                                score=float(scores[c]), ik_error_m=residual))
+                                score=float(scores[c]), ik_error_m=residual, pads=pad_offsets(hand, pad)))
             order.append(c)
             if len(grasps) >= top_k:
                 break

@@ -239,3 +239,76 @@ def default_contact_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimes
         offsets.append(point)
         normals.append(normal / np.linalg.norm(normal))
     return np.array(offsets), np.array(normals)
+
+
+#: The distal pad point (:func:`distal_pad_offsets`): the pad's face is followed from the contact towards the
+#: fingertip's end in DISTAL_STEP_M steps up to DISTAL_MAX_M, while it stays within DISTAL_FLAT_M of the
+#: pad's plane with its normal within DISTAL_NORMAL_DEG of the pad normal; the point stays DISTAL_EDGE_M
+#: short of where the face ends, and is kept only if that lies at least DISTAL_MIN_SHIFT_M from the contact.
+DISTAL_STEP_M, DISTAL_MAX_M = 0.001, 0.04
+DISTAL_FLAT_M, DISTAL_NORMAL_DEG = 0.0015, 15.0
+DISTAL_EDGE_M, DISTAL_MIN_SHIFT_M = 0.003, 0.003
+
+
+def _first_hits(tri: np.ndarray, origins: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest hit of rays ``origins`` (R, 3) + s ``direction`` (3,), s >= 0, on triangles (F, 3, 3)
+    (Moller-Trumbore, every ray against every face at once) -> s (R,) (inf for a miss) and the face (R,)."""
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]  # (F, 3)
+    pv = np.cross(direction, e2)  # (F, 3)
+    det = np.einsum("fi,fi->f", e1, pv)
+    ok = np.abs(det) > 1e-15
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    tv = origins[:, None] - tri[None, :, 0]  # (R, F, 3)
+    u = np.einsum("rfi,fi->rf", tv, pv) * inv
+    qv = np.cross(tv, e1[None])
+    v = np.einsum("i,rfi->rf", direction, qv) * inv
+    s = np.einsum("rfi,fi->rf", qv, e2) * inv
+    hit = ok[None] & (u >= 0) & (v >= 0) & (u + v <= 1) & (s >= 0)
+    s = np.where(hit, s, np.inf)
+    face = np.argmin(s, axis=1)
+    return s[np.arange(len(origins)), face], face
+
+
+def distal_pad_offsets(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
+                       offsets: np.ndarray, normals: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """(k, 3) a second contact point per finger, in its tip link frame: on the same pad face as the contact
+    ``offsets`` (k, 3) (normals (k, 3)), as far towards the fingertip's end as that face goes flat (see the
+    DISTAL_* constants), where a gripper closing on a low object near a table touches it. "Towards the end"
+    is away from the joint that moves the tip, along the pad's plane, at x0. A finger whose pad does not
+    extend that way (a round tip, a pad at the end already) keeps its contact offset.
+
+    Cost is bounded: a ray per step (at most DISTAL_MAX_M / DISTAL_STEP_M) against the tip mesh of at most
+    PAD_MAX_FACES faces (:func:`pad_mesh`)."""
+    out = np.array(offsets, dtype=float)
+    idx = np.array([tree.link_index(t) for t in tips])
+    R, p = tree.link_poses(x0[None], idx)
+    _, pj = tree.joint_poses(x0[None])
+    steps = np.arange(0.0, DISTAL_MAX_M + 1e-12, DISTAL_STEP_M)
+    for f, tip in enumerate(tips):
+        if tip not in meshes:
+            continue
+        n = normals[f] / max(float(np.linalg.norm(normals[f])), 1e-12)
+        j = int(tree.link_joint[idx[f]])
+        if j < 0:
+            continue
+        joint = R[0, f].T @ (pj[0, j] - p[0, f])  # the moving joint's origin in the tip frame
+        e = offsets[f] - joint
+        e -= (e @ n) * n
+        if np.linalg.norm(e) < 1e-6:
+            continue
+        e /= np.linalg.norm(e)
+        mesh = pad_mesh(meshes[tip])
+        lift = 0.02  # rays start this far out of the pad's plane and look back into it
+        s, face = _first_hits(mesh.triangles, offsets[f] + steps[:, None] * e + lift * n, -n)
+        height = lift - s  # of the hit above the pad's plane (inf where the ray missed)
+        flat = (np.abs(height) <= DISTAL_FLAT_M) & (
+            mesh.face_normals[face] @ n >= np.cos(np.radians(DISTAL_NORMAL_DEG)))
+        run = int(np.argmin(flat)) if not flat.all() else len(flat)  # steps along the face from the contact
+        if run == 0:
+            continue
+        shift = steps[run - 1] - DISTAL_EDGE_M
+        if shift < DISTAL_MIN_SHIFT_M:
+            continue
+        i = int(np.argmin(np.abs(steps - shift)))
+        out[f] = offsets[f] + steps[i] * e + height[i] * n
+    return out
