@@ -71,7 +71,8 @@ def _plan(job: tuple[str, str, int]) -> dict[str, Any]:
             "scale": scale, "found": len(res.grasps), "total_ms": res.timing_ms["total"],
             "candidates_ms": res.timing_ms["candidates"], "timed_out": bool(res.timed_out),
             "force_closure": int(s.force_closure), "ik_solved": int(s.ik_solved),
-            "collision_free": int(s.collision_free)}
+            "collision_free": int(s.collision_free),
+            "distal": sum(int(g.pads is not None and not np.allclose(g.pads, hand.tip_offsets)) for g in res.grasps)}
 
 
 def _worker_init() -> None:
@@ -122,6 +123,7 @@ def summarise(rows: list[dict[str, Any]], fit: list[bool] | None = None) -> list
                "every solution collides": sum(not r["timed_out"] and int(r["ik_solved"]) > 0
                                               for r in failed)}
         fitting = np.array([bool(r["fits"]) for r in rs])
+        distal = [int(r.get("distal", 0)) > 0 for r in rs]
         out.append({"hand": key, "fingers": fingers, "plans": len(rs),
                     "hands": len({r["hand"] for r in rs}), "success": float(found.mean()),
                     "fitting_plans": int(fitting.sum()),
@@ -130,11 +132,13 @@ def summarise(rows: list[dict[str, Any]], fit: list[bool] | None = None) -> list
                     "median_s_found": float(np.median(ms[found]) / 1e3) if found.any() else None,
                     "timed_out": float(np.mean([bool(r["timed_out"]) for r in rs])),
                     "success_target": target, "failures": why,
+                    "distal_plans": int(sum(d and f for d, f in zip(distal, found, strict=True))),
                     "meets": bool(found.mean() >= target and np.median(ms) / 1e3 <= TARGET_MEDIAN_S)})
     return sorted(out, key=lambda r: (int(r["fingers"]), str(r["hand"])))
 
 
-def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_objects: int) -> str:
+def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_objects: int,
+            before: dict[str, dict[str, Any]] | None = None, before_name: str = "") -> str:
     lines = [f"The analytic baseline (`method=baseline`: estimated normals, the hand's proposals and the object "
              f"heuristics, force closure by quality, IK and collision in rank order) asked for the top {TOP_K} "
              f"grasps within the paper's {TIMEOUT_S:.0f} s, table at z = 0, on {n_objects} held-out objects (test "
@@ -147,18 +151,26 @@ def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_obj
              "plans by cause: the budget ran out (t), candidates ran out with none in force closure (fc), with "
              "none solved by IK (ik), or with every IK solution colliding (col). 'Objects that fit': plans whose "
              "object's narrowest width is at most the hand's widest fingertip spread (the others are too wide "
-             "for this hand as a whole, though a handle or a rim may still fit); the targets are on all plans.", "",
+             "for this hand as a whole, though a handle or a rim may still fit); the targets are on all plans. "
+             "'Distal pads': successful plans with a grasp that touches with the pads' distal points (the pad "
+             "centres would enter the table)."
+             + (f" 'Before': success and median of {before_name} on the same plans." if before else ""), "",
              "| hand | fingers | plans | success | target | objects that fit: plans, success | median (s) | p90 (s) "
-             "| median when found (s) | budget spent | failed: t / fc / ik / col | meets both |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "| median when found (s) | budget spent | failed: t / fc / ik / col | distal pads | meets both |"
+             + (" before: success, median (s) |" if before else ""),
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|" + ("---:|" if before else "")]
     for r in summary:
         mf = "-" if r["median_s_found"] is None else f"{r['median_s_found']:.2f}"
         sf = "-" if r["success_fitting"] is None else f"{r['success_fitting']:.0%}"
-        lines.append(f"| {r['hand']} | {r['fingers']} | {r['plans']} | {r['success']:.0%} | "
-                     f"{r['success_target']:.0%} | {r['fitting_plans']}, {sf} | {r['median_s']:.2f} | "
-                     f"{r['p90_s']:.2f} | {mf} | "
-                     f"{r['timed_out']:.0%} | {' / '.join(str(v) for v in r['failures'].values())} | "
-                     f"{'yes' if r['meets'] else 'no'} |")
+        line = (f"| {r['hand']} | {r['fingers']} | {r['plans']} | {r['success']:.0%} | "
+                f"{r['success_target']:.0%} | {r['fitting_plans']}, {sf} | {r['median_s']:.2f} | "
+                f"{r['p90_s']:.2f} | {mf} | "
+                f"{r['timed_out']:.0%} | {' / '.join(str(v) for v in r['failures'].values())} | "
+                f"{r.get('distal_plans', 0)} | {'yes' if r['meets'] else 'no'} |")
+        if before:
+            b = before.get(str(r["hand"]))
+            line += " - |" if b is None else f" {b['success']:.0%}, {b['median_s']:.2f} |"
+        lines.append(line)
     return "\n".join(lines)
 
 
@@ -170,6 +182,9 @@ def main() -> None:
     ap.add_argument("--hands", nargs="*", default=None, help="catalog hands (default: the whole catalog)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--rows", type=Path, default=ROOT / "runs" / "bench" / "baseline_rows.jsonl")
+    ap.add_argument("--before", type=Path, default=None,
+                    help="an earlier results/baseline.json: its per-hand success and median go beside")
+    ap.add_argument("--before-name", default="the earlier run", help="what to call it in the table's note")
     args = ap.parse_args()
 
     objects = held_out_objects(args.objects)
@@ -198,8 +213,12 @@ def main() -> None:
         print(f"{r['hand']:32s} {r['success']:.0%} median {r['median_s']:.2f} s", flush=True)
     write_json("baseline", {"top_k": TOP_K, "timeout_s": TIMEOUT_S, "objects": len(objects),
                             "procedural_stream": HELD_OUT_STREAM, "summary": summary, "rows": rows})
-    write_section("Baseline per hand", "python benchmarks/baseline.py",
-                  section(summary, len(objects), args.procedural, args.procedural_objects))
+    before = None
+    if args.before is not None:
+        before = {str(b["hand"]): b for b in json.loads(args.before.read_text())["summary"]}
+    command = "python benchmarks/baseline.py" + (f" --before {args.before}" if args.before else "")
+    write_section("Baseline per hand", command,
+                  section(summary, len(objects), args.procedural, args.procedural_objects, before, args.before_name))
 
 
 if __name__ == "__main__":
