@@ -39,20 +39,29 @@ def main() -> None:
                 both = (f1[h]["source"][:n] == SOURCE_ORACLE) & (f2[h]["source"][:n] == SOURCE_ORACLE)
                 l1, l2 = f1[h]["label"][:n] == 1, f2[h]["label"][:n] == 1
                 key = f"procedural {int(f2[h].attrs['k'])}-finger" if h.startswith("proc") else h
-                counts.setdefault(key, np.zeros(3, dtype=np.int64))
-                counts[key] += [both.sum(), (both & l1 & ~l2).sum(), (both & ~l1 & l2).sum()]
-    rows = [{"hand": h, "checked_in_both": int(c[0]), "valid_to_invalid": int(c[1]), "invalid_to_valid": int(c[2])}
+                counts.setdefault(key, np.zeros(5, dtype=np.int64))
+                valid2 = f2[h]["valid"]
+                distal = int((valid2["pad"][()] == 1).sum()) if "pad" in valid2 else 0
+                counts[key] += [both.sum(), (both & l1 & ~l2).sum(), (both & ~l1 & l2).sum(),
+                                len(valid2["rows"]), distal]
+    rows = [{"hand": h, "checked_in_both": int(c[0]), "valid_to_invalid": int(c[1]), "invalid_to_valid": int(c[2]),
+             "stored_after": int(c[3]), "stored_after_distal": int(c[4])}
             for h, c in sorted(counts.items())]
-    total = np.sum([[r["checked_in_both"], r["valid_to_invalid"], r["invalid_to_valid"]] for r in rows], axis=0)
+    total = np.sum([[r["checked_in_both"], r["valid_to_invalid"], r["invalid_to_valid"], r["stored_after"],
+                     r["stored_after_distal"]] for r in rows], axis=0)
     write_json("label_flips", {"machine": machine(), "before": str(args.before), "after": str(args.after),
                                "rows": rows})
-    lines = ["| hand | sets checked in both | valid -> invalid | invalid -> valid |", "|---|---:|---:|---:|"]
-    lines += [f"| {r['hand']} | {r['checked_in_both']} | {r['valid_to_invalid']} | {r['invalid_to_valid']} |"
-              for r in rows]
-    lines.append(f"| all | {total[0]} | {total[1]} | {total[2]} |")
+    lines = ["| hand | sets checked in both | valid -> invalid | invalid -> valid | stored valid after | of them, "
+             "distal pads |", "|---|---:|---:|---:|---:|---:|"]
+    lines += [f"| {r['hand']} | {r['checked_in_both']} | {r['valid_to_invalid']} | {r['invalid_to_valid']} | "
+              f"{r['stored_after']} | {r['stored_after_distal']} |" for r in rows]
+    lines.append(f"| all | {total[0]} | {total[1]} | {total[2]} | {total[3]} | {total[4]} |")
     text = (f"The oracle's verdicts on the same candidate sets in two builds of the config: `{args.before}` and "
             f"`{args.after}`, on the heuristic rows both builds checked. Of {total[0]} sets, {total[1]} valid ones "
-            f"became invalid and {total[2]} invalid ones valid.\n\n" + "\n".join(lines))
+            f"became invalid and {total[2]} invalid ones valid. 'Stored valid after': the valid sets the second "
+            "build stores with their IK solution (all rows, proposals included), and of them those whose "
+            "solution touches with the pads' distal points (`valid/pad`, labels revision 3).\n\n"
+            + "\n".join(lines))
     write_section("Label changes between builds",
                   f"python benchmarks/label_flips.py --before {args.before} --after {args.after}", text)
     print(text)

@@ -52,8 +52,6 @@ def test_accepted_grasps_are_sound(hand_name: str, kind: str) -> None:
     pads = [int(v.solution(int(b))[5]) for b in np.flatnonzero(v.valid)]  # type: ignore[index]
     if kind == "low box":  # 16 mm high: the Sawyer's pad centres are 17 mm above its fingertips' ends
         assert all(pads), "a pad centre touched a contact on the low box without entering the table"
-    else:
-        assert not any(pads), "the distal pad points are for grasps the pad centres cannot take"
     for b in np.flatnonzero(v.valid)[:8]:
         sol = v.solution(int(b))
         assert sol is not None

@@ -98,11 +98,13 @@ def test_the_distal_pad_point_is_on_the_same_face_towards_the_fingertip() -> Non
         assert dist[0] < 1e-6
 
 
-def test_given_contact_frames_have_no_distal_point() -> None:
-    """A contact frame the user gives is where the finger touches: no second point is made for it."""
+def test_a_given_contact_frame_gets_the_distal_point_of_its_face() -> None:
+    """A contact frame given at registration lower on the pad box (z 45 mm) ends at the same distal point."""
     from unigrasp.hands.model.options import ContactFrameSpec, HandOptions
 
-    spec = HandOptions(contact_frames={t: ContactFrameSpec((R + PAD, 0.0, 0.05), (1.0, 0.0, 0.0))
+    auto = loader.load_hand(URDF.encode(), filename="padded.urdf")
+    spec = HandOptions(contact_frames={t: ContactFrameSpec((R + PAD, 0.0, 0.045), (1.0, 0.0, 0.0))
                                        for t in ("left", "right")})
     hand = loader.load_hand(URDF.encode(), filename="padded.urdf", options=spec)
-    assert np.array_equal(hand.distal_offsets, hand.tip_offsets)
+    assert np.allclose(hand.tip_offsets[:, 2], 0.045)
+    assert np.allclose(hand.distal_offsets, auto.distal_offsets, atol=pads.DISTAL_STEP_M)

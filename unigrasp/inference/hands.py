@@ -12,7 +12,9 @@ from typing import Protocol
 
 import numpy as np
 
+from unigrasp.grasp.clearance import clearance_table
 from unigrasp.grasp.collision import collision_model
+from unigrasp.grasp.ik import distal_hand
 from unigrasp.hands.model.hand import Hand
 
 
@@ -54,10 +56,13 @@ def prepare_hand(hand: Hand, embedder: HandEmbedder | None = None) -> PreparedHa
     clouds = hand.surface_clouds(C).astype(np.float32)
     t1 = time.perf_counter()
     # Tables that IK and collision build on first use: the collision pieces, the tree's cached arrays
-    # (touched by one Jacobian evaluation) and the approach direction.
+    # (touched by one Jacobian evaluation), the approach direction, the hand touching with its distal pad
+    # points and the support-plane clearance table (both used whenever a request gives a table).
     collision_model(hand)
     hand.tip_jacobians(hand.central[None])
     _ = hand.approach
+    distal_hand(hand)
+    clearance_table(hand)
     t2 = time.perf_counter()
     timing = {"clouds": (t1 - t0) * 1e3, "tables": (t2 - t1) * 1e3}
     emb = None

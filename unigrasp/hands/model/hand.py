@@ -193,17 +193,13 @@ class Hand:
     @cached_property
     def distal_offsets(self) -> np.ndarray:
         """(k, 3) each finger's distal pad point in its tip link frame
-        (:func:`unigrasp.hands.model.pads.distal_pad_offsets`): the same pad face as its contact offset, as
-        far towards the fingertip's end as it goes flat. The contact offset itself for a finger whose pad
-        does not extend that way, or whose contact frame was given (``info["given_contact_frames"]``)."""
+        (:func:`unigrasp.hands.model.pads.distal_pad_offsets`): on the face its contact offset lies on (found
+        or given), as far towards the fingertip's end as that face goes flat; the contact offset itself
+        for a finger whose pad does not extend that way."""
         from unigrasp.hands.model.pads import distal_pad_offsets
 
         tips = [self.tree.link_names[int(i)] for i in self.tip_links]
         out = distal_pad_offsets(self.tree, self.link_meshes, tips, self.tip_offsets, self.tip_normals, self.central)
-        given = set(self.info.get("given_contact_frames", []) or [])  # type: ignore[call-overload]
-        for f, tip in enumerate(tips):
-            if tip in given:
-                out[f] = self.tip_offsets[f]
         out.flags.writeable = False
         return out
 

@@ -139,5 +139,5 @@ def _load(bundle: Bundle, options: HandOptions) -> Hand:
         joints=jinfo,
         palm_link=root_link,
         urdf=urdf,
-        info={"warnings": warnings, "given_contact_frames": sorted(options.contact_frames)},
+        info={"warnings": warnings},
     )
