@@ -24,8 +24,30 @@ from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.response import Grasp
 from unigrasp.hands.model.hand import Hand
 
-#: Candidates handed to the oracle per batch (IK cost is mostly per iteration, not per candidate).
+#: Candidates handed to the oracle per batch, at most.
 BATCH = 64
+#: The service's first batch (``first_batch``): FIRST_BATCH_PER_GRASP x top_k sets, at least MIN_FIRST_BATCH; each
+#: next one twice the last, up to the batch size. The compiled IK costs per candidate, and a good ranking's first
+#: sets are often enough (a fixed 64 checks 64 sets for a request that needs its first 12).
+FIRST_BATCH_PER_GRASP, MIN_FIRST_BATCH = 2, 8
+
+
+def first_batch_for(top_k: int) -> int:
+    """The service's first batch size for a request of ``top_k`` grasps."""
+    return max(MIN_FIRST_BATCH, FIRST_BATCH_PER_GRASP * top_k)
+
+
+def batch_sizes(total: int, batch: int = BATCH, first: int | None = None) -> list[int]:
+    """The sizes of the successive batches that cover ``total`` ranked sets: all ``batch``, or from ``first``
+    doubling up to ``batch``."""
+    sizes: list[int] = []
+    size = batch if first is None else max(1, min(batch, first))
+    done = 0
+    while done < total:
+        sizes.append(min(size, total - done))
+        done += sizes[-1]
+        size = min(batch, 2 * size)
+    return sizes
 
 
 @dataclass
@@ -97,11 +119,13 @@ def verify_ranked(
     seed: int = 0,
     batch: int = BATCH,
     closure: tuple[np.ndarray, np.ndarray] | None = None,
+    first_batch: int | None = None,
 ) -> Verified:
     """Check ranked sets best first until ``top_k`` are valid or ``time.perf_counter()`` passes ``deadline``.
 
     sets : (K, k) cloud indices in rank order (finger order is free: IK tries the assignments);
     scores : (K,) the ranker's scores; closure : (fc, quality) for the sets if the ranker already has them.
+    Batches hold ``batch`` sets, or start at ``first_batch`` and double up to ``batch`` (:func:`batch_sizes`).
     Each returned :class:`Grasp` has its contacts in finger order (``indices[i]`` is touched by finger i).
     """
     t0 = time.perf_counter()
@@ -117,12 +141,14 @@ def verify_ranked(
     grasps: list[Grasp] = []
     order: list[int] = []
     evaluated = 0
-    for start in range(0, len(todo), batch):
+    start = 0
+    for size in batch_sizes(len(todo), batch, first_batch):
         if time.perf_counter() > deadline:
             stats.timed_out = True
             break
-        chunk = todo[start:start + batch]
-        verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start)
+        chunk = todo[start:start + size]
+        start += size
+        verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start - size)
         evaluated += len(chunk)
         stats.ik_solved += int(np.count_nonzero(verdict.ik_success))
         stats.collision_free += int(np.count_nonzero(verdict.valid))

@@ -23,7 +23,7 @@ from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
 from unigrasp.grasp.baseline import Ranking, rank_baseline
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.response import Grasp
-from unigrasp.grasp.verify import VerifyStats, closure_of, unverified, verify_ranked
+from unigrasp.grasp.verify import VerifyStats, closure_of, first_batch_for, unverified, verify_ranked
 from unigrasp.inference.hands import PreparedHand
 
 
@@ -121,8 +121,12 @@ def predict(
     started: float | None = None,
     n_points: int = N_POINTS,
     max_points: int = MAX_CLOUD_POINTS,
+    first_batch: int | None = None,
 ) -> Prediction:
     """Up to ``top_k`` grasps of one cloud, IK-verified unless ``ik`` is False.
+
+    Verification starts with a batch of ``first_batch`` sets (default
+    :func:`unigrasp.grasp.verify.first_batch_for` of ``top_k``; 0: every batch the full BATCH) and doubles.
 
     ``timeout_s`` counts from ``started`` (a ``time.perf_counter()`` value, e.g. when the request
     arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set.
@@ -136,7 +140,8 @@ def predict(
     if ik:
         done = verify_ranked(prepared.hand, pre.cloud, ranking.sets, ranking.scores, top_k=top_k,
                              deadline=deadline, support_plane=support_plane, seed=seed,
-                             closure=(ranking.fc, ranking.quality))
+                             closure=(ranking.fc, ranking.quality),
+                             first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None)
         grasps, evaluated, stats = done.grasps, done.evaluated, done.stats
     else:
         fc, quality = (ranking.fc, ranking.quality) if len(ranking.fc) == len(ranking.sets) else closure_of(
