@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 from boxes import box_on_table
 
-from unigrasp.grasp.baseline import _interleave, merge_candidates, rank_baseline
+from unigrasp.grasp.baseline import _interleave, baseline_proposals, merge_candidates, rank_baseline
 from unigrasp.grasp.oracle import Cloud
-from unigrasp.grasp.proposals import propose
 from unigrasp.grasp.verify import closure_of, verify_ranked
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
@@ -47,7 +46,7 @@ def test_robotiq_3f_reaches_its_proposals_not_the_heuristic_sets(box: Cloud) -> 
     solved_heur, _, _ = _reached(hand, box, proposals=False)
     solved_prop, _, sets = _reached(hand, box, proposals=True)
     assert solved_heur == 0 and solved_prop >= 10, (solved_heur, solved_prop)
-    prop = propose(hand, box.points, box.normals, max_sets=1000)  # the baseline's: half of max_candidates
+    prop = baseline_proposals(hand, box, 1000)  # the baseline's: half of max_candidates
     assert tuple(sets[0]) in {tuple(s) for s in prop}  # the ranking leads with the hand's best proposal
 
 
@@ -56,8 +55,8 @@ def test_many_finger_rankings_hold_the_hands_proposals(name: str, box: Cloud) ->
     """4 and 5 fingers: the ranking holds every proposal in force closure, interleaved with the drawn sets."""
     hand = load_catalog_hand(name)
     r = rank_baseline(hand, box, max_candidates=300)
-    prop = propose(hand, box.points, box.normals, max_sets=150)  # the baseline's: half of max_candidates
-    fc, _ = closure_of(box, prop)
+    prop = baseline_proposals(hand, box, 150)  # the baseline's: half of max_candidates
+    fc, _ = closure_of(box, np.unique(np.sort(prop, axis=1), axis=0))
     from_hand = np.array([tuple(s) in {tuple(p) for p in prop} for s in r.sets], dtype=bool)
     assert r.sets.shape[1] == hand.n_fingers and r.fc.all() and (~from_hand).any()
     assert (np.diff(r.scores) <= 0).all() and (r.scores <= r.quality).all()  # a ranker's scores fall with rank
@@ -66,3 +65,25 @@ def test_many_finger_rankings_hold_the_hands_proposals(name: str, box: Cloud) ->
         assert fc.sum() > 0
     if fc.any():
         assert from_hand[0] and not from_hand[1]  # interleaved: the best proposal leads, then the best drawn set
+
+
+def test_batch_sizes_cover_the_list_from_the_first_batch_doubling() -> None:
+    from unigrasp.grasp.verify import batch_sizes, first_batch_for
+
+    assert batch_sizes(150) == [64, 64, 22]
+    assert batch_sizes(150, first=20) == [20, 40, 64, 26]
+    assert batch_sizes(5, first=20) == [5] and batch_sizes(0, first=20) == []
+    assert first_batch_for(10) == 20 and first_batch_for(1) == 8
+
+
+def test_the_first_batch_changes_the_work_not_the_grasps(box: Cloud) -> None:
+    """Verification in rank order: whatever the batch sizes, the same first valid sets come back."""
+    hand = load_catalog_hand("panda-hand")
+    r = rank_baseline(hand, box, max_candidates=2000)
+    found = []
+    for first in (None, 4):
+        done = verify_ranked(hand, box, r.sets[:200], r.scores[:200], top_k=3, deadline=time.perf_counter() + 600,
+                             closure=(r.fc[:200], r.quality[:200]), first_batch=first)
+        found.append((done.order, done.evaluated))
+    assert len(found[0][0]) == 3 and found[0][0] == found[1][0]
+    assert found[1][1] <= found[0][1]

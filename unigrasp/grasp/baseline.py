@@ -90,6 +90,19 @@ def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.nd
     return sets[keep], src[keep]
 
 
+def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0,
+                       support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+    """The baseline's hand-driven sets (M, k), at most ``max_sets``: :func:`propose` over its usual shapes, and
+    when fewer than MIN_CLOSED_PROPOSALS of those are in force closure, then over MORE_CONFIGS shapes too
+    (appended; a set both find appears twice, the merge drops the second)."""
+    prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane)
+    if len(prop) < max_sets and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS:
+        more = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane,
+                       configs=MORE_CONFIGS)
+        prop = np.concatenate([prop, more])[:max_sets]
+    return prop
+
+
 def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES,
                   proposals: bool = True, support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
     """The baseline's ranking: heuristic sets and the hand's proposals in force closure, each by quality,
@@ -105,13 +118,8 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     heur = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
                                  chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
     n_prop = min(MAX_PROPOSALS, max(max_candidates // 2, 1))
-    prop = np.zeros((0, k), dtype=np.int64)
-    if proposals and MIN_FINGERS <= k <= MAX_FINGERS:
-        prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=n_prop, support_plane=support_plane)
-        if len(prop) < n_prop and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS:
-            more = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=n_prop, support_plane=support_plane,
-                           configs=MORE_CONFIGS)
-            prop = np.concatenate([prop, more])[:n_prop]  # duplicates go in the merge below
+    prop = (baseline_proposals(hand, cloud, n_prop, seed=seed, support_plane=support_plane)
+            if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
     sets, from_hand = merge_candidates(prop, heur)
     fc, quality = closure_of(cloud, sets)
     by_quality = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
