@@ -106,9 +106,10 @@ def test_support_plane_above_the_object(panda: Hand) -> None:
 
 
 def test_object_too_flat_for_the_fingers(panda: Hand) -> None:
-    """A 5 mm plate: every pair in force closure has a contact too low for the Panda's fingers (unigrasp.grasp.
-    clearance), none goes to the oracle and the hint says why; a 1 cm plate still gets a grasp."""
-    pts, nrm = _box((0.05, 0.04, 0.005))
+    """A 1 mm plate: every pair in force closure has a contact too low for the Panda's fingers (unigrasp.grasp.
+    clearance, with the pads' distal points too: 3 mm short of the pads' ends, so a 2 mm plate is taken with
+    them within the IK's 5 mm), none goes to the oracle and the hint says why; a 1 cm plate gets a grasp."""
+    pts, nrm = _box((0.05, 0.04, 0.001))
     res = plan_baseline(panda, pts, nrm, top_k=1, support_plane=TABLE, timeout_s=5.0, max_candidates=300)
     assert res.stats.force_closure > 0 and res.stats.too_low == res.stats.force_closure
     assert res.candidates_evaluated == 0 and not res.grasps

@@ -149,8 +149,11 @@ def test_every_stored_valid_set_passes_the_oracle_again(ray_built):
                 continue
             verdict = validate(hand, cloud, v["sets"], support_plane=TABLE, seed=h["oracle_seed"])
             assert verdict.valid.all(), (inst["instance_id"], name)
-            # the stored IK solution itself puts finger i within 5 mm of contact assignment[i]
-            p, _ = hand.tip_frames(v["x"])
+            # the stored IK solution itself puts finger i's touching pad point (the contact offset, or with
+            # pad 1 the distal one) within 5 mm of contact assignment[i]
+            Rl, pl = hand.tree.link_poses(v["x"], hand.tip_links)
+            offsets = np.where(v["pad"][:, None, None] == 1, hand.distal_offsets[None], hand.tip_offsets[None])
+            p = np.einsum("bkij,bkj->bki", Rl, offsets) + pl
             tips = np.einsum("bij,bkj->bki", v["R"], p) + v["t"][:, None]
             contacts = cloud.points[np.take_along_axis(v["sets"], v["assignment"], axis=1)]
             assert np.linalg.norm(tips - contacts, axis=-1).max() <= CONTACT_TOL_M + 1e-9
@@ -159,7 +162,13 @@ def test_every_stored_valid_set_passes_the_oracle_again(ray_built):
 
 
 def test_relaxed_labels_agree_with_the_oracle(ray_built):
-    """Re-check a sample of never-checked candidates (beyond the build's own audit) and report the agreement."""
+    """Re-check a sample of never-checked candidates (beyond the build's own audit) and report the agreement.
+
+    A floor, not a target: the relaxation's negatives are its weak labels (a set far from every stored valid
+    set may still be valid), and since the IK may touch with the pads' distal points (labels revision 3) the
+    oracle accepts many more sets near the table: on this tiny build every disagreement is a relaxation
+    negative the oracle finds valid (65 % agreement; 72 % before; the cpu build's audit: 81.7 %, card).
+    Training keeps the oracle's labels only for that reason."""
     cfg, _ = ray_built
     rng = np.random.default_rng(7)
     agree = total = 0
@@ -176,7 +185,7 @@ def test_relaxed_labels_agree_with_the_oracle(ray_built):
             agree += int((v.valid == h["label"][rows].astype(bool)).sum())
             total += len(rows)
     print(f"\nrelaxation vs oracle on {total} unchecked candidates: {100 * agree / total:.1f} % agree")
-    assert total >= 40 and agree / total >= 0.7
+    assert total >= 40 and agree / total >= 0.6
 
 
 def test_schema_2_round_trip(ray_built):
