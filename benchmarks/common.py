@@ -19,6 +19,22 @@ RESULTS = ROOT / "results"
 RESULTS_MD = ROOT / "docs" / "RESULTS.md"
 
 
+def held_out_clouds(n: int) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(instance id, points, normals) of n held-out objects (test split) at their 10 cm scale: 8-view clouds,
+    L = 2048, mesh normals (the service benchmarks' clouds)."""
+    from unigrasp.clouds.objects.instances import iter_instances
+
+    out = []
+    for inst in iter_instances("test"):
+        if inst.scale_index != 1:
+            continue
+        c = inst.cloud()
+        out.append((inst.instance_id, c.points, c.normals))
+        if len(out) >= n:
+            break
+    return out
+
+
 def time_call(fn: Callable[[], object], repeat: int = 30, warmup: int = 3) -> dict[str, float]:
     """Run ``fn`` repeatedly; return median / min / p90 wall time in milliseconds."""
     for _ in range(warmup):

@@ -28,9 +28,8 @@ from typing import Any
 
 import httpx
 import numpy as np
-from common import ROOT, write_json, write_section
+from common import ROOT, held_out_clouds, write_json, write_section
 
-from unigrasp.clouds.objects.instances import iter_instances
 from unigrasp.hands.model.export import export_options, export_zip
 from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
@@ -63,15 +62,7 @@ def pssn_finger_counts(served: dict[str, Any]) -> set[int]:
 
 def clouds(n: int) -> list[dict[str, Any]]:
     """8-view clouds (L = 2048, mesh normals) of n held-out objects at their 10 cm scale."""
-    out = []
-    for inst in iter_instances("test"):
-        if inst.scale_index != 1:
-            continue
-        c = inst.cloud()
-        out.append({"id": inst.instance_id, "points": c.points.tolist(), "normals": c.normals.tolist()})
-        if len(out) >= n:
-            break
-    return out
+    return [{"id": i, "points": p.tolist(), "normals": nrm.tolist()} for i, p, nrm in held_out_clouds(n)]
 
 
 def register_all(url: str) -> tuple[list[dict[str, Any]], dict[str, str]]:

@@ -22,9 +22,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.common import ROOT, write_json, write_section
+from benchmarks.common import ROOT, held_out_clouds, write_json, write_section
 from service.models import load_models
-from unigrasp.clouds.objects.instances import iter_instances
 from unigrasp.grasp.verify import BATCH, first_batch_for
 from unigrasp.hands.sources.catalog import load_catalog_hand
 from unigrasp.inference.hands import prepare_hand
@@ -35,18 +34,6 @@ TOP_K = 10
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 
 
-def held_out_clouds(n: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    out = []
-    for inst in iter_instances("test"):
-        if inst.scale_index != 1:
-            continue
-        c = inst.cloud()
-        out.append((c.points, c.normals))
-        if len(out) >= n:
-            break
-    return out
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--requests", type=int, default=12)
@@ -54,7 +41,7 @@ def main() -> None:
     ap.add_argument("--models", type=Path, default=ROOT / "models")
     args = ap.parse_args()
     models = load_models(args.models)
-    clouds = held_out_clouds(args.objects)
+    clouds = [(p, n) for _, p, n in held_out_clouds(args.objects)]
     schedules = {f"every batch {BATCH}": 0, f"first {first_batch_for(TOP_K)}, doubling": first_batch_for(TOP_K)}
     rows: list[dict[str, Any]] = []
     for name in HANDS:

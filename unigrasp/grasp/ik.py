@@ -75,9 +75,9 @@ class IKResult:
     success : (B,) bool; pos_err : (B, k) metres; ang_err : (B, k) degrees; residual : (B,) max pos_err.
     R : (B, 3, 3), t : (B, 3) root pose in the contacts' frame; x : (B, d) independent joint values;
     assignment : (B, k) contact index assigned to each finger (finger i touches contact assignment[b, i]).
-    clear : (B,) bool, the solution keeps every link above the support plane (None when none was given).
     pad : (B,) int8, which point of each pad touches: 0 the contact offsets (``hand.tip_offsets``), 1 the
     distal pad points (``hand.distal_offsets``); see :func:`pad_offsets`.
+    clear : (B,) bool, the solution keeps every link above the support plane (None when none was given).
     """
 
     success: np.ndarray
@@ -88,8 +88,8 @@ class IKResult:
     t: np.ndarray
     x: np.ndarray
     assignment: np.ndarray
+    pad: np.ndarray
     clear: np.ndarray | None = None
-    pad: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=np.int8))
 
     @property
     def good(self) -> np.ndarray:
@@ -442,8 +442,8 @@ def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, it
     a_idx = (best % per) // (Jn * S)
     return IKResult(
         success=ok[best], pos_err=pos[best], ang_err=ang[best], residual=pos[best].max(1),
-        R=R[best], t=t[best], x=x[best], assignment=assign[np.arange(B), a_idx],
-        clear=None if clear is None else clear[best], pad=np.zeros(B, dtype=np.int8),
+        R=R[best], t=t[best], x=x[best], assignment=assign[np.arange(B), a_idx], pad=np.zeros(B, dtype=np.int8),
+        clear=None if clear is None else clear[best],
     )
 
 

@@ -141,14 +141,13 @@ def verify_ranked(
     grasps: list[Grasp] = []
     order: list[int] = []
     evaluated = 0
-    start = 0
-    for size in batch_sizes(len(todo), batch, first_batch):
+    sizes = np.asarray(batch_sizes(len(todo), batch, first_batch), dtype=int)
+    for start, size in zip((np.cumsum(sizes) - sizes).tolist(), sizes.tolist(), strict=True):
         if time.perf_counter() > deadline:
             stats.timed_out = True
             break
         chunk = todo[start:start + size]
-        start += size
-        verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start - size)
+        verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start)
         evaluated += len(chunk)
         stats.ik_solved += int(np.count_nonzero(verdict.ik_success))
         stats.collision_free += int(np.count_nonzero(verdict.valid))

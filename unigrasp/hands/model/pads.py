@@ -10,6 +10,7 @@ import numpy as np
 import trimesh
 
 from unigrasp.clouds.fps import farthest_point_sample
+from unigrasp.clouds.render import cast_rays
 from unigrasp.hands.model.kinematics import KinematicTree
 from unigrasp.hands.upload.meshes import nearest_surface_point, simplify
 
@@ -250,25 +251,6 @@ DISTAL_FLAT_M, DISTAL_NORMAL_DEG = 0.0015, 15.0
 DISTAL_EDGE_M, DISTAL_MIN_SHIFT_M = 0.003, 0.003
 
 
-def _first_hits(tri: np.ndarray, origins: np.ndarray, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Nearest hit of rays ``origins`` (R, 3) + s ``direction`` (3,), s >= 0, on triangles (F, 3, 3)
-    (Moller-Trumbore, every ray against every face at once) -> s (R,) (inf for a miss) and the face (R,)."""
-    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]  # (F, 3)
-    pv = np.cross(direction, e2)  # (F, 3)
-    det = np.einsum("fi,fi->f", e1, pv)
-    ok = np.abs(det) > 1e-15
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    tv = origins[:, None] - tri[None, :, 0]  # (R, F, 3)
-    u = np.einsum("rfi,fi->rf", tv, pv) * inv
-    qv = np.cross(tv, e1[None])
-    v = np.einsum("i,rfi->rf", direction, qv) * inv
-    s = np.einsum("rfi,fi->rf", qv, e2) * inv
-    hit = ok[None] & (u >= 0) & (v >= 0) & (u + v <= 1) & (s >= 0)
-    s = np.where(hit, s, np.inf)
-    face = np.argmin(s, axis=1)
-    return s[np.arange(len(origins)), face], face
-
-
 def distal_pad_offsets(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
                        offsets: np.ndarray, normals: np.ndarray, x0: np.ndarray) -> np.ndarray:
     """(k, 3) a second contact point per finger, in its tip link frame: on the same pad face as the contact
@@ -277,8 +259,8 @@ def distal_pad_offsets(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], 
     is away from the joint that moves the tip, along the pad's plane, at x0. A finger whose pad does not
     extend that way (a round tip, a pad at the end already) keeps its contact offset.
 
-    Cost is bounded: a ray per step (at most DISTAL_MAX_M / DISTAL_STEP_M) against the tip mesh of at most
-    PAD_MAX_FACES faces (:func:`pad_mesh`)."""
+    Cost is bounded: a ray per step (at most DISTAL_MAX_M / DISTAL_STEP_M), cast by
+    :func:`unigrasp.clouds.render.cast_rays` on the tip mesh of at most PAD_MAX_FACES faces (:func:`pad_mesh`)."""
     out = np.array(offsets, dtype=float)
     idx = np.array([tree.link_index(t) for t in tips])
     R, p = tree.link_poses(x0[None], idx)
@@ -299,10 +281,12 @@ def distal_pad_offsets(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], 
         e /= np.linalg.norm(e)
         mesh = pad_mesh(meshes[tip])
         lift = 0.02  # rays start this far out of the pad's plane and look back into it
-        s, face = _first_hits(mesh.triangles, offsets[f] + steps[:, None] * e + lift * n, -n)
-        height = lift - s  # of the hit above the pad's plane (inf where the ray missed)
-        flat = (np.abs(height) <= DISTAL_FLAT_M) & (
-            mesh.face_normals[face] @ n >= np.cos(np.radians(DISTAL_NORMAL_DEG)))
+        origins = offsets[f] + steps[:, None] * e + lift * n
+        ray, face, dist = cast_rays(mesh, origins, np.broadcast_to(-n, origins.shape).copy())
+        height = np.full(len(steps), np.inf)  # of each ray's hit above the pad's plane (inf: a miss)
+        normal_cos = np.full(len(steps), -1.0)
+        height[ray], normal_cos[ray] = lift - dist, mesh.face_normals[face] @ n
+        flat = (np.abs(height) <= DISTAL_FLAT_M) & (normal_cos >= np.cos(np.radians(DISTAL_NORMAL_DEG)))
         run = int(np.argmin(flat)) if not flat.all() else len(flat)  # steps along the face from the contact
         if run == 0:
             continue
