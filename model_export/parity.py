@@ -1,4 +1,4 @@
-"""ONNX Runtime against PyTorch on fixtures: scores within SCORE_TOL (1e-3) and the same top-10 sets.
+"""ONNX Runtime against PyTorch on fixtures: scores within SCORE_TOL (1e-4) and the same top-10 sets.
 
 Only candidates that passed the masks count: masked sets all share MASKED_LOGIT, so their order is a tie
 that either runtime may break its own way. Scores are compared set by set (the same members), not position
@@ -20,12 +20,12 @@ from training.models.autoencoder import GripperEncoder, HandFeatureModel
 from training.models.pssn import PSSN
 from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW
 
-#: The issue asked for 1e-4. The session-5 3-finger network (pair geometry, three LayerNorm stages) measures
-#: up to 8.2e-4 between ONNX Runtime and PyTorch on the fixtures (logits of order 1-10), with the same top-10
-#: sets. Against a float64 evaluation of the same weights (a random hand feature) ONNX Runtime is off by up
-#: to 2.9e-4 at every graph-optimisation level and PyTorch's float32 by 4e-5 to 1e-4: the gap is in how the
-#: exported graph's ops round, not a wrong graph. The measured error is recorded in the manifest.
-SCORE_TOL = 1e-3
+#: The issue's 1e-4. Two earlier 3-finger networks measured 8.2e-4 and 3.5e-3 here, and PyTorch's own float32
+#: was as far from a float64 evaluation of the same weights: the feature propagation's inverse-distance
+#: weights came from matmul-form squared distances, which cancel at millimetre distances in float32. With
+#: the weights from the neighbours' differences (training.models.pointnet2.FeaturePropagation) the same
+#: checkpoints measure 2e-5 (scores of order 1-10).
+SCORE_TOL = 1e-4
 #: Normals are normalised raw outputs: where the raw vector is short the division amplifies rounding.
 NORMAL_TOL = 1e-3
 TOP = 10

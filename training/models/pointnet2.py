@@ -56,8 +56,12 @@ class FeaturePropagation(nn.Module):
     def forward(self, xyz_fine: torch.Tensor, xyz_coarse: torch.Tensor, f_fine: torch.Tensor | None,
                 f_coarse: torch.Tensor) -> torch.Tensor:
         """(B, N, 3), (B, S, 3), (B, N, C1) or None, (B, S, C2) -> (B, N, C')."""
-        neg, idx = torch.topk(-square_distances(xyz_fine, xyz_coarse), self.k, dim=-1)
-        w = 1.0 / (-neg).clamp_min(1e-10)
+        _, idx = torch.topk(-square_distances(xyz_fine, xyz_coarse), self.k, dim=-1)
+        # The weights from the chosen neighbours' differences, not the matmul form: |a|^2 - 2 a.b + |b|^2
+        # cancels at millimetre distances in float32 (relative error ~1e-4 on a 5 cm object), and 1 / d
+        # passes that on to every later layer; the two runtimes round it differently.
+        d = (gather(xyz_coarse, idx) - xyz_fine.unsqueeze(2)).square().sum(-1)  # (B, N, k)
+        w = 1.0 / d.clamp_min(1e-10)
         w = w / w.sum(-1, keepdim=True)
         up = (gather(f_coarse, idx) * w.unsqueeze(-1)).sum(2)
         return self.mlp(up if f_fine is None else torch.cat([f_fine, up], dim=-1))
