@@ -51,8 +51,9 @@ def test_robotiq_3f_reaches_its_proposals_not_the_heuristic_sets(box: Cloud) -> 
 
 
 @pytest.mark.parametrize("name", ["allegro", "shadow"])
-def test_many_finger_rankings_hold_the_hands_proposals(name: str, box: Cloud) -> None:
-    """4 and 5 fingers: the ranking holds every proposal in force closure, interleaved with the drawn sets."""
+def test_many_finger_rankings_put_the_hands_sets_first(name: str, box: Cloud) -> None:
+    """4 and 5 fingers: the ranking holds every hand-driven set in force closure (proposals and closing
+    sweeps), all of them before the drawn sets (of which the IK solves almost none)."""
     hand = load_catalog_hand(name)
     r = rank_baseline(hand, box, max_candidates=300)
     prop = baseline_proposals(hand, box, 150)  # the baseline's: half of max_candidates
@@ -60,11 +61,10 @@ def test_many_finger_rankings_hold_the_hands_proposals(name: str, box: Cloud) ->
     from_hand = np.array([tuple(s) in {tuple(p) for p in prop} for s in r.sets], dtype=bool)
     assert r.sets.shape[1] == hand.n_fingers and r.fc.all() and (~from_hand).any()
     assert (np.diff(r.scores) <= 0).all() and (r.scores <= r.quality).all()  # a ranker's scores fall with rank
-    assert from_hand.sum() == fc.sum()  # every proposal in force closure, none other
-    if name == "allegro":  # the shadow's pads were being changed in unigrasp/hands on 2026-12-17
-        assert fc.sum() > 0
-    if fc.any():
-        assert from_hand[0] and not from_hand[1]  # interleaved: the best proposal leads, then the best drawn set
+    assert from_hand.sum() == fc.sum() > 0  # every hand-driven set in force closure, none other
+    assert from_hand[: fc.sum()].all()  # the hand's sets first
+    hand_only = rank_baseline(hand, box, max_candidates=300, heuristics=False)
+    assert len(hand_only.sets) == fc.sum()
 
 
 def test_batch_sizes_cover_the_list_from_the_first_batch_doubling() -> None:

@@ -21,6 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from unigrasp.clouds.normals import estimate_normals
+from unigrasp.grasp.closing import MAX_FINGERS as CLOSING_MAX
+from unigrasp.grasp.closing import MIN_FINGERS as CLOSING_MIN
+from unigrasp.grasp.closing import closing_sets
 from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.proposals import MAX_FINGERS, MIN_FINGERS, propose
@@ -92,19 +95,25 @@ def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.nd
 
 def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0,
                        support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
-    """The baseline's hand-driven sets (M, k), at most ``max_sets``: :func:`propose` over its usual shapes, and
-    when fewer than MIN_CLOSED_PROPOSALS of those are in force closure, then over MORE_CONFIGS shapes too
-    (appended; a set both find appears twice, the merge drops the second)."""
+    """The baseline's hand-driven sets (M, k), at most ``max_sets`` (and the closing sweeps' on top):
+    :func:`propose` over its usual shapes, and when fewer than MIN_CLOSED_PROPOSALS of those are in force
+    closure, then over MORE_CONFIGS shapes too (appended; a set both find appears twice, the merge drops the
+    second); then, for 3 to 5 fingers on joints of their own, the sets where the hand closed on the cloud
+    (:func:`unigrasp.grasp.closing.closing_sets`)."""
     prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane)
     if len(prop) < max_sets and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS:
         more = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane,
                        configs=MORE_CONFIGS)
         prop = np.concatenate([prop, more])[:max_sets]
+    if CLOSING_MIN <= hand.n_fingers <= CLOSING_MAX:
+        swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane)
+        prop = np.concatenate([prop, swept[:max_sets]])
     return prop
 
 
 def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES,
-                  proposals: bool = True, support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+                  proposals: bool = True, heuristics: bool = True,
+                  support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
     """The baseline's ranking: heuristic sets and the hand's proposals in force closure, each by quality,
     interleaved (see the module docstring). ``proposals=False``: the heuristics alone, by quality. The
     scores are the qualities' running minimum along the ranking (non-increasing, as a ranker's scores).
@@ -115,15 +124,17 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     k = hand.n_fingers
     # Draw chunks sized to the need: a small candidate budget is met by one small chunk of draws.
     chunk = int(min(250_000, max(50_000, 50 * max_candidates)))
-    heur = (enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
-                                 chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
+    heur = (np.zeros((0, k), dtype=np.int64) if not heuristics
+            else enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
+                                      chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
     n_prop = min(MAX_PROPOSALS, max(max_candidates // 2, 1))
     prop = (baseline_proposals(hand, cloud, n_prop, seed=seed, support_plane=support_plane)
             if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
     sets, from_hand = merge_candidates(prop, heur)
     fc, quality = closure_of(cloud, sets)
     by_quality = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
-    order = _interleave(by_quality[from_hand[by_quality]], by_quality[~from_hand[by_quality]])
+    hand_first, other = by_quality[from_hand[by_quality]], by_quality[~from_hand[by_quality]]
+    order = _interleave(hand_first, other) if k <= 3 else np.concatenate([hand_first, other])
     # The score falls with the rank, as for every ranker (responses are best score first): the quality, made
     # non-increasing along the interleaved order (a running minimum); without proposals it is the quality.
     scores = np.minimum.accumulate(quality[order]) if len(order) else quality[order]
@@ -148,13 +159,33 @@ def plan_baseline(
     nrm = estimate_normals(pts) if normals is None else np.asarray(normals, dtype=float)
     cloud = Cloud(pts, nrm)
     t_pre = time.perf_counter()
-    ranking = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane)
-    t_cand = time.perf_counter()
-    done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k, deadline=t0 + timeout_s,
-                         support_plane=support_plane, seed=seed, batch=batch,
-                         closure=(ranking.fc, ranking.quality))
-    done.stats.candidates = ranking.enumerated
+    # 4 and 5 fingers: the hand-driven sets first, and the drawn ones (and their force closure, ~2.6 s for
+    # 20 000 five-finger sets) only if those leave grasps to find and time to find them.
+    phases = [{"heuristics": hand.n_fingers <= 3}] + ([{"proposals": False}] if hand.n_fingers > 3 else [])
+    grasps: list[Grasp] = []
+    stats = VerifyStats()
+    evaluated = enumerated = in_closure = 0
+    rank_ms = verify_ms = 0.0
+    for i, phase in enumerate(phases):  # one or two rankings, not candidates
+        if i and len(grasps) >= top_k:
+            break
+        if i and time.perf_counter() > t0 + timeout_s:
+            stats.timed_out = True
+            break
+        t1 = time.perf_counter()
+        ranking = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane,
+                                **phase)
+        t2 = time.perf_counter()
+        done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps),
+                             deadline=t0 + timeout_s, support_plane=support_plane, seed=seed, batch=batch,
+                             closure=(ranking.fc, ranking.quality))
+        rank_ms, verify_ms = rank_ms + (t2 - t1) * 1e3, verify_ms + (time.perf_counter() - t2) * 1e3
+        grasps += done.grasps
+        evaluated += done.evaluated
+        enumerated += ranking.enumerated
+        in_closure += len(ranking.sets)
+        stats = stats.merged(done.stats)
+    stats.candidates = enumerated
     t_end = time.perf_counter()
-    timing = {"preprocess": (t_pre - t0) * 1e3, "candidates": (t_cand - t_pre) * 1e3, "ik": (t_end - t_cand) * 1e3,
-              "total": (t_end - t0) * 1e3}
-    return PlanResult(done.grasps, done.evaluated, len(ranking.sets), done.stats.timed_out, timing, done.stats)
+    timing = {"preprocess": (t_pre - t0) * 1e3, "candidates": rank_ms, "ik": verify_ms, "total": (t_end - t0) * 1e3}
+    return PlanResult(grasps, evaluated, in_closure, stats.timed_out, timing, stats)

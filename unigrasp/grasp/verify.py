@@ -71,6 +71,13 @@ class VerifyStats:
     below_support: int = 0
     too_low: int = 0
 
+    def merged(self, other: VerifyStats) -> VerifyStats:
+        """The counts of two verifications of disjoint candidate lists, one after the other (``timed_out``:
+        the later one's)."""
+        counts = {k: getattr(self, k) + getattr(other, k) for k in
+                  ("candidates", "force_closure", "ik_solved", "collision_free", "below_support", "too_low")}
+        return VerifyStats(**counts, timed_out=other.timed_out)
+
     def as_dict(self) -> dict[str, int | bool]:
         """The API's ``stats`` object (API.md): exactly its five keys."""
         return {k: v for k, v in asdict(self).items() if k in API_STATS}

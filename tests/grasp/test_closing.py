@@ -1,0 +1,79 @@
+"""Closing sweeps (unigrasp.grasp.closing): contact sets where the hand, closing finger by finger, touches the
+object -- for 3 to 5 fingers on joints of their own."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from boxes import box_on_table
+
+from unigrasp.grasp.baseline import plan_baseline
+from unigrasp.grasp.closing import closing_sets, sweep_plan
+from unigrasp.grasp.oracle import Cloud, validate
+from unigrasp.grasp.proposals import propose
+from unigrasp.grasp.verify import closure_of
+from unigrasp.hands.sources.catalog import load_catalog_hand
+
+TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+
+@pytest.fixture(scope="module")
+def box() -> Cloud:
+    return Cloud(*box_on_table((0.05, 0.04, 0.08)))
+
+
+def test_the_sweep_serves_fingers_on_joints_of_their_own() -> None:
+    shadow = load_catalog_hand("shadow")
+    plan = sweep_plan(shadow)
+    assert plan is not None
+    assert set(plan["owner"][plan["owner"] >= 0].tolist()) == set(range(shadow.n_fingers))  # every finger moves
+    for key in ("open", "closed"):
+        assert (plan[key] >= shadow.lower - 1e-12).all() and (plan[key] <= shadow.upper + 1e-12).all()
+    # closing brings the tips together: their spread about the centroid shrinks from open to closed
+    x_open = np.where(plan["spread"], shadow.central, plan["open"])
+    x_closed = np.where(plan["spread"], shadow.central, plan["closed"])
+    p_open, _ = shadow.tip_frames(x_open)
+    p_closed, _ = shadow.tip_frames(x_closed)
+    spread = [np.linalg.norm(p[0] - p[0].mean(0), axis=1).mean() for p in (p_open, p_closed)]
+    assert spread[1] < spread[0]
+    assert sweep_plan(load_catalog_hand("robotiq-3f")) is None  # two fingers share the scissor joint
+    assert sweep_plan(load_catalog_hand("panda-hand")) is None  # two fingers
+
+
+@pytest.mark.parametrize("name", ["allegro", "shadow"])
+def test_closing_sets_are_valid_more_often_than_the_shape_proposals(name: str, box: Cloud) -> None:
+    """Among the first 64 sets in force closure, the oracle (IK, collision, table) accepts more of the
+    closing sweeps' than of the shape-matching proposals'. Measured 2026-12-18 on this box: allegro 18,
+    shadow 9 of 64 (the proposals: 0-3 per held-out object for the Shadow)."""
+    hand = load_catalog_hand(name)
+    swept = closing_sets(hand, box.points, box.normals, support_plane=TABLE)
+    prop = propose(hand, box.points, box.normals, support_plane=TABLE)
+    assert swept.shape[1] == hand.n_fingers and len(swept)
+    assert (np.diff(np.sort(swept, axis=1), axis=1) > 0).all()  # distinct points
+    assert len(np.unique(np.sort(swept, axis=1), axis=0)) == len(swept)  # distinct sets
+
+    def valid(sets: np.ndarray) -> int:
+        fc, _ = closure_of(box, sets)
+        return int(validate(hand, box, sets[fc][:64], support_plane=TABLE).valid.sum()) if fc.any() else 0
+
+    assert valid(swept) >= 4 and valid(swept) > valid(prop), (valid(swept), valid(prop))
+
+
+def test_closing_sets_keep_the_hand_above_the_table(box: Cloud) -> None:
+    """With the table raised to 2 cm under the box's top, the hand can close on the top 2 cm only: far fewer
+    sets, and every contact stays within reach above that plane."""
+    hand = load_catalog_hand("allegro")
+    low = closing_sets(hand, box.points, box.normals, support_plane=TABLE)
+    plane = (np.array([0.0, 0.0, 1.0]), 0.06)  # z = 0.06
+    high = closing_sets(hand, box.points, box.normals, support_plane=plane)
+    assert len(high) < len(low) / 2
+    assert (box.points[high][..., 2] > 0.06 - 0.01).all()
+
+
+def test_five_fingers_plan_from_the_hands_sets_first(box: Cloud) -> None:
+    """The 5-finger Shadow plans on the box from its hand-driven sets: a grasp without drawing sets."""
+    hand = load_catalog_hand("shadow")
+    res = plan_baseline(hand, box.points, box.normals, top_k=1, support_plane=TABLE, timeout_s=30.0)
+    assert len(res.grasps) == 1
+    assert res.stats.ik_solved >= 1 and res.stats.collision_free >= 1
+    assert res.stats.candidates < 2000  # the drawn phase (20 000 sets) never ran

@@ -1,0 +1,193 @@
+"""Closing sweeps: contact sets found by closing the hand around the object, for hands of 3 to 5 fingers
+whose fingers move on joints of their own (Allegro, Shadow, procedural hands).
+
+The proposals (:mod:`unigrasp.grasp.proposals`) match the hand's tip shapes at sampled configurations to
+point sets of the cloud; with 4 and 5 fingers every one of 6 or 10 sides must match one sampled shape
+at once, which few sets of a real object do (the 5-finger Shadow hand got 0-81 proposals per held-out
+object, almost none valid). Here each finger adapts on its own, as a hand closing on an object does:
+
+1. Poses. The hand's approach axis (:attr:`Hand.approach`) is pointed along a drawn direction -- within
+   MAX_TILT_DEG of straight down onto the support plane when there is one, any direction otherwise --
+   rolled at random about it, and the tips' centroid half way through the sweep is put on a drawn target
+   inside the object (between its centroid and a random cloud point).
+2. Sweep. Every finger's joints go from open to closed in STEPS steps (each joint's closing sign: the one
+   that brings the tips towards their centroid at the central configuration; joints that barely move the
+   tips that way -- spreads -- are held at a drawn value). The joints of fingers that touch nothing are
+   held away (:attr:`Hand.held_away`).
+3. Contact. A finger's contact is the cloud point nearest its tip at the first step where the tip is
+   within TOUCH_M of the surface or behind it (signed along the point's outward normal), and no further
+   than REACH_M from it. A pose gives a set when every finger touches with its pad facing the surface
+   (pad normal against the outward normal, cosine above PAD_COS), at distinct points, and no tip was in
+   contact already at the open configuration.
+4. Table. With a support plane, the hand at the touching configuration may reach no further below it than
+   TABLE_SLACK_M (:func:`unigrasp.grasp.collision.reaches_below`).
+
+Everything is vectorised over the poses; the loops run over the few fingers only. Sets are returned in
+finger order (column f is touched by finger f), as the proposals are. They are candidates: force closure
+and the validity oracle still decide.
+"""
+
+from __future__ import annotations
+
+from typing import cast
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from unigrasp.hands.model.hand import Hand
+
+#: Poses tried per cloud (about 0.2 s for the Allegro hand, 0.3-0.5 s for the Shadow hand on one core), and
+#: steps of each closing sweep.
+POSES = 2048
+STEPS = 12
+#: A tip touches within this of the surface (or behind it), at most REACH_M from the nearest point.
+TOUCH_M = 0.004
+REACH_M = 0.015
+#: A pad presses the surface when its normal and the surface's outward normal have a cosine below -PAD_COS.
+PAD_COS = 0.3
+#: Approach directions lean at most this far from straight down onto a support plane.
+MAX_TILT_DEG = 60.0
+#: A joint whose closing effect is under this fraction of its finger's largest is a spread, held still.
+SPREAD_FRACTION = 0.15
+#: With a support plane, the hand may reach this far below it (the IK moves it a little).
+TABLE_SLACK_M = 0.01
+MIN_FINGERS, MAX_FINGERS = 3, 5
+
+
+def finger_columns(hand: Hand) -> list[np.ndarray] | None:
+    """Each finger's independent joints (columns of x), or None when two fingers share a joint."""
+    from unigrasp.grasp.proposals import _finger_columns
+
+    rng = np.random.default_rng(0)
+    X = np.vstack([hand.configurations()[:32], rng.uniform(hand.lower, hand.upper, (32, hand.dof))])
+    return _finger_columns(hand, X)
+
+
+def sweep_plan(hand: Hand) -> dict[str, np.ndarray] | None:
+    """The hand's sweep, cached in ``hand.info``: open (d,) and closed (d,) joint values, ``spread`` (d,)
+    bool (joints held at a drawn value), ``free`` (d,) bool (joints of no contact finger, held away), and
+    ``owner`` (d,) the finger each joint moves (-1: none). None for hands the sweep does not serve."""
+    if "closing_sweep" in hand.info:
+        return cast("dict[str, np.ndarray] | None", hand.info["closing_sweep"])
+    plan = None
+    k = hand.n_fingers
+    cols = finger_columns(hand) if MIN_FINGERS <= k <= MAX_FINGERS and hand.dof else None
+    if cols is not None:
+        x0 = hand.central
+        p, _, J = hand.tip_jacobians(x0)  # (1, k, 3), (1, k, 6, d)
+        c = p[0].mean(0)
+        # d/dx_j of 1/2 sum_f |p_f - c|^2 (c held): the joint's pull away from the centroid
+        g = np.einsum("ki,kij->j", p[0] - c, J[0, :, :3, :])
+        owner = np.full(hand.dof, -1)
+        spread = np.zeros(hand.dof, dtype=bool)
+        for f, cf in enumerate(cols):  # fingers
+            owner[cf] = f
+            if len(cf):
+                spread[cf] = np.abs(g[cf]) < SPREAD_FRACTION * np.abs(g[cf]).max()
+        closes_up = g < 0  # raising the joint brings the tips together
+        lower, upper = hand.lower, hand.upper
+        plan = {"open": np.where(closes_up, lower, upper), "closed": np.where(closes_up, upper, lower),
+                "spread": spread, "free": owner < 0, "owner": owner}
+        for v in plan.values():
+            v.flags.writeable = False
+    hand.info["closing_sweep"] = plan
+    return plan
+
+
+def _rotations(a_from: np.ndarray, a_to: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """(B, 3, 3) rotations taking the unit a_from (3,) onto the unit rows of a_to (B, 3), then turned by
+    ``roll`` (B,) radians about a_to."""
+    v = np.cross(a_from[None], a_to)
+    s = np.linalg.norm(v, axis=1)
+    cth = a_to @ a_from
+    axis = np.where(s[:, None] > 1e-9, v / np.maximum(s, 1e-12)[:, None],
+                    np.cross(a_from, [1.0, 0.0, 0.0]) if abs(a_from[0]) < 0.9 else np.cross(a_from, [0.0, 1.0, 0.0]))
+    axis = axis / np.linalg.norm(axis, axis=1, keepdims=True)
+    ang = np.arctan2(s, cth)
+    return _axis_angle(a_to, roll) @ _axis_angle(axis, ang)
+
+
+def _axis_angle(axis: np.ndarray, ang: np.ndarray) -> np.ndarray:
+    """(B, 3, 3) Rodrigues rotations about unit axes (B, 3) by ang (B,)."""
+    K = np.zeros((len(axis), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+    K = K - K.transpose(0, 2, 1)
+    s, c = np.sin(ang)[:, None, None], np.cos(ang)[:, None, None]
+    return np.eye(3)[None] + s * K + (1 - c) * (K @ K)
+
+
+def _directions(rng: np.random.Generator, n: int, support_plane: tuple[np.ndarray, float] | None) -> np.ndarray:
+    """(n, 3) unit approach directions: within MAX_TILT_DEG of down onto the plane, or uniform."""
+    if support_plane is None:
+        d = rng.normal(size=(n, 3))
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+    up = np.asarray(support_plane[0], dtype=float)
+    up = up / np.linalg.norm(up)
+    tilt = np.arccos(1.0 - rng.random(n) * (1.0 - np.cos(np.radians(MAX_TILT_DEG))))  # uniform on the cap
+    az = rng.uniform(0.0, 2 * np.pi, n)
+    e1 = np.cross(up, [1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.cross(up, [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(up, e1)
+    side = np.cos(az)[:, None] * e1 + np.sin(az)[:, None] * e2
+    return -np.cos(tilt)[:, None] * up + np.sin(tilt)[:, None] * side
+
+
+def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: int = POSES, steps: int = STEPS,
+                 seed: int = 0, support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+    """Contact sets (M, k) of cloud indices, in finger order, where the hand closed on the cloud (see the
+    module docstring); points, normals (P, 3), normals outward. Empty for hands the sweep does not serve
+    (fewer than 3 or more than 5 fingers, or fingers sharing joints)."""
+    k = hand.n_fingers
+    plan = sweep_plan(hand)
+    pts = np.asarray(points, dtype=float)
+    nrm = np.asarray(normals, dtype=float)
+    if plan is None or len(pts) < k:
+        return np.zeros((0, k), dtype=np.int64)
+    rng = np.random.default_rng(seed)
+    d = hand.dof
+    # per pose: where the sweep starts (a drawn part of the way from open towards central), spreads drawn
+    start = rng.uniform(0.0, 0.5, (poses, 1))
+    x_open = plan["open"] + start * (hand.central - plan["open"])
+    x_open = np.where(plan["spread"], rng.uniform(hand.lower, hand.upper, (poses, d)), x_open)
+    x_open = np.where(plan["free"], hand.held_away, x_open)
+    x_closed = np.where(plan["spread"] | plan["free"], x_open, plan["closed"])
+    s = np.linspace(0.0, 1.0, steps)
+    X = x_open[:, None] + s[None, :, None] * (x_closed - x_open)[:, None]  # (poses, S, d)
+    tips, pads = hand.tip_frames(X.reshape(-1, d))  # (poses * S, k, 3), hand root frame
+    tips, pads = tips.reshape(poses, steps, k, 3), pads.reshape(poses, steps, k, 3)
+    # root poses: approach onto a drawn direction, rolled; the half-way tip centroid on a drawn target
+    R = _rotations(hand.approach, _directions(rng, poses, support_plane), rng.uniform(0, 2 * np.pi, poses))
+    centroid = pts.mean(0)
+    target = centroid + rng.uniform(0.0, 0.6, (poses, 1)) * (pts[rng.integers(0, len(pts), poses)] - centroid)
+    t = target - np.einsum("bij,bj->bi", R, tips[:, steps // 2].mean(1))
+    world = np.einsum("bij,bskj->bski", R, tips) + t[:, None, None]
+    wpad = np.einsum("bij,bskj->bski", R, pads)
+    dist, idx = cKDTree(pts).query(world.reshape(-1, 3))
+    dist, idx = dist.reshape(poses, steps, k), idx.reshape(poses, steps, k)
+    signed = np.einsum("bski,bski->bsk", world - pts[idx], nrm[idx])
+    touch = (signed < TOUCH_M) & (dist < REACH_M)  # (poses, S, k)
+    first = np.argmax(touch, axis=1)  # (poses, k) the first touching step per finger
+    ok = touch.any(axis=1).all(axis=1) & (first > 0).all(axis=1)
+    b, f = np.arange(poses)[:, None], np.arange(k)[None]
+    contact = idx[b, first, f]  # (poses, k)
+    facing = np.einsum("bki,bki->bk", wpad[b, first, f], nrm[contact]) < -PAD_COS
+    ok &= facing.all(axis=1)
+    srt = np.sort(contact, axis=1)
+    ok &= (np.diff(srt, axis=1) > 0).all(axis=1)
+    if support_plane is not None and ok.any():
+        from unigrasp.grasp.collision import reaches_below
+
+        rows = np.flatnonzero(ok)
+        # the configuration at contact: each finger's joints at its own touching step
+        xs = x_open[rows].copy()
+        owner = plan["owner"]
+        for fi in range(k):  # fingers
+            cols = np.flatnonzero(owner == fi)
+            xs[:, cols] = X[rows, first[rows, fi]][:, cols]
+        low = reaches_below(hand, R[rows], t[rows], xs, support_plane, TABLE_SLACK_M)
+        ok[rows[low]] = False
+    sets = contact[ok]
+    if not len(sets):
+        return np.zeros((0, k), dtype=np.int64)
+    _, keep = np.unique(np.sort(sets, axis=1), axis=0, return_index=True)
+    return sets[np.sort(keep)].astype(np.int64)
