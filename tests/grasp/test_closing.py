@@ -1,14 +1,16 @@
 """Closing sweeps (unigrasp.grasp.closing): contact sets where the hand, closing finger by finger, touches the
-object -- for 3 to 5 fingers on joints of their own."""
+object -- for 3 to 5 fingers."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import trimesh
 from boxes import box_on_table
 
+from training.data.hands import load_dataset_hand
 from unigrasp.grasp.baseline import plan_baseline
-from unigrasp.grasp.closing import closing_sets, sweep_plan
+from unigrasp.grasp.closing import SHARED, closing_sets, joint_owners, sweep_plan
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import propose
 from unigrasp.grasp.verify import closure_of
@@ -36,8 +38,28 @@ def test_the_sweep_serves_fingers_on_joints_of_their_own() -> None:
     p_closed, _ = shadow.tip_frames(x_closed)
     spread = [np.linalg.norm(p[0] - p[0].mean(0), axis=1).mean() for p in (p_open, p_closed)]
     assert spread[1] < spread[0]
-    assert sweep_plan(load_catalog_hand("robotiq-3f")) is None  # two fingers share the scissor joint
+    robotiq = sweep_plan(load_catalog_hand("robotiq-3f"))  # two fingers share the scissor joint: held still
+    assert robotiq is not None and not robotiq["together"]
+    assert robotiq["spread"][joint_owners(load_catalog_hand("robotiq-3f")) == SHARED].all()
     assert sweep_plan(load_catalog_hand("panda-hand")) is None  # two fingers
+
+
+def test_one_actuator_closes_every_finger_at_once() -> None:
+    """A procedural 3-finger gripper with one slide joint for all fingers, 120 degrees apart (proc_00026,
+    stream 0): the sweep closes them together, and a set needs all three touching within TOGETHER_STEPS
+    steps. On a cylinder some are valid (measured 2026-12-18: 15 of the first 64 in force closure; a box's
+    faces meet no radial pads at 120 degrees, and neither the sweep nor the proposals find one there)."""
+    mesh = trimesh.creation.cylinder(radius=0.025, height=0.08, sections=64)
+    mesh.apply_translation([0.0, 0.0, 0.04])
+    pts, face = trimesh.sample.sample_surface_even(mesh, 2048, seed=0)
+    cylinder = Cloud(np.asarray(pts), mesh.face_normals[face])
+    hand = load_dataset_hand("proc_00026")
+    plan = sweep_plan(hand)
+    assert hand.n_fingers == 3 and hand.dof == 1
+    assert plan is not None and plan["together"] and (joint_owners(hand) == SHARED).all()
+    swept = closing_sets(hand, cylinder.points, cylinder.normals, support_plane=TABLE)
+    fc, _ = closure_of(cylinder, swept)
+    assert validate(hand, cylinder, swept[fc][:64], support_plane=TABLE).valid.sum() >= 3
 
 
 @pytest.mark.parametrize("name", ["allegro", "shadow"])

@@ -2,15 +2,18 @@
 
 Normals are estimated (PCA of 30 neighbours, oriented away from the centroid) unless given. Candidate
 sets come from two sources: the paper's heuristics on the object (:mod:`unigrasp.grasp.heuristics`; for 4
-and 5 fingers, which the paper does not cover, uniformly drawn sets) and the hand's own tip shapes
-(:func:`unigrasp.grasp.proposals.propose`, 2 to 5 fingers), which are what makes hands with few joints
-(Robotiq 3-finger, Jaco) reachable at all; where the hand's usual shapes propose few sets in force
-closure, more of its configurations are matched (MORE_CONFIGS). They are merged (a heuristic set that is
-a proposal's points is dropped: the proposal keeps its finger order), filtered by force closure and
-ranked: each source by quality, best first, the two interleaved one for one (a quality-only order would
-put the hand's sets behind thousands of heuristic ones of higher quality that the hand cannot reach).
-The validity oracle then checks them in batches, in that order, until ``top_k`` are valid or the time
-runs out (10 s, as in the paper).
+and 5 fingers, which the paper does not cover, uniformly drawn sets) and the hand itself: sets shaped like
+its own tips (:func:`unigrasp.grasp.proposals.propose`, 2 to 5 fingers), which are what makes hands with
+few joints (Robotiq 3-finger, Jaco) reachable at all -- where the hand's usual shapes propose few sets in
+force closure, more of its configurations are matched (MORE_CONFIGS) -- and, for 3 to 5 fingers, the
+points where it touches when it closes on the cloud (:func:`unigrasp.grasp.closing.closing_sets`). They
+are merged (a heuristic set that is a hand-driven set's points is dropped: the hand's keeps its finger
+order), filtered by force closure and ranked: each source by quality, best first, the two interleaved
+one for one (a quality-only order would put the hand's sets behind thousands of heuristic ones of higher
+quality that the hand cannot reach); for 4 and 5 fingers the hand's sets come first and the drawn sets
+are only ranked, in a second phase of :func:`plan_baseline`, when those leave grasps to find. The
+validity oracle then checks them in batches, in that order, until ``top_k`` are valid or the time runs
+out (10 s, as in the paper).
 """
 
 from __future__ import annotations
@@ -98,7 +101,7 @@ def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0
     """The baseline's hand-driven sets (M, k), at most ``max_sets`` (and the closing sweeps' on top):
     :func:`propose` over its usual shapes, and when fewer than MIN_CLOSED_PROPOSALS of those are in force
     closure, then over MORE_CONFIGS shapes too (appended; a set both find appears twice, the merge drops the
-    second); then, for 3 to 5 fingers on joints of their own, the sets where the hand closed on the cloud
+    second); then, for 3 to 5 fingers, the sets where the hand closed on the cloud
     (:func:`unigrasp.grasp.closing.closing_sets`)."""
     prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane)
     if len(prop) < max_sets and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS:

@@ -1,5 +1,5 @@
 """Closing sweeps: contact sets found by closing the hand around the object, for hands of 3 to 5 fingers
-whose fingers move on joints of their own (Allegro, Shadow, procedural hands).
+(Allegro, Shadow, Robotiq 3-finger, Jaco, procedural hands).
 
 The proposals (:mod:`unigrasp.grasp.proposals`) match the hand's tip shapes at sampled configurations to
 point sets of the cloud; with 4 and 5 fingers every one of 6 or 10 sides must match one sampled shape
@@ -10,10 +10,13 @@ object, almost none valid). Here each finger adapts on its own, as a hand closin
    MAX_TILT_DEG of straight down onto the support plane when there is one, any direction otherwise --
    rolled at random about it, and the tips' centroid half way through the sweep is put on a drawn target
    inside the object (between its centroid and a random cloud point).
-2. Sweep. Every finger's joints go from open to closed in STEPS steps (each joint's closing sign: the one
-   that brings the tips towards their centroid at the central configuration; joints that barely move the
-   tips that way -- spreads -- are held at a drawn value). The joints of fingers that touch nothing are
-   held away (:attr:`Hand.held_away`).
+2. Sweep. Every finger's own joints go from open to closed in STEPS steps (each joint's closing sign: the
+   one that brings the tips towards their centroid at the central configuration). Joints that barely move
+   the tips that way (spreads) and joints several fingers share (a scissor) are held at a drawn value, so
+   each tip depends on its own finger's sweep alone. The joints of fingers that touch nothing are held
+   away (:attr:`Hand.held_away`). A hand with a finger that has no closing joint of its own (one actuator
+   for every finger) closes its shared joints instead, all fingers at once, and needs every finger to
+   touch within TOGETHER_STEPS steps of the others.
 3. Contact. A finger's contact is the cloud point nearest its tip at the first step where the tip is
    within TOUCH_M of the surface or behind it (signed along the point's outward normal), and no further
    than REACH_M from it. A pose gives a set when every finger touches with its pad facing the surface
@@ -49,47 +52,63 @@ PAD_COS = 0.3
 MAX_TILT_DEG = 60.0
 #: A joint whose closing effect is under this fraction of its finger's largest is a spread, held still.
 SPREAD_FRACTION = 0.15
+#: A hand whose fingers close together (a finger with no closing joint of its own) touches with all of them
+#: within this many steps of each other.
+TOGETHER_STEPS = 1
 #: With a support plane, the hand may reach this far below it (the IK moves it a little).
 TABLE_SLACK_M = 0.01
 MIN_FINGERS, MAX_FINGERS = 3, 5
+#: :func:`joint_owners` of joints that move no tip, and of joints that move several.
+NONE, SHARED = -1, -2
 
 
-def finger_columns(hand: Hand) -> list[np.ndarray] | None:
-    """Each finger's independent joints (columns of x), or None when two fingers share a joint."""
-    from unigrasp.grasp.proposals import _finger_columns
-
+def joint_owners(hand: Hand) -> np.ndarray:
+    """(d,) the finger each independent joint moves: f for joints that move finger f's tip alone, SHARED
+    for joints that move several tips (a scissor joint, a palm), NONE for joints that move none. Read off
+    the tip Jacobians at the central, corner and seeded uniform configurations."""
     rng = np.random.default_rng(0)
     X = np.vstack([hand.configurations()[:32], rng.uniform(hand.lower, hand.upper, (32, hand.dof))])
-    return _finger_columns(hand, X)
+    _, _, J = hand.tip_jacobians(X)  # (B, k, 6, d)
+    moves = (np.abs(J) > 1e-9).any(axis=(0, 2))  # (k, d)
+    count = moves.sum(axis=0)
+    return np.where(count == 1, np.argmax(moves, axis=0), np.where(count == 0, NONE, SHARED))
 
 
 def sweep_plan(hand: Hand) -> dict[str, np.ndarray] | None:
     """The hand's sweep, cached in ``hand.info``: open (d,) and closed (d,) joint values, ``spread`` (d,)
-    bool (joints held at a drawn value), ``free`` (d,) bool (joints of no contact finger, held away), and
-    ``owner`` (d,) the finger each joint moves (-1: none). None for hands the sweep does not serve."""
+    bool (joints held at a drawn value through a sweep: a finger's spreads, and joints several fingers
+    share), ``free`` (d,) bool (joints of no contact finger, held away), and ``owner`` (d,) the finger each
+    joint alone moves (:func:`joint_owners`); ``together`` (a 0-d bool) for a hand with a finger that has no
+    closing joint of its own: then the shared joints close, every finger at once, and a pose counts only
+    where all fingers touch within TOGETHER_STEPS steps. None for hands the sweep does not serve: fewer
+    than 3 or more than 5 fingers, or no closing joint."""
     if "closing_sweep" in hand.info:
         return cast("dict[str, np.ndarray] | None", hand.info["closing_sweep"])
     plan = None
     k = hand.n_fingers
-    cols = finger_columns(hand) if MIN_FINGERS <= k <= MAX_FINGERS and hand.dof else None
-    if cols is not None:
-        x0 = hand.central
-        p, _, J = hand.tip_jacobians(x0)  # (1, k, 3), (1, k, 6, d)
+    owner = joint_owners(hand) if MIN_FINGERS <= k <= MAX_FINGERS and hand.dof else None
+    if owner is not None:
+        p, _, J = hand.tip_jacobians(hand.central)  # (1, k, 3), (1, k, 6, d)
         c = p[0].mean(0)
         # d/dx_j of 1/2 sum_f |p_f - c|^2 (c held): the joint's pull away from the centroid
         g = np.einsum("ki,kij->j", p[0] - c, J[0, :, :3, :])
-        owner = np.full(hand.dof, -1)
-        spread = np.zeros(hand.dof, dtype=bool)
-        for f, cf in enumerate(cols):  # fingers
-            owner[cf] = f
+        spread = owner == SHARED
+        for f in range(k):  # fingers
+            cf = np.flatnonzero(owner == f)
             if len(cf):
                 spread[cf] = np.abs(g[cf]) < SPREAD_FRACTION * np.abs(g[cf]).max()
-        closes_up = g < 0  # raising the joint brings the tips together
-        lower, upper = hand.lower, hand.upper
-        plan = {"open": np.where(closes_up, lower, upper), "closed": np.where(closes_up, upper, lower),
-                "spread": spread, "free": owner < 0, "owner": owner}
-        for v in plan.values():
-            v.flags.writeable = False
+        together = not all(((owner == f) & ~spread).any() for f in range(k))
+        if together:  # a finger with no closing joint of its own: the shared joints close every finger at once
+            shared = owner == SHARED
+            spread[shared] = np.abs(g[shared]) < SPREAD_FRACTION * np.abs(g[owner != NONE]).max()
+        if (~spread & (owner != NONE)).any():
+            closes_up = g < 0  # raising the joint brings the tips together
+            lower, upper = hand.lower, hand.upper
+            plan = {"open": np.where(closes_up, lower, upper), "closed": np.where(closes_up, upper, lower),
+                    "spread": spread, "free": owner == NONE, "owner": owner,
+                    "together": np.array(together)}
+            for v in plan.values():
+                v.flags.writeable = False
     hand.info["closing_sweep"] = plan
     return plan
 
@@ -136,7 +155,7 @@ def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: 
                  seed: int = 0, support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
     """Contact sets (M, k) of cloud indices, in finger order, where the hand closed on the cloud (see the
     module docstring); points, normals (P, 3), normals outward. Empty for hands the sweep does not serve
-    (fewer than 3 or more than 5 fingers, or fingers sharing joints)."""
+    (:func:`sweep_plan`)."""
     k = hand.n_fingers
     plan = sweep_plan(hand)
     pts = np.asarray(points, dtype=float)
@@ -168,6 +187,8 @@ def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: 
     touch = (signed < TOUCH_M) & (dist < REACH_M)  # (poses, S, k)
     first = np.argmax(touch, axis=1)  # (poses, k) the first touching step per finger
     ok = touch.any(axis=1).all(axis=1) & (first > 0).all(axis=1)
+    if plan["together"]:  # one closing motion for all: every finger touches within TOGETHER_STEPS steps
+        ok &= first.max(axis=1) - first.min(axis=1) <= TOGETHER_STEPS
     b, f = np.arange(poses)[:, None], np.arange(k)[None]
     contact = idx[b, first, f]  # (poses, k)
     facing = np.einsum("bki,bki->bk", wpad[b, first, f], nrm[contact]) < -PAD_COS
@@ -181,9 +202,12 @@ def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: 
         # the configuration at contact: each finger's joints at its own touching step
         xs = x_open[rows].copy()
         owner = plan["owner"]
-        for fi in range(k):  # fingers
-            cols = np.flatnonzero(owner == fi)
-            xs[:, cols] = X[rows, first[rows, fi]][:, cols]
+        if plan["together"]:  # the configuration where the last finger touched
+            xs = X[rows, first[rows].max(axis=1)]
+        else:
+            for fi in range(k):  # fingers
+                cols = np.flatnonzero(owner == fi)
+                xs[:, cols] = X[rows, first[rows, fi]][:, cols]
         low = reaches_below(hand, R[rows], t[rows], xs, support_plane, TABLE_SLACK_M)
         ok[rows[low]] = False
     sets = contact[ok]
