@@ -33,7 +33,8 @@ class Ranker(Protocol):
     name: str
     version: str
 
-    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking: ...
+    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
+             support_plane: tuple[np.ndarray, float] | None = None) -> Ranking: ...
 
 
 #: Candidate sets the service's baseline enumerates per cloud, by finger count. Two contacts: the antipodal
@@ -52,10 +53,12 @@ class BaselineRanker:
     version: str = unigrasp.__version__
     max_candidates: int | None = None  # None: SERVICE_CANDIDATES for the hand's finger count
 
-    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking:
+    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
+             support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+        """The hand's own sets are those it can take from above ``support_plane`` (when given)."""
         k = prepared.hand.n_fingers
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
-        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n)
+        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=support_plane)
 
 
 @dataclass
@@ -135,7 +138,7 @@ def predict(
     deadline = (t0 if started is None else started) + timeout_s
     pre = preprocess(points, normals, n_points=n_points, max_points=max_points)
     t1 = time.perf_counter()
-    ranking = ranker.rank(prepared, pre.cloud, seed=seed)
+    ranking = ranker.rank(prepared, pre.cloud, seed=seed, support_plane=support_plane)
     t2 = time.perf_counter()
     if ik:
         done = verify_ranked(prepared.hand, pre.cloud, ranking.sets, ranking.scores, top_k=top_k,

@@ -98,7 +98,9 @@ class PSSNRanker:
     def finger_counts(self) -> list[int]:
         return sorted(self.networks)
 
-    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int) -> Ranking:
+    def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
+             support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+        """``support_plane`` is not a network input: the verifier applies it."""
         n = prepared.hand.n_fingers
         if n not in self.networks:
             raise MethodUnavailableError(
