@@ -43,6 +43,12 @@ class Ranker(Protocol):
 #: reaches past the best few hundred.
 SERVICE_CANDIDATES = {2: 20_000, 3: 2000}
 SERVICE_CANDIDATES_MANY = 500
+#: The service's baseline gives the request's support plane to its hand-driven sets (proposals, closing
+#: sweeps) from this many fingers on. Measured 2026-12-18, both ways in consecutive runs of
+#: benchmarks/service.py: the 5-finger Shadow found 10 grasps on 50 % of requests with it against 33 %
+#: without (p50 2034 against 2617 ms); panda-hand (p50 609 against 435 ms) and allegro-3f (1088 against
+#: 960 ms) paid for the table test in their ranking and found as many (the verifier sees the plane anyway).
+PLANE_AWARE_FINGERS = 4
 
 
 @dataclass
@@ -55,10 +61,12 @@ class BaselineRanker:
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
              support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
-        """The hand's own sets are those it can take from above ``support_plane`` (when given)."""
+        """For hands of PLANE_AWARE_FINGERS or more the hand's own sets are those it can take from above
+        ``support_plane`` (when given); with fewer the plane is left to the verifier."""
         k = prepared.hand.n_fingers
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
-        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=support_plane)
+        plane = support_plane if k >= PLANE_AWARE_FINGERS else None
+        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
 
 
 @dataclass
