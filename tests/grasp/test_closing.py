@@ -10,7 +10,7 @@ from boxes import box_on_table
 
 from training.data.hands import load_dataset_hand
 from unigrasp.grasp.baseline import plan_baseline
-from unigrasp.grasp.closing import SHARED, closing_sets, joint_owners, sweep_plan
+from unigrasp.grasp.closing import SHARED, _rotations, closing_sets, joint_owners, sweep_plan
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import propose
 from unigrasp.grasp.verify import closure_of
@@ -99,3 +99,21 @@ def test_five_fingers_plan_from_the_hands_sets_first(box: Cloud) -> None:
     assert len(res.grasps) == 1
     assert res.stats.ik_solved >= 1 and res.stats.collision_free >= 1
     assert res.stats.candidates < 2000  # the drawn phase (20 000 sets) never ran
+
+
+def test_pose_rotations_point_the_approach_and_roll_about_it() -> None:
+    rng = np.random.default_rng(0)
+    a = np.array([0.0, 0.0, 1.0])
+    to = rng.normal(size=(64, 3))
+    to /= np.linalg.norm(to, axis=1, keepdims=True)
+    to[0] = a  # no turn needed
+    to[1] = -a  # a half turn, about any axis
+    roll = rng.uniform(0, 2 * np.pi, 64)
+    R = _rotations(a, to, roll)
+    assert np.allclose(R @ a, to, atol=1e-12)
+    assert np.allclose(R @ R.transpose(0, 2, 1), np.eye(3), atol=1e-12) and np.allclose(np.linalg.det(R), 1.0)
+    # the roll turns a perpendicular vector about the target direction by that angle
+    R0 = _rotations(a, to, np.zeros(64))
+    u = np.array([1.0, 0.0, 0.0])
+    c = np.einsum("bi,bi->b", R0 @ u, R @ u)
+    assert np.allclose(c, np.cos(roll), atol=1e-9)

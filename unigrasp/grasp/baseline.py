@@ -117,9 +117,11 @@ def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0
 def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES,
                   proposals: bool = True, heuristics: bool = True,
                   support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
-    """The baseline's ranking: heuristic sets and the hand's proposals in force closure, each by quality,
-    interleaved (see the module docstring). ``proposals=False``: the heuristics alone, by quality. The
-    scores are the qualities' running minimum along the ranking (non-increasing, as a ranker's scores).
+    """The baseline's ranking: heuristic (or, for 4 and 5 fingers, drawn) sets and the hand's own sets
+    (:func:`baseline_proposals`) in force closure, each by quality, interleaved -- for 4 and 5 fingers the
+    hand's first (see the module docstring). ``proposals=False``: the heuristics alone, by quality;
+    ``heuristics=False``: the hand's sets alone. The scores are the qualities' running minimum along the
+    ranking (non-increasing, as a ranker's scores).
 
     ``enumerated`` counts the sets of both sources after the merge (API ``stats.candidates``). With a
     ``support_plane`` the proposals are only those the hand can take from above it (see ``propose``).

@@ -37,6 +37,7 @@ from typing import cast
 import numpy as np
 from scipy.spatial import cKDTree
 
+from unigrasp.geometry import axis_angle_matrix
 from unigrasp.hands.model.hand import Hand
 
 #: Poses tried per cloud (about 0.2 s for the Allegro hand, 0.3-0.5 s for the Shadow hand on one core), and
@@ -123,16 +124,7 @@ def _rotations(a_from: np.ndarray, a_to: np.ndarray, roll: np.ndarray) -> np.nda
                     np.cross(a_from, [1.0, 0.0, 0.0]) if abs(a_from[0]) < 0.9 else np.cross(a_from, [0.0, 1.0, 0.0]))
     axis = axis / np.linalg.norm(axis, axis=1, keepdims=True)
     ang = np.arctan2(s, cth)
-    return _axis_angle(a_to, roll) @ _axis_angle(axis, ang)
-
-
-def _axis_angle(axis: np.ndarray, ang: np.ndarray) -> np.ndarray:
-    """(B, 3, 3) Rodrigues rotations about unit axes (B, 3) by ang (B,)."""
-    K = np.zeros((len(axis), 3, 3))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
-    K = K - K.transpose(0, 2, 1)
-    s, c = np.sin(ang)[:, None, None], np.cos(ang)[:, None, None]
-    return np.eye(3)[None] + s * K + (1 - c) * (K @ K)
+    return axis_angle_matrix(a_to, roll) @ axis_angle_matrix(axis, ang)
 
 
 def _directions(rng: np.random.Generator, n: int, support_plane: tuple[np.ndarray, float] | None) -> np.ndarray:
