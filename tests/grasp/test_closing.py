@@ -10,9 +10,9 @@ from boxes import box_on_table
 
 from training.data.hands import load_dataset_hand
 from unigrasp.grasp.baseline import plan_baseline
-from unigrasp.grasp.closing import SHARED, _rotations, closing_sets, joint_owners, sweep_plan
+from unigrasp.grasp.closing import _rotations, closing_sets, sweep_plan
 from unigrasp.grasp.oracle import Cloud, validate
-from unigrasp.grasp.proposals import propose
+from unigrasp.grasp.proposals import SHARED, propose
 from unigrasp.grasp.verify import closure_of
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
@@ -40,7 +40,7 @@ def test_the_sweep_serves_fingers_on_joints_of_their_own() -> None:
     assert spread[1] < spread[0]
     robotiq = sweep_plan(load_catalog_hand("robotiq-3f"))  # two fingers share the scissor joint: held still
     assert robotiq is not None and not robotiq["together"]
-    assert robotiq["spread"][joint_owners(load_catalog_hand("robotiq-3f")) == SHARED].all()
+    assert robotiq["spread"][robotiq["owner"] == SHARED].all()
     assert sweep_plan(load_catalog_hand("panda-hand")) is None  # two fingers
 
 
@@ -56,7 +56,7 @@ def test_one_actuator_closes_every_finger_at_once() -> None:
     hand = load_dataset_hand("proc_00026")
     plan = sweep_plan(hand)
     assert hand.n_fingers == 3 and hand.dof == 1
-    assert plan is not None and plan["together"] and (joint_owners(hand) == SHARED).all()
+    assert plan is not None and plan["together"] and (plan["owner"] == SHARED).all()
     swept = closing_sets(hand, cylinder.points, cylinder.normals, support_plane=TABLE)
     fc, _ = closure_of(cylinder, swept)
     assert validate(hand, cylinder, swept[fc][:64], support_plane=TABLE).valid.sum() >= 3

@@ -37,7 +37,8 @@ from typing import cast
 import numpy as np
 from scipy.spatial import cKDTree
 
-from unigrasp.geometry import axis_angle_matrix
+from unigrasp.geometry import axis_angle_matrix, unit_plane
+from unigrasp.grasp.proposals import NONE, SHARED, joint_owners
 from unigrasp.hands.model.hand import Hand
 
 #: Poses tried per cloud (about 0.2 s for the Allegro hand, 0.3-0.5 s for the Shadow hand on one core), and
@@ -59,58 +60,48 @@ TOGETHER_STEPS = 1
 #: With a support plane, the hand may reach this far below it (the IK moves it a little).
 TABLE_SLACK_M = 0.01
 MIN_FINGERS, MAX_FINGERS = 3, 5
-#: :func:`joint_owners` of joints that move no tip, and of joints that move several.
-NONE, SHARED = -1, -2
-
-
-def joint_owners(hand: Hand) -> np.ndarray:
-    """(d,) the finger each independent joint moves: f for joints that move finger f's tip alone, SHARED
-    for joints that move several tips (a scissor joint, a palm), NONE for joints that move none. Read off
-    the tip Jacobians at the central, corner and seeded uniform configurations."""
-    rng = np.random.default_rng(0)
-    X = np.vstack([hand.configurations()[:32], rng.uniform(hand.lower, hand.upper, (32, hand.dof))])
-    _, _, J = hand.tip_jacobians(X)  # (B, k, 6, d)
-    moves = (np.abs(J) > 1e-9).any(axis=(0, 2))  # (k, d)
-    count = moves.sum(axis=0)
-    return np.where(count == 1, np.argmax(moves, axis=0), np.where(count == 0, NONE, SHARED))
 
 
 def sweep_plan(hand: Hand) -> dict[str, np.ndarray] | None:
     """The hand's sweep, cached in ``hand.info``: open (d,) and closed (d,) joint values, ``spread`` (d,)
     bool (joints held at a drawn value through a sweep: a finger's spreads, and joints several fingers
     share), ``free`` (d,) bool (joints of no contact finger, held away), and ``owner`` (d,) the finger each
-    joint alone moves (:func:`joint_owners`); ``together`` (a 0-d bool) for a hand with a finger that has no
-    closing joint of its own: then the shared joints close, every finger at once, and a pose counts only
-    where all fingers touch within TOGETHER_STEPS steps. None for hands the sweep does not serve: fewer
-    than 3 or more than 5 fingers, or no closing joint."""
-    if "closing_sweep" in hand.info:
-        return cast("dict[str, np.ndarray] | None", hand.info["closing_sweep"])
-    plan = None
+    joint alone moves (:func:`unigrasp.grasp.proposals.joint_owners`); ``together`` (a 0-d bool) for a hand
+    with a finger that has no closing joint of its own: then the shared joints close, every finger at once,
+    and a pose counts only where all fingers touch within TOGETHER_STEPS steps. None for hands the sweep does
+    not serve: fewer than 3 or more than 5 fingers, or no closing joint."""
+    if "closing_sweep" not in hand.info:
+        hand.info["closing_sweep"] = _sweep_plan(hand)
+    return cast("dict[str, np.ndarray] | None", hand.info["closing_sweep"])
+
+
+def _sweep_plan(hand: Hand) -> dict[str, np.ndarray] | None:
     k = hand.n_fingers
-    owner = joint_owners(hand) if MIN_FINGERS <= k <= MAX_FINGERS and hand.dof else None
-    if owner is not None:
-        p, _, J = hand.tip_jacobians(hand.central)  # (1, k, 3), (1, k, 6, d)
-        c = p[0].mean(0)
-        # d/dx_j of 1/2 sum_f |p_f - c|^2 (c held): the joint's pull away from the centroid
-        g = np.einsum("ki,kij->j", p[0] - c, J[0, :, :3, :])
-        spread = owner == SHARED
-        for f in range(k):  # fingers
-            cf = np.flatnonzero(owner == f)
-            if len(cf):
-                spread[cf] = np.abs(g[cf]) < SPREAD_FRACTION * np.abs(g[cf]).max()
-        together = not all(((owner == f) & ~spread).any() for f in range(k))
-        if together:  # a finger with no closing joint of its own: the shared joints close every finger at once
-            shared = owner == SHARED
-            spread[shared] = np.abs(g[shared]) < SPREAD_FRACTION * np.abs(g[owner != NONE]).max()
-        if (~spread & (owner != NONE)).any():
-            closes_up = g < 0  # raising the joint brings the tips together
-            lower, upper = hand.lower, hand.upper
-            plan = {"open": np.where(closes_up, lower, upper), "closed": np.where(closes_up, upper, lower),
-                    "spread": spread, "free": owner == NONE, "owner": owner,
-                    "together": np.array(together)}
-            for v in plan.values():
-                v.flags.writeable = False
-    hand.info["closing_sweep"] = plan
+    if not (MIN_FINGERS <= k <= MAX_FINGERS and hand.dof):
+        return None
+    rng = np.random.default_rng(0)
+    owner = joint_owners(hand, np.vstack([hand.configurations()[:32],
+                                          rng.uniform(hand.lower, hand.upper, (32, hand.dof))]))
+    p, _, J = hand.tip_jacobians(hand.central)  # (1, k, 3), (1, k, 6, d)
+    c = p[0].mean(0)
+    # d/dx_j of 1/2 sum_f |p_f - c|^2 (c held): the joint's pull away from the centroid
+    g = np.einsum("ki,kij->j", p[0] - c, J[0, :, :3, :])
+    spread = owner == SHARED
+    for f in range(k):  # fingers
+        cf = np.flatnonzero(owner == f)
+        if len(cf):
+            spread[cf] = np.abs(g[cf]) < SPREAD_FRACTION * np.abs(g[cf]).max()
+    together = not all(((owner == f) & ~spread).any() for f in range(k))
+    if together:  # a finger with no closing joint of its own: the shared joints close every finger at once
+        shared = owner == SHARED
+        spread[shared] = np.abs(g[shared]) < SPREAD_FRACTION * np.abs(g[owner != NONE]).max()
+    if not (~spread & (owner != NONE)).any():
+        return None
+    closes_up = g < 0  # raising the joint brings the tips together
+    plan = {"open": np.where(closes_up, hand.lower, hand.upper), "closed": np.where(closes_up, hand.upper, hand.lower),
+            "spread": spread, "free": owner == NONE, "owner": owner, "together": np.array(together)}
+    for v in plan.values():
+        v.flags.writeable = False
     return plan
 
 
@@ -132,8 +123,7 @@ def _directions(rng: np.random.Generator, n: int, support_plane: tuple[np.ndarra
     if support_plane is None:
         d = rng.normal(size=(n, 3))
         return d / np.linalg.norm(d, axis=1, keepdims=True)
-    up = np.asarray(support_plane[0], dtype=float)
-    up = up / np.linalg.norm(up)
+    up = unit_plane(support_plane)[0]
     tilt = np.arccos(1.0 - rng.random(n) * (1.0 - np.cos(np.radians(MAX_TILT_DEG))))  # uniform on the cap
     az = rng.uniform(0.0, 2 * np.pi, n)
     e1 = np.cross(up, [1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.cross(up, [0.0, 1.0, 0.0])
@@ -191,14 +181,14 @@ def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: 
         from unigrasp.grasp.collision import reaches_below
 
         rows = np.flatnonzero(ok)
-        # the configuration at contact: each finger's joints at its own touching step
-        xs = x_open[rows].copy()
-        owner = plan["owner"]
-        if plan["together"]:  # the configuration where the last finger touched
+        # the configuration at contact: where the last finger touched when all close together, else each
+        # finger's joints at its own touching step
+        if plan["together"]:
             xs = X[rows, first[rows].max(axis=1)]
         else:
+            xs = x_open[rows].copy()
             for fi in range(k):  # fingers
-                cols = np.flatnonzero(owner == fi)
+                cols = np.flatnonzero(plan["owner"] == fi)
                 xs[:, cols] = X[rows, first[rows, fi]][:, cols]
         low = reaches_below(hand, R[rows], t[rows], xs, support_plane, TABLE_SLACK_M)
         ok[rows[low]] = False

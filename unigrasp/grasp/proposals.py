@@ -179,14 +179,27 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     return shape
 
 
-def _finger_columns(hand: Hand, X: np.ndarray) -> list[np.ndarray] | None:
-    """The independent joints (columns of x) that move each finger's tip, when no two fingers share one
-    (then a finger's tip depends on its own columns only), else None. Read off the tip Jacobians at X."""
+#: :func:`joint_owners` of joints that move no tip, and of joints that move several.
+NONE, SHARED = -1, -2
+
+
+def joint_owners(hand: Hand, X: np.ndarray) -> np.ndarray:
+    """(d,) the finger each independent joint moves, read off the tip Jacobians at configurations X (B, d):
+    f for a joint that moves finger f's tip alone, SHARED for one that moves several tips (a scissor joint,
+    a palm, a parallel jaw's one joint), NONE for one that moves none."""
     _, _, J = hand.tip_jacobians(X)  # (B, k, 6, d)
     moves = (np.abs(J) > 1e-9).any(axis=(0, 2))  # (k, d)
-    if (moves.sum(axis=0) > 1).any():
+    count = moves.sum(axis=0)
+    return np.where(count == 1, np.argmax(moves, axis=0), np.where(count == 0, NONE, SHARED))
+
+
+def _finger_columns(hand: Hand, X: np.ndarray) -> list[np.ndarray] | None:
+    """The independent joints (columns of x) that move each finger's tip, when no two fingers share one
+    (then a finger's tip depends on its own columns only), else None (:func:`joint_owners` at X)."""
+    owner = joint_owners(hand, X)
+    if (owner == SHARED).any():
         return None
-    return [np.flatnonzero(m) for m in moves]
+    return [np.flatnonzero(owner == f) for f in range(hand.n_fingers)]
 
 
 def _mixed(X: np.ndarray, p: np.ndarray, pad: np.ndarray, cols: list[np.ndarray], m: int,

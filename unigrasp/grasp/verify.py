@@ -11,7 +11,7 @@ a time, best ranked first. The counts of what each stage let through are returne
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
@@ -74,8 +74,7 @@ class VerifyStats:
     def merged(self, other: VerifyStats) -> VerifyStats:
         """The counts of two verifications of disjoint candidate lists, one after the other (``timed_out``:
         the later one's)."""
-        counts = {k: getattr(self, k) + getattr(other, k) for k in
-                  ("candidates", "force_closure", "ik_solved", "collision_free", "below_support", "too_low")}
+        counts = {f.name: getattr(self, f.name) + getattr(other, f.name) for f in fields(self) if f.name != "timed_out"}
         return VerifyStats(**counts, timed_out=other.timed_out)
 
     def as_dict(self) -> dict[str, int | bool]:
