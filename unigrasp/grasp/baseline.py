@@ -157,8 +157,12 @@ def plan_baseline(
     seed: int = 0,
     batch: int = BATCH,
     max_candidates: int = MAX_CANDIDATES,
+    quick_first: bool = True,
 ) -> PlanResult:
-    """Plan up to ``top_k`` IK-verified grasps of one cloud. points : (P, 3); normals : (P, 3) outward or None."""
+    """Plan up to ``top_k`` IK-verified grasps of one cloud. points : (P, 3); normals : (P, 3) outward or None.
+
+    ``quick_first``: the sets are checked with the IK's first seeds, and the oracle's full search only runs on
+    those that fail, once the ranking runs out (``unigrasp.grasp.verify.verify_ranked``)."""
     t0 = time.perf_counter()
     pts = np.asarray(points, dtype=float)
     nrm = estimate_normals(pts) if normals is None else np.asarray(normals, dtype=float)
@@ -183,7 +187,7 @@ def plan_baseline(
         t2 = time.perf_counter()
         done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps),
                              deadline=t0 + timeout_s, support_plane=support_plane, seed=seed, batch=batch,
-                             closure=(ranking.fc, ranking.quality))
+                             closure=(ranking.fc, ranking.quality), quick_first=quick_first)
         rank_ms, verify_ms = rank_ms + (t2 - t1) * 1e3, verify_ms + (time.perf_counter() - t2) * 1e3
         grasps += done.grasps
         evaluated += done.evaluated

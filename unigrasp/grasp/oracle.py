@@ -17,6 +17,7 @@ import numpy as np
 
 from unigrasp.grasp.collision import hand_collides
 from unigrasp.grasp.force_closure import force_closure
+from unigrasp.grasp.ik import RETRY_SEEDS as IK_RETRY_SEEDS
 from unigrasp.grasp.ik import SOLUTION_FIELDS, IKResult, solve_ik
 from unigrasp.hands.model.hand import Hand
 
@@ -90,10 +91,16 @@ def validate(
     mu: float | None = None,
     seed: int = 0,
     collision_retries: int = COLLISION_RETRIES,
+    ik_retry_seeds: int = IK_RETRY_SEEDS,
+    closure: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Verdict:
     """Check B candidate contact sets (B, k) of cloud indices, k = hand.n_fingers, in one batch.
 
-    IK solutions that collide are re-solved from random joint seeds up to ``collision_retries`` times.
+    IK solutions that collide are re-solved from random joint seeds up to ``collision_retries`` times;
+    ``ik_retry_seeds`` is the IK's own retry effort for sets its first seeds do not solve (``solve_ik``'s
+    ``retry_seeds``; 0: none). Lower efforts can only find fewer valid sets, never others: the oracle's
+    definition is the default effort. ``closure`` : (fc, quality) of the sets, when the caller already has
+    them with the same ``mu`` (they are not computed again).
     Collision allows the pad's 5 mm only within CONTACT_REGION_M of each finger's own contact point.
     """
     sets = np.asarray(contact_sets, dtype=int)
@@ -103,8 +110,14 @@ def validate(
         raise ValueError(f"contact indices must be in 0..{len(cloud.points) - 1}")
     B = len(sets)
     p, n = cloud.points[sets], cloud.normals[sets]
-    fc, quality = force_closure(p, n, mu=mu, centroid=cloud.centroid, radius=cloud.radius) if B else (
-        np.zeros(0, dtype=bool), np.zeros(0))
+    if closure is not None:
+        fc, quality = np.asarray(closure[0], dtype=bool), np.asarray(closure[1], dtype=float)
+        if fc.shape != (B,) or quality.shape != (B,):
+            raise ValueError(f"closure must be two ({B},) arrays, got {fc.shape} and {quality.shape}")
+    elif B:
+        fc, quality = force_closure(p, n, mu=mu, centroid=cloud.centroid, radius=cloud.radius)
+    else:
+        fc, quality = np.zeros(0, dtype=bool), np.zeros(0)
     ik_index = np.flatnonzero(fc)
     ik_ok = np.zeros(B, dtype=bool)
     free = np.zeros(B, dtype=bool)
@@ -116,7 +129,8 @@ def validate(
             prefer = -np.asarray(support_plane[0], dtype=float)[None].repeat(len(ik_index), 0)
         else:
             prefer = cloud.centroid - p[ik_index].mean(1)
-        res = solve_ik(hand, p[ik_index], n[ik_index], seed=seed, prefer=prefer, support_plane=support_plane)
+        res = solve_ik(hand, p[ik_index], n[ik_index], seed=seed, prefer=prefer, support_plane=support_plane,
+                       retry_seeds=ik_retry_seeds)
         ik_ok[ik_index] = res.success
         solved = np.flatnonzero(res.success)
         pk = p[ik_index]  # (F, k, 3) the contact points of the sets in closure

@@ -19,8 +19,9 @@ from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.geometry import unit_plane
 from unigrasp.grasp.clearance import clears_support
 from unigrasp.grasp.force_closure import force_closure
+from unigrasp.grasp.ik import RETRY_SEEDS as IK_RETRY_SEEDS
 from unigrasp.grasp.ik import pad_offsets
-from unigrasp.grasp.oracle import Cloud, validate
+from unigrasp.grasp.oracle import COLLISION_RETRIES, Cloud, validate
 from unigrasp.grasp.response import Grasp
 from unigrasp.hands.model.hand import Hand
 
@@ -30,6 +31,19 @@ BATCH = 64
 #: next one twice the last, up to the batch size. The compiled IK costs per candidate, and a good ranking's first
 #: sets are often enough (a fixed 64 checks 64 sets for a request that needs its first 12).
 FIRST_BATCH_PER_GRASP, MIN_FIRST_BATCH = 2, 8
+@dataclass(frozen=True)
+class Effort:
+    """How hard the oracle searches for a valid solution of each set (:func:`unigrasp.grasp.oracle.validate`)."""
+
+    ik_retry_seeds: int = IK_RETRY_SEEDS
+    collision_retries: int = COLLISION_RETRIES
+
+
+#: The oracle's own effort: its definition of valid.
+FULL_EFFORT = Effort()
+#: The quick pass of ``verify_ranked(quick_first=True)``: the IK's first seeds (every finger-to-contact
+#: assignment) and no collision retries (:func:`unigrasp.grasp.oracle.validate`).
+QUICK_EFFORT = Effort(ik_retry_seeds=0, collision_retries=0)
 
 
 def first_batch_for(top_k: int) -> int:
@@ -126,6 +140,7 @@ def verify_ranked(
     batch: int = BATCH,
     closure: tuple[np.ndarray, np.ndarray] | None = None,
     first_batch: int | None = None,
+    quick_first: bool = False,
 ) -> Verified:
     """Check ranked sets best first until ``top_k`` are valid or ``time.perf_counter()`` passes ``deadline``.
 
@@ -133,6 +148,12 @@ def verify_ranked(
     scores : (K,) the ranker's scores; closure : (fc, quality) for the sets if the ranker already has them.
     Batches hold ``batch`` sets, or start at ``first_batch`` and double up to ``batch`` (:func:`batch_sizes`).
     Each returned :class:`Grasp` has its contacts in finger order (``indices[i]`` is touched by finger i).
+
+    ``quick_first`` (the service): the first pass checks each set with the IK's first seeds only, no
+    retries (:data:`QUICK_EFFORT`); only when the list runs out before ``top_k`` are valid do the sets it
+    rejected get the oracle's full search, in rank order, while time remains. A set the quick pass
+    rejects costs the full search dozens of IK problems; with a ranked list of hundreds, the next sets
+    are the cheaper place to look. The grasps come back in rank order either way.
     """
     t0 = time.perf_counter()
     sets = np.asarray(sets, dtype=int).reshape(-1, hand.n_fingers)
@@ -144,32 +165,45 @@ def verify_ranked(
     clear = clears_support(hand, cloud.points, cloud.normals, sets[todo], support_plane)
     stats.too_low = int(np.count_nonzero(~clear))
     todo = todo[clear]
-    grasps: list[Grasp] = []
-    order: list[int] = []
+    found: dict[int, Grasp] = {}  # ranked set -> its grasp
+    solved = np.zeros(len(sets), dtype=bool)  # sets some pass solved by IK
+    rejected: list[np.ndarray] = []  # sets the first pass did not find valid
     evaluated = 0
-    sizes = np.asarray(batch_sizes(len(todo), batch, first_batch), dtype=int)
-    for start, size in zip((np.cumsum(sizes) - sizes).tolist(), sizes.tolist(), strict=True):
-        if time.perf_counter() > deadline:
-            stats.timed_out = True
-            break
-        chunk = todo[start:start + size]
-        verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start)
-        evaluated += len(chunk)
-        stats.ik_solved += int(np.count_nonzero(verdict.ik_success))
-        stats.collision_free += int(np.count_nonzero(verdict.valid))
-        for b in np.flatnonzero(verdict.valid):
-            sol = verdict.solution(int(b))
-            assert sol is not None  # valid implies an IK solution
-            R, t, x, assign, residual, pad = sol
-            c = int(chunk[b])
-            grasps.append(Grasp(indices=sets[c][assign], R=R, t=t, x=x, quality=float(quality[c]),
-                                score=float(scores[c]), ik_error_m=residual, pads=pad_offsets(hand, pad)))
-            order.append(c)
-            if len(grasps) >= top_k:
+    passes = [(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)]
+    while passes:
+        queue, effort = passes.pop(0)
+        first = not rejected and not evaluated  # the first pass counts the sets it checks
+        sizes = np.asarray(batch_sizes(len(queue), batch, first_batch), dtype=int)
+        for start, size in zip((np.cumsum(sizes) - sizes).tolist(), sizes.tolist(), strict=True):
+            if time.perf_counter() > deadline:
+                stats.timed_out = True
                 break
-        if len(grasps) >= top_k:
-            break
-    return Verified(grasps, evaluated, stats, (time.perf_counter() - t0) * 1e3, order)
+            chunk = queue[start:start + size]
+            verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start,
+                               closure=(fc[chunk], quality[chunk]), ik_retry_seeds=effort.ik_retry_seeds,
+                               collision_retries=effort.collision_retries)
+            if first:
+                evaluated += len(chunk)
+                rejected.append(chunk[~verdict.valid])
+            stats.ik_solved += int(np.count_nonzero(verdict.ik_success & ~solved[chunk]))
+            solved[chunk] |= verdict.ik_success
+            stats.collision_free += int(np.count_nonzero(verdict.valid))
+            for b in np.flatnonzero(verdict.valid):
+                sol = verdict.solution(int(b))
+                assert sol is not None  # valid implies an IK solution
+                R, t, x, assign, residual, pad = sol
+                c = int(chunk[b])
+                found[c] = Grasp(indices=sets[c][assign], R=R, t=t, x=x, quality=float(quality[c]),
+                                 score=float(scores[c]), ik_error_m=residual, pads=pad_offsets(hand, pad))
+                if len(found) >= top_k:
+                    break
+            if len(found) >= top_k:
+                break
+        again = np.concatenate(rejected) if effort is QUICK_EFFORT and rejected else np.zeros(0, dtype=int)
+        if len(found) < top_k and not stats.timed_out and len(again):
+            passes.append((again, FULL_EFFORT))  # the full search, where the quick one failed
+    order = sorted(found)
+    return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order)
 
 
 def unverified(sets: np.ndarray, scores: np.ndarray, quality: np.ndarray, top_k: int) -> list[Grasp]:

@@ -133,11 +133,14 @@ def predict(
     n_points: int = N_POINTS,
     max_points: int = MAX_CLOUD_POINTS,
     first_batch: int | None = None,
+    quick_first: bool = True,
 ) -> Prediction:
     """Up to ``top_k`` grasps of one cloud, IK-verified unless ``ik`` is False.
 
     Verification starts with a batch of ``first_batch`` sets (default
     :func:`unigrasp.grasp.verify.first_batch_for` of ``top_k``; 0: every batch the full BATCH) and doubles.
+    ``quick_first``: each set is checked with the IK's first seeds, and only the sets that fail get the
+    oracle's full search, if the list runs out before ``top_k`` (see ``verify_ranked``).
 
     ``timeout_s`` counts from ``started`` (a ``time.perf_counter()`` value, e.g. when the request
     arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set.
@@ -152,7 +155,8 @@ def predict(
         done = verify_ranked(prepared.hand, pre.cloud, ranking.sets, ranking.scores, top_k=top_k,
                              deadline=deadline, support_plane=support_plane, seed=seed,
                              closure=(ranking.fc, ranking.quality),
-                             first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None)
+                             first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None,
+                             quick_first=quick_first)
         grasps, evaluated, stats = done.grasps, done.evaluated, done.stats
     else:
         fc, quality = (ranking.fc, ranking.quality) if len(ranking.fc) == len(ranking.sets) else closure_of(

@@ -1,0 +1,92 @@
+"""Verification in rank order: the quick first pass of the service and the oracle's full search after it."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+from boxes import box_on_table
+
+import unigrasp.grasp.verify as verify
+from unigrasp.grasp.baseline import rank_baseline
+from unigrasp.grasp.oracle import Cloud, validate
+from unigrasp.hands.sources.catalog import load_catalog_hand
+
+TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+
+@pytest.fixture(scope="module")
+def box() -> Cloud:
+    return Cloud(*box_on_table((0.05, 0.04, 0.08)))
+
+
+def _spy(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
+    """Record every oracle call of verify_ranked: its sets and its effort."""
+    calls: list[dict[str, Any]] = []
+
+    def recording(hand: Any, cloud: Cloud, sets: np.ndarray, **kw: Any) -> Any:
+        calls.append({"sets": np.array(sets), "ik_retry_seeds": kw["ik_retry_seeds"],
+                      "collision_retries": kw["collision_retries"]})
+        return validate(hand, cloud, sets, **kw)
+
+    monkeypatch.setattr(verify, "validate", recording)
+    return calls
+
+
+def test_a_given_closure_gives_the_verdict_of_computing_it(box: Cloud) -> None:
+    hand = load_catalog_hand("allegro-3f")
+    r = rank_baseline(hand, box, max_candidates=500)
+    sets = r.sets[:40]
+    a = validate(hand, box, sets, support_plane=TABLE)
+    b = validate(hand, box, sets, support_plane=TABLE, closure=(r.fc[:40], r.quality[:40]))
+    assert a.valid.tolist() == b.valid.tolist() and a.ik_success.tolist() == b.ik_success.tolist()
+    assert np.allclose(a.quality, b.quality)
+    with pytest.raises(ValueError, match="closure must be"):
+        validate(hand, box, sets, closure=(r.fc[:3], r.quality[:3]))
+
+
+def test_the_full_search_runs_only_on_what_the_quick_pass_rejected(box: Cloud,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    """Asked for more grasps than the list holds, every set gets the quick pass, then exactly the rejected
+    ones the oracle's full search; the grasps come back in rank order, each valid for the oracle."""
+    hand = load_catalog_hand("allegro-3f")
+    r = rank_baseline(hand, box, max_candidates=500, support_plane=TABLE)
+    n = 48
+    calls = _spy(monkeypatch)
+    done = verify.verify_ranked(hand, box, r.sets[:n], r.scores[:n], top_k=n, deadline=time.perf_counter() + 600,
+                                support_plane=TABLE, closure=(r.fc[:n], r.quality[:n]), quick_first=True)
+    is_quick = [c["ik_retry_seeds"] == 0 and c["collision_retries"] == 0 for c in calls]
+    n_quick = sum(is_quick)
+    assert is_quick == [True] * n_quick + [False] * (len(calls) - n_quick)  # the quick pass comes first
+    quick, full = calls[:n_quick], calls[n_quick:]
+    assert full  # some sets failed the quick pass and got the full search
+    checked = np.concatenate([c["sets"] for c in quick])
+    assert done.evaluated == len(checked)
+    assert all(c["ik_retry_seeds"] == verify.FULL_EFFORT.ik_retry_seeds for c in full)
+    rejected = np.concatenate([c["sets"] for c in full]) if full else np.zeros((0, 3), dtype=int)
+    returned = {tuple(sorted(r.sets[i])) for i in done.order}
+    assert {tuple(sorted(s)) for s in checked} == returned | {tuple(sorted(s)) for s in rejected}
+    assert not returned & {tuple(sorted(s)) for s in rejected}
+    assert done.order == sorted(done.order) and done.stats.collision_free == len(done.grasps)
+    assert 0 < len(done.grasps) and done.stats.ik_solved <= done.evaluated
+    again = validate(hand, box, r.sets[done.order], support_plane=TABLE)
+    assert again.valid.all()
+
+
+def test_the_quick_pass_alone_when_it_finds_enough(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
+    hand = load_catalog_hand("panda-hand")
+    r = rank_baseline(hand, box, max_candidates=2000)
+    calls = _spy(monkeypatch)
+    done = verify.verify_ranked(hand, box, r.sets[:200], r.scores[:200], top_k=3,
+                                deadline=time.perf_counter() + 600, closure=(r.fc[:200], r.quality[:200]),
+                                quick_first=True)
+    assert len(done.grasps) == 3
+    assert calls and all(c["ik_retry_seeds"] == 0 and c["collision_retries"] == 0 for c in calls)
+    quick_calls = len(calls)
+    plain = verify.verify_ranked(hand, box, r.sets[:200], r.scores[:200], top_k=3,
+                                 deadline=time.perf_counter() + 600, closure=(r.fc[:200], r.quality[:200]))
+    assert len(calls) > quick_calls and len(plain.grasps) == 3  # without quick_first: the oracle's effort
+    assert all(c["ik_retry_seeds"] == verify.FULL_EFFORT.ik_retry_seeds
+               and c["collision_retries"] == verify.FULL_EFFORT.collision_retries for c in calls[quick_calls:])
