@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import queue
 import subprocess
 import sys
 import tempfile
@@ -87,10 +88,20 @@ def latency(url: str, hid: str, cloud_set: list[dict[str, Any]], requests: int, 
                "top_k": 10, "method": method, "timeout_ms": timeout_ms, "seed": i,
                "support_plane": {"normal": [0, 0, 1], "offset": 0.0}} for i in range(requests)]
 
+    # One keep-alive client per concurrent caller, made before the clock starts, as a robot's client holds one:
+    # building an httpx client (its SSL context) costs about 28 ms, the client's time, not the service's.
+    clients: queue.Queue[httpx.Client] = queue.Queue()
+    for _ in range(concurrency):
+        clients.put(httpx.Client(base_url=url, timeout=120))
+
     def one(body: dict[str, Any]) -> tuple[float, dict[str, Any]]:
-        t0 = time.perf_counter()
-        r = httpx.post(f"{url}/v1/hands/{hid}/grasps", json=body, timeout=120)
-        wall = (time.perf_counter() - t0) * 1e3
+        c = clients.get()
+        try:
+            t0 = time.perf_counter()
+            r = c.post(f"/v1/hands/{hid}/grasps", json=body)
+            wall = (time.perf_counter() - t0) * 1e3
+        finally:
+            clients.put(c)
         assert r.status_code == 200, r.text
         return wall, r.json()
 
@@ -98,6 +109,8 @@ def latency(url: str, hid: str, cloud_set: list[dict[str, Any]], requests: int, 
     with ThreadPoolExecutor(concurrency) as pool:
         results = list(pool.map(one, bodies))
     elapsed = time.perf_counter() - t0
+    while not clients.empty():
+        clients.get().close()
     wall = np.array([w for w, _ in results])
     split = {k: float(np.median([r["timing_ms"][k] for _, r in results])) for k in ("preprocess", "network", "ik")}
     return {"method": method, "concurrency": concurrency, "requests": requests,
@@ -173,7 +186,8 @@ def report(payload: dict[str, Any]) -> None:
                       f"ms): p50 {three['p50_ms']:.0f} ms, p99 {three['p99_ms']:.0f} ms: "
                       f"{'meets it' if meets else 'misses it'}; all 10 grasps found in "
                       f"{100 * three['top10_found']:.0f} % of requests."]
-    table += ["", "Client wall time includes sending 2048 points as JSON and reading the answer."]
+    table += ["", "Client wall time includes sending 2048 points as JSON and reading the answer, over one keep-alive "
+                  "connection per concurrent client."]
     command = "python benchmarks/service.py" + (f" --requests {requests}" if requests != 12 else "") + (
         f" --timeout-ms {timeout_ms}" if timeout_ms != 5000 else "")
     write_section("Service", command, "\n".join(table))
