@@ -98,12 +98,42 @@ def fits(rows: list[dict[str, Any]]) -> list[bool]:
     return out
 
 
-def summarise(rows: list[dict[str, Any]], fit: list[bool] | None = None) -> list[dict[str, Any]]:
+def two_finger_possible(hand_name: str, obj: str, scale: int) -> bool:
+    """Is any pair of the plan's cloud points (the same cloud and estimated normals ``plan_baseline`` gets)
+    within the hand's opening (+ the 5 mm contact tolerance) in force closure? If not, no 2-finger grasp of
+    this cloud exists under the oracle's friction, whatever the search: the plan's failure is the object's."""
+    from unigrasp.clouds.normals import estimate_normals
+    from unigrasp.constants import CONTACT_TOL_M
+    from unigrasp.grasp.explain import hand_opening
+    from unigrasp.grasp.oracle import Cloud
+    from unigrasp.grasp.verify import closure_of
+
+    pts = object_instance(obj, scale).cloud().points
+    cloud = Cloud(pts, estimate_normals(pts))
+    reach = hand_opening(load_dataset_hand(hand_name)) + CONTACT_TOL_M
+    i, j = np.triu_indices(len(pts), 1)
+    near = np.einsum("ij,ij->i", pts[i] - pts[j], pts[i] - pts[j]) <= reach**2
+    sets = np.stack([i[near], j[near]], axis=1)
+    chunk = 500_000
+    return any(bool(closure_of(cloud, sets[a:a + chunk])[0].any()) for a in range(0, len(sets), chunk))
+
+
+def possible(rows: list[dict[str, Any]]) -> list[bool | None]:
+    """Per plan: can a grasp exist? True where one was found; for failed 2-finger plans
+    :func:`two_finger_possible`; None (not known) for failed plans of more fingers."""
+    return [True if int(r["found"]) else two_finger_possible(str(r["hand"]), str(r["object"]), int(r["scale"]))
+            if int(r["fingers"]) == 2 else None for r in rows]
+
+
+def summarise(rows: list[dict[str, Any]], fit: list[bool] | None = None,
+              can: list[bool | None] | None = None) -> list[dict[str, Any]]:
     """Per hand (procedural grippers pooled into one row): objects, success, median and p90 time; with ``fit``
     (per row, :func:`fits`) also the success on the objects that fit the hand."""
     fit = fit if fit is not None else [True] * len(rows)
-    for r, f in zip(rows, fit, strict=True):
+    can = can if can is not None else [None] * len(rows)
+    for r, f, c in zip(rows, fit, can, strict=True):
         r["fits"] = bool(f)
+        r["possible"] = c
     groups: dict[str, list[dict[str, Any]]] = {}
     for r in rows:
         key = "procedural 3-finger (stream 9)" if str(r["hand"]).startswith("proc") else str(r["hand"])
@@ -124,10 +154,15 @@ def summarise(rows: list[dict[str, Any]], fit: list[bool] | None = None) -> list
                                               for r in failed)}
         fitting = np.array([bool(r["fits"]) for r in rs])
         distal = [int(r.get("distal", 0)) > 0 for r in rs]
+        impossible = sum(r.get("possible") is False for r in rs)
+        known = all(r.get("possible") is not None for r in rs)
         out.append({"hand": key, "fingers": fingers, "plans": len(rs),
                     "hands": len({r["hand"] for r in rs}), "success": float(found.mean()),
                     "fitting_plans": int(fitting.sum()),
                     "success_fitting": float(found[fitting].mean()) if fitting.any() else None,
+                    "impossible_plans": impossible if known else None,
+                    "success_possible": float(found.sum() / (len(rs) - impossible)) if known and len(rs) > impossible
+                    else None,
                     "median_s": float(np.median(ms) / 1e3), "p90_s": float(np.percentile(ms, 90) / 1e3),
                     "median_s_found": float(np.median(ms[found]) / 1e3) if found.any() else None,
                     "timed_out": float(np.mean([bool(r["timed_out"]) for r in rs])),
@@ -154,18 +189,25 @@ def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_obj
              "none solved by IK (ik), or with every IK solution colliding (col). 'Objects that fit': plans whose "
              "object's narrowest width is at most the hand's widest fingertip spread (the others are too wide "
              "for this hand as a whole, though a handle or a rim may still fit); the targets are on all plans. "
+             "'No grasp exists' (2 fingers): failed plans where no pair of the cloud's points within the hand's "
+             "opening (+ 5 mm) is in force closure, checked over every pair, so no 2-finger grasp of that cloud "
+             "exists under the oracle's friction; 'success where one can' leaves them out. "
              "'Distal pads': successful plans with a grasp that touches with the pads' distal points (the pad "
              "centres would enter the table)."
              + (f" 'Before': success and median of {before_name} on the same plans." if before else ""), "",
-             "| hand | fingers | plans | success | target | objects that fit: plans, success | median (s) | p90 (s) "
+             "| hand | fingers | plans | success | target | objects that fit: plans, success | no grasp exists: "
+             "plans, success where one can | median (s) | p90 (s) "
              "| median when found (s) | budget spent | failed: t / fc / ik / col | distal pads | meets both |"
              + (" before: success, median (s) |" if before else ""),
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|" + ("---:|" if before else "")]
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|" + ("---:|" if before else "")]
     for r in summary:
         mf = "-" if r["median_s_found"] is None else f"{r['median_s_found']:.2f}"
         sf = "-" if r["success_fitting"] is None else f"{r['success_fitting']:.0%}"
+        imp = r.get("impossible_plans")
+        sp = r.get("success_possible")
+        ip = "-" if imp is None else f"{imp}, {'-' if sp is None else f'{sp:.0%}'}"
         line = (f"| {r['hand']} | {r['fingers']} | {r['plans']} | {r['success']:.0%} | "
-                f"{r['success_target']:.0%} | {r['fitting_plans']}, {sf} | {r['median_s']:.2f} | "
+                f"{r['success_target']:.0%} | {r['fitting_plans']}, {sf} | {ip} | {r['median_s']:.2f} | "
                 f"{r['p90_s']:.2f} | {mf} | "
                 f"{r['timed_out']:.0%} | {' / '.join(str(v) for v in r['failures'].values())} | "
                 f"{r.get('distal_plans', 0)} | {'yes' if r['meets'] else 'no'} |")
@@ -210,7 +252,7 @@ def main() -> None:
             f.flush()
             done[(str(r["hand"]), str(r["object"]), int(r["scale"]))] = r
     rows = [done[j] for j in jobs]
-    summary = summarise(rows, fits(rows))
+    summary = summarise(rows, fits(rows), possible(rows))
     for r in summary:
         print(f"{r['hand']:32s} {r['success']:.0%} median {r['median_s']:.2f} s", flush=True)
     write_json("baseline", {"top_k": TOP_K, "timeout_s": TIMEOUT_S, "objects": len(objects),
