@@ -14,8 +14,10 @@ from training.data.build import build, plan
 from training.data.card import write_card
 from training.data.config import load_config
 from training.data.generate import (
+    HAND_ORIGINS,
     ORIGIN_HEURISTIC,
     ORIGIN_PROPOSAL,
+    ORIGIN_SWEEP,
     SOURCE_ORACLE,
     SOURCE_RELAXED,
     TABLE,
@@ -192,7 +194,7 @@ def test_schema_2_round_trip(ray_built):
     """Per hand: the instance's heuristic rows then the hand's proposals; origin, label, source, verified for
     every row; nothing the oracle did not check is marked verified; relaxation positives name their witness."""
     cfg, _ = ray_built
-    checked_proposals = valid_proposals = relaxed_positives = 0
+    checked_proposals = valid_proposals = relaxed_positives = sweeps = 0
     for inst, pair in _pair_shards(cfg):
         assert pair["schema_version"] == SCHEMA_VERSION == 2
         cloud = Cloud(inst["points"], inst["normals"])
@@ -206,7 +208,10 @@ def test_schema_2_round_trip(ray_built):
             for field in ("origin", "label", "source", "verified"):
                 assert h[field].shape == (n,) and h[field].dtype == np.uint8, field
             assert (h["origin"][: len(heur)] == ORIGIN_HEURISTIC).all()
-            assert (h["origin"][len(heur):] == ORIGIN_PROPOSAL).all()
+            assert np.isin(h["origin"][len(heur):], HAND_ORIGINS).all()  # proposals; sweeps for 3 fingers
+            assert k >= 3 or not (h["origin"] == ORIGIN_SWEEP).any()
+            assert h["n_sweeps"] == int((h["origin"] == ORIGIN_SWEEP).sum())
+            sweeps += h["n_sweeps"]
             extra = h["extra"]["sets"]
             if len(extra):  # the proposals are in force closure and none is a heuristic row
                 ok, _ = force_closure(cloud.points[extra], cloud.normals[extra], centroid=cloud.centroid,
@@ -214,7 +219,7 @@ def test_schema_2_round_trip(ray_built):
                 assert ok.all() and h["extra"]["quality"].shape == (len(extra),)
                 assert not {tuple(r) for r in np.sort(extra, axis=1)} & {tuple(r) for r in heur}
             np.testing.assert_array_equal(h["verified"], h["source"] == SOURCE_ORACLE)
-            is_prop = h["origin"] == ORIGIN_PROPOSAL
+            is_prop = np.isin(h["origin"], HAND_ORIGINS)
             checked = h["source"] == SOURCE_ORACLE
             assert h["n_checked_proposals"] == int((checked & is_prop).sum())
             assert h["n_valid_checked_proposals"] == int((checked & is_prop & (h["label"] == 1)).sum())
@@ -231,6 +236,7 @@ def test_schema_2_round_trip(ray_built):
                 assert (d.min(axis=2).max(axis=1) <= cfg.relax_tol_m + 1e-9).all()
                 relaxed_positives += len(rp["rows"])
     assert checked_proposals > 10 and valid_proposals > 0
+    assert sweeps > 0  # the 3-finger hands' closing sweeps are among their candidates
     print(f"\nproposals: {valid_proposals} valid of {checked_proposals} checked; {relaxed_positives} relaxation "
           "positives (unverified)")
     # The reader: every positive, or only those the oracle verified
@@ -263,7 +269,7 @@ def test_four_fingers_get_proposals_and_drawn_sets(ray_built, tmp_path, monkeypa
     h = hand_tree(cfg, inst, "allegro")
     assert h["k"] == 4 and h["n_heuristic"] == 0 and h["n_candidates"] == len(h["extra"]["sets"]) > 0
     counts = np.bincount(h["origin"], minlength=3)
-    assert counts[ORIGIN_HEURISTIC] == 0 and counts[ORIGIN_PROPOSAL] == h["n_proposals"] > 0
+    assert counts[ORIGIN_HEURISTIC] == 0 and counts[ORIGIN_PROPOSAL] + h["n_sweeps"] == h["n_proposals"] > 0
     assert counts[ORIGIN_RANDOM] > 0 and h["n_checked_proposals"] > 0
     assert h["extra"]["sets"].shape[1] == 4 and (np.diff(np.sort(h["extra"]["sets"], 1), axis=1) > 0).all()
     pair = write_shard(tmp_path / "pairs" / "test" / inst["instance_id"] / "g000.h5", "pair", "k",

@@ -191,8 +191,9 @@ so training can weight or drop them (`load_sample(..., verified_only=True)`). {_
 
 Stage 1: points in some positive set; stage 2: pairs (first, second contact) contained in a positive
 set; stage 3: positive triplets; all means per (instance, hand). Procedural grippers are pooled by
-finger count. Candidates are the instance's heuristic force-closure sets plus the hand's own proposals
-(`proposals`: in force closure and not among the heuristic sets; up to `proposal_check_share` =
+finger count. Candidates are the instance's heuristic force-closure sets plus the hand's own sets
+(`proposals`: its shape proposals and, from labels revision 4, for 3 to 5 fingers its closing sweeps,
+in force closure and not among the heuristic sets; up to `proposal_check_share` =
 {cfg.get('proposal_check_share')} of the oracle's checks go to them); the valid rates of the checked sets
 are given per source.
 

@@ -31,8 +31,11 @@ TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 #: Label sources (pair shards, ``<hand>/source``).
 SOURCE_FILTER, SOURCE_ORACLE, SOURCE_RELAXED = 0, 1, 2
 #: Where a candidate set comes from (pair shards, ``<hand>/origin``): the instance's heuristic sets, the
-#: hand's own proposals, uniformly drawn sets (4 and 5 fingers, beyond the paper's heuristics).
-ORIGIN_HEURISTIC, ORIGIN_PROPOSAL, ORIGIN_RANDOM = 0, 1, 2
+#: hand's own proposals, uniformly drawn sets (4 and 5 fingers, beyond the paper's heuristics), the hand's
+#: closing sweeps (3 to 5 fingers, :mod:`unigrasp.grasp.closing`; from labels revision 4).
+ORIGIN_HEURISTIC, ORIGIN_PROPOSAL, ORIGIN_RANDOM, ORIGIN_SWEEP = 0, 1, 2, 3
+#: The hand's own sets: what ``proposal_check_share`` of the oracle's checks go to, and the card's "proposals".
+HAND_ORIGINS = (ORIGIN_PROPOSAL, ORIGIN_SWEEP)
 
 _INSTANCE_FIELDS = ("seed", "max_pairs", "max_triplets")
 _PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pair", "range_samples",
@@ -42,7 +45,8 @@ _PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pa
 #: so that a build after a change to how sets are labelled recomputes the shards instead of keeping old labels.
 #: 2: the table clearance filter, table-aware IK selection, proposals with the out-of-plane test and the table.
 #: 3: IK may touch with the pads' distal points where the pad centres would enter the table (valid/pad).
-LABELS_REVISION = 3
+#: 4: the closing sweeps' sets among the hand's own candidates (3 to 5 fingers, origin 3).
+LABELS_REVISION = 4
 
 
 def stable_seed(*parts: object) -> int:
@@ -170,9 +174,14 @@ def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
                     ) -> tuple[np.ndarray, Tree]:
     """All candidate sets of one (instance, hand) (M + N, k): the instance's heuristic sets (M, sorted rows of
     ``fc/k<k>/sets``; none for 4 and 5 fingers) then the hand's own sets in force closure that are not among
-    them (N): its proposals (finger order) and, for 4 and 5 fingers, uniformly drawn sets (``max_triplets``
-    draws). Returns the rows and the ``extra`` subtree that stores the N (sets, quality, origin)."""
+    them (N): for 3 to 5 fingers its closing sweeps (the baseline's, finger order, first: where a sweep and a
+    proposal give one point set it counts as the sweep's), its proposals (finger order) and, for 4 and 5
+    fingers, uniformly drawn sets (``max_triplets`` draws). Returns the rows and the ``extra`` subtree that
+    stores the N (sets, quality, origin)."""
     from unigrasp.grasp.baseline import draw_sets
+    from unigrasp.grasp.closing import MAX_FINGERS as SWEEP_MAX
+    from unigrasp.grasp.closing import MIN_FINGERS as SWEEP_MIN
+    from unigrasp.grasp.closing import closing_sets
     from unigrasp.grasp.force_closure import force_closure
     from unigrasp.grasp.proposals import propose
 
@@ -186,8 +195,11 @@ def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
     # 4 and 5 fingers: no heuristic sets (the paper has none), uniformly drawn ones instead, as the baseline
     drawn = (draw_sets(len(cloud.points), k, cfg.max_triplets, stable_seed(seed, "random")) if key not in inst["fc"]
              else np.zeros((0, k), np.int64))
-    sets = np.concatenate([prop.reshape(-1, k), drawn.reshape(-1, k)]).astype(np.int64)
-    origin = np.r_[np.full(len(prop), ORIGIN_PROPOSAL, np.uint8), np.full(len(drawn), ORIGIN_RANDOM, np.uint8)]
+    swept = (closing_sets(hand, cloud.points, cloud.normals, seed=stable_seed(seed, "sweeps"), support_plane=TABLE)
+             if SWEEP_MIN <= k <= SWEEP_MAX else np.zeros((0, k), np.int64))
+    sets = np.concatenate([swept.reshape(-1, k), prop.reshape(-1, k), drawn.reshape(-1, k)]).astype(np.int64)
+    origin = np.r_[np.full(len(swept), ORIGIN_SWEEP, np.uint8), np.full(len(prop), ORIGIN_PROPOSAL, np.uint8),
+                   np.full(len(drawn), ORIGIN_RANDOM, np.uint8)]
     q = np.zeros(0)
     if len(sets):
         ok, q = force_closure(cloud.points[sets], cloud.normals[sets], centroid=cloud.centroid, radius=cloud.radius)
@@ -198,7 +210,7 @@ def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
             return np.ravel_multi_index(np.sort(a, axis=1).T, (L,) * k) if len(a) else np.zeros(0, np.int64)
 
         c = code(sets)
-        _, first = np.unique(c, return_index=True)  # the first of each point set: proposals before draws
+        _, first = np.unique(c, return_index=True)  # the first of each point set: sweeps, proposals, draws
         new = np.zeros(len(sets), dtype=bool)
         new[first] = True
         new &= ~np.isin(c, code(heur))  # a proposal that is a heuristic row is labelled there
@@ -209,9 +221,10 @@ def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
 
 def _choose_checks(rng: np.random.Generator, passing: np.ndarray, origin: np.ndarray, n: int, share: float
                    ) -> np.ndarray:
-    """n of the passing rows for the oracle, sorted: up to ``share`` of them among the proposals, the rest among
-    the other rows (either side fills what the other cannot)."""
-    prop, other = passing[origin[passing] == ORIGIN_PROPOSAL], passing[origin[passing] != ORIGIN_PROPOSAL]
+    """n of the passing rows for the oracle, sorted: up to ``share`` of them among the hand's own sets
+    (HAND_ORIGINS), the rest among the other rows (either side fills what the other cannot)."""
+    own = np.isin(origin[passing], HAND_ORIGINS)
+    prop, other = passing[own], passing[~own]
     n = min(n, len(passing))
     n_prop = min(len(prop), max(round(share * n), n - len(other)))
     return np.sort(np.concatenate([rng.choice(prop, n_prop, replace=False),
@@ -253,10 +266,12 @@ def hand_tree(cfg: DatasetConfig, inst: Tree, name: str) -> Tree:
     n_neg = min(len(neg), cfg.audit_per_pair - n_pos)
     audit = np.sort(np.concatenate([rng.choice(pos, n_pos, replace=False), rng.choice(neg, n_neg, replace=False)]))
     audit_ok, _ = _check(hand, cloud, sets[audit], cfg.oracle_batch, stable_seed(seed, "audit"))
-    is_prop = origin[check] == ORIGIN_PROPOSAL
+    is_prop = np.isin(origin[check], HAND_ORIGINS)
     return {
         "k": k, "dof": hand.dof, "oracle_seed": seed,
-        "n_candidates": len(sets), "n_heuristic": n_heur, "n_proposals": int((origin == ORIGIN_PROPOSAL).sum()),
+        "n_candidates": len(sets), "n_heuristic": n_heur, "n_proposals": int(np.isin(origin, HAND_ORIGINS).sum()),
+        "n_sweeps": int((origin == ORIGIN_SWEEP).sum()),
+        "n_valid_checked_sweeps": int(valid[origin[check] == ORIGIN_SWEEP].sum()),
         "n_filter_pass": len(passing), "n_checked": len(check), "n_checked_proposals": int(is_prop.sum()),
         "n_valid_checked": int(valid.sum()), "n_valid_checked_proposals": int(valid[is_prop].sum()),
         "n_stored": len(stored), "n_relaxed": len(unchecked), "n_relaxed_positive": int(relaxed.sum()),

@@ -25,7 +25,8 @@ Pair shard ``pairs/<split>/<object>@<scale>/<group>.h5`` (one instance, a group 
                                  uniformly drawn sets
     The hand's candidate rows are the instance's M = |fc/k<k>/sets| rows, then the N extra rows; every
     per-row array below has M + N rows and every ``rows`` array indexes them.
-    <hand>/origin (M+N,) u1      0 = heuristic (instance row), 1 = proposal, 2 = random draw (extra rows)
+    <hand>/origin (M+N,) u1      0 = heuristic (instance row), 1 = proposal, 2 = random draw, 3 = closing
+                                 sweep (extra rows)
     <hand>/label (M+N,) u1       1 = valid (oracle or relaxation)
     <hand>/source (M+N,) u1      0 = rejected by the tip-distance filter, 1 = oracle, 2 = 5 mm relaxation
     <hand>/verified (M+N,) u1    1 = the label is the oracle's own verdict on this set (source 1); 0 = it is
