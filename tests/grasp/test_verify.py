@@ -70,7 +70,7 @@ def test_the_full_search_runs_only_on_what_the_quick_pass_rejected(box: Cloud,
     assert {tuple(sorted(s)) for s in checked} == returned | {tuple(sorted(s)) for s in rejected}
     assert not returned & {tuple(sorted(s)) for s in rejected}
     assert done.order == sorted(done.order) and done.stats.collision_free == len(done.grasps)
-    assert 0 < len(done.grasps) and done.stats.ik_solved <= done.evaluated
+    assert len(done.grasps) > 0 and done.stats.ik_solved <= done.evaluated
     again = validate(hand, box, r.sets[done.order], support_plane=TABLE)
     assert again.valid.all()
 
