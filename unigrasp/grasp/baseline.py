@@ -46,11 +46,6 @@ MAX_PROPOSALS = 2000
 #: configurations proposed 0-15 sets in closure and 256 proposed 7-45, at 0.3-0.7 s more).
 MIN_CLOSED_PROPOSALS = 32
 MORE_CONFIGS = 256
-#: 2 and 3 fingers: when the first ranking runs out without one valid grasp and time is left, the heuristics
-#: draw again (a new seed, up to WIDER x ``max_candidates``, as many as half the time left allows at the first
-#: ranking's pace) and the sets not checked yet are verified. On the robotiq-3f's failed held-out plans, 5x the
-#: candidates found a grasp on 3 of 10 (docs/RESULTS.md "Baseline per hand").
-WIDER = 5
 
 
 @dataclass
@@ -151,13 +146,6 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     return Ranking(sets[order], scores, fc[order], quality[order], len(sets))
 
 
-def _codes(sets: np.ndarray, n_points: int) -> np.ndarray:
-    """(M,) one integer per (M, k) index set, the same for every order of its points."""
-    if not len(sets):
-        return np.zeros(0, dtype=np.int64)
-    return np.ravel_multi_index(np.sort(sets, axis=1).T, (n_points,) * sets.shape[1]).astype(np.int64)
-
-
 def plan_baseline(
     hand: Hand,
     points: np.ndarray,
@@ -182,34 +170,20 @@ def plan_baseline(
     t_pre = time.perf_counter()
     # 4 and 5 fingers: the hand-driven sets first, and the drawn ones (and their force closure, ~2.6 s for
     # 20 000 five-finger sets) only if those leave grasps to find and time to find them.
-    # 2 and 3 fingers: a wider draw of heuristic sets when the first ranking finds nothing (WIDER).
-    phases: list[dict[str, bool]] = [{"heuristics": hand.n_fingers <= 3}, {"proposals": False}]
+    phases = [{"heuristics": hand.n_fingers <= 3}] + ([{"proposals": False}] if hand.n_fingers > 3 else [])
     grasps: list[Grasp] = []
     stats = VerifyStats()
     evaluated = enumerated = in_closure = 0
     rank_ms = verify_ms = 0.0
-    checked = np.zeros(0, dtype=np.int64)  # the sets ranked so far, as sorted-point codes
     for i, phase in enumerate(phases):  # one or two rankings, not candidates
-        if i and (len(grasps) >= top_k or (hand.n_fingers <= 3 and grasps)):
+        if i and len(grasps) >= top_k:
             break
-        left = t0 + timeout_s - time.perf_counter()
-        if i and left <= 0:
+        if i and time.perf_counter() > t0 + timeout_s:
             stats.timed_out = True
             break
-        n_cand, phase_seed = max_candidates, seed
-        if i and hand.n_fingers <= 3:  # the wider draw: as many as half the time left allows at the first pace
-            pace = rank_ms / 1e3 / max(enumerated, 1)
-            n_cand, phase_seed = int(min(WIDER * max_candidates, 0.5 * left / max(pace, 1e-9))), seed + 1
-            if n_cand <= max_candidates:
-                break
         t1 = time.perf_counter()
-        ranking = rank_baseline(hand, cloud, seed=phase_seed, max_candidates=n_cand, support_plane=support_plane,
+        ranking = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane,
                                 **phase)
-        code = _codes(ranking.sets, len(pts))
-        new = ~np.isin(code, checked)  # a set an earlier ranking had is not checked again
-        checked = np.concatenate([checked, code[new]])
-        ranking = Ranking(ranking.sets[new], ranking.scores[new], ranking.fc[new], ranking.quality[new],
-                          ranking.enumerated)
         t2 = time.perf_counter()
         done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps),
                              deadline=t0 + timeout_s, support_plane=support_plane, seed=seed, batch=batch,
