@@ -98,21 +98,20 @@ def fits(rows: list[dict[str, Any]]) -> list[bool]:
     return out
 
 
-def two_finger_possible(hand_name: str, obj: str, scale: int) -> bool:
+def two_finger_possible(opening: float, obj: str, scale: int) -> bool:
     """Is any pair of the plan's cloud points (the same cloud and estimated normals ``plan_baseline`` gets)
-    within the hand's opening (+ the 5 mm contact tolerance) in force closure? If not, no 2-finger grasp of
-    this cloud exists under the oracle's friction, whatever the search: the plan's failure is the object's."""
+    within a hand's ``opening`` (+ the 5 mm contact tolerance) in force closure? If not, no 2-finger grasp
+    of this cloud exists under the oracle's friction, whatever the search: the plan's failure is the object's."""
     from unigrasp.clouds.normals import estimate_normals
     from unigrasp.constants import CONTACT_TOL_M
-    from unigrasp.grasp.explain import hand_opening
     from unigrasp.grasp.oracle import Cloud
     from unigrasp.grasp.verify import closure_of
 
     pts = object_instance(obj, scale).cloud().points
     cloud = Cloud(pts, estimate_normals(pts))
-    reach = hand_opening(load_dataset_hand(hand_name)) + CONTACT_TOL_M
     i, j = np.triu_indices(len(pts), 1)
-    near = np.einsum("ij,ij->i", pts[i] - pts[j], pts[i] - pts[j]) <= reach**2
+    diff = pts[i] - pts[j]
+    near = np.einsum("ij,ij->i", diff, diff) <= (opening + CONTACT_TOL_M) ** 2
     sets = np.stack([i[near], j[near]], axis=1)
     chunk = 500_000
     return any(bool(closure_of(cloud, sets[a:a + chunk])[0].any()) for a in range(0, len(sets), chunk))
@@ -121,8 +120,19 @@ def two_finger_possible(hand_name: str, obj: str, scale: int) -> bool:
 def possible(rows: list[dict[str, Any]]) -> list[bool | None]:
     """Per plan: can a grasp exist? True where one was found; for failed 2-finger plans
     :func:`two_finger_possible`; None (not known) for failed plans of more fingers."""
-    return [True if int(r["found"]) else two_finger_possible(str(r["hand"]), str(r["object"]), int(r["scale"]))
-            if int(r["fingers"]) == 2 else None for r in rows]
+    from unigrasp.grasp.explain import hand_opening
+
+    opening: dict[str, float] = {}
+    out: list[bool | None] = []
+    for r in rows:
+        name = str(r["hand"])
+        if int(r["found"]) or int(r["fingers"]) != 2:
+            out.append(True if int(r["found"]) else None)
+            continue
+        if name not in opening:
+            opening[name] = hand_opening(load_dataset_hand(name))
+        out.append(two_finger_possible(opening[name], str(r["object"]), int(r["scale"])))
+    return out
 
 
 def summarise(rows: list[dict[str, Any]], fit: list[bool] | None = None,

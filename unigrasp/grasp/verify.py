@@ -31,6 +31,8 @@ BATCH = 64
 #: next one twice the last, up to the batch size. The compiled IK costs per candidate, and a good ranking's first
 #: sets are often enough (a fixed 64 checks 64 sets for a request that needs its first 12).
 FIRST_BATCH_PER_GRASP, MIN_FIRST_BATCH = 2, 8
+
+
 @dataclass(frozen=True)
 class Effort:
     """How hard the oracle searches for a valid solution of each set (:func:`unigrasp.grasp.oracle.validate`)."""
@@ -166,13 +168,12 @@ def verify_ranked(
     stats.too_low = int(np.count_nonzero(~clear))
     todo = todo[clear]
     found: dict[int, Grasp] = {}  # ranked set -> its grasp
-    solved = np.zeros(len(sets), dtype=bool)  # sets some pass solved by IK
-    rejected: list[np.ndarray] = []  # sets the first pass did not find valid
-    evaluated = 0
-    passes = [(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)]
-    while passes:
-        queue, effort = passes.pop(0)
-        first = not rejected and not evaluated  # the first pass counts the sets it checks
+    solved = np.zeros(len(sets), dtype=bool)  # sets some pass solved by IK (counted once in stats)
+
+    def check(queue: np.ndarray, effort: Effort) -> tuple[int, np.ndarray]:
+        """Verify ``queue`` in batches until top_k are found or time is up -> (sets checked, those not valid)."""
+        missed: list[np.ndarray] = []
+        checked = 0
         sizes = np.asarray(batch_sizes(len(queue), batch, first_batch), dtype=int)
         for start, size in zip((np.cumsum(sizes) - sizes).tolist(), sizes.tolist(), strict=True):
             if time.perf_counter() > deadline:
@@ -182,9 +183,8 @@ def verify_ranked(
             verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start,
                                closure=(fc[chunk], quality[chunk]), ik_retry_seeds=effort.ik_retry_seeds,
                                collision_retries=effort.collision_retries)
-            if first:
-                evaluated += len(chunk)
-                rejected.append(chunk[~verdict.valid])
+            checked += len(chunk)
+            missed.append(chunk[~verdict.valid])
             stats.ik_solved += int(np.count_nonzero(verdict.ik_success & ~solved[chunk]))
             solved[chunk] |= verdict.ik_success
             stats.collision_free += int(np.count_nonzero(verdict.valid))
@@ -196,12 +196,12 @@ def verify_ranked(
                 found[c] = Grasp(indices=sets[c][assign], R=R, t=t, x=x, quality=float(quality[c]),
                                  score=float(scores[c]), ik_error_m=residual, pads=pad_offsets(hand, pad))
                 if len(found) >= top_k:
-                    break
-            if len(found) >= top_k:
-                break
-        again = np.concatenate(rejected) if effort is QUICK_EFFORT and rejected else np.zeros(0, dtype=int)
-        if len(found) < top_k and not stats.timed_out and len(again):
-            passes.append((again, FULL_EFFORT))  # the full search, where the quick one failed
+                    return checked, np.zeros(0, dtype=int)
+        return checked, np.concatenate(missed) if missed else np.zeros(0, dtype=int)
+
+    evaluated, missed = check(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)
+    if quick_first and len(found) < top_k and not stats.timed_out and len(missed):
+        check(missed, FULL_EFFORT)  # the full search, where the quick one failed
     order = sorted(found)
     return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order)
 
