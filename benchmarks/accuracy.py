@@ -17,7 +17,8 @@ A case is one (object instance, hand) of the dataset's split with at least one o
 - Neighbor: every contact set whose points lie within 5 mm of the top-1 set's points (up to
   ``--neighbors`` of them drawn), checked by the oracle: the share that is valid.
 - B rows: the baseline's ranking (heuristics and the hand's proposals in force closure, by quality, as the
-  service's ``method=baseline``) on the same cases, checked by the same oracle.
+  service's ``method=baseline``; the hand's own sets taken from above the table from PLANE_AWARE_FINGERS
+  fingers on, as there) on the same cases, checked by the same oracle.
 - swap: the cases of hand G2 ranked with the feature of G1 and checked for G2 (G1/G2), beside G2/G2.
 
 The network runs in PyTorch from the checkpoints; `unigrasp export` checks that ONNX Runtime gives the
@@ -147,7 +148,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from training.train_pssn import hand_features
     from unigrasp.grasp.baseline import rank_baseline
     from unigrasp.grasp.oracle import Cloud, validate
-    from unigrasp.inference.predictor import SERVICE_CANDIDATES, SERVICE_CANDIDATES_MANY
+    from unigrasp.inference.predictor import PLANE_AWARE_FINGERS, SERVICE_CANDIDATES, SERVICE_CANDIDATES_MANY
 
     cfg = json.loads((Path(args.dataset) / "config.json").read_text())
     train_hands, held_hands = set(cfg["train_hands"]), set(cfg["held_out_hands"])
@@ -206,7 +207,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                     t0 = time.perf_counter()
                     k = hand.n_fingers
                     rk = rank_baseline(hand, cloud, seed=0,
-                                       max_candidates=SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY))
+                                       max_candidates=SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY),
+                                       support_plane=TABLE if k >= PLANE_AWARE_FINGERS else None)
                     top = rk.sets[rk.fc][:TOP]
                     b.seconds.append(time.perf_counter() - t0)
                     hit = oracle(hand, cloud, top)
@@ -217,7 +219,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                     b.add(f"s{n}_label_top1", bool(lab[:1].any()))
                     b.add(f"s{n}_label_top10", bool(lab.any()))
                 for g1, g2 in swaps:
-                    if split != "test" or ref.hand != g2 or load_dataset_hand(g1).n_fingers != n:
+                    if split != "test" or ref.hand != g2:  # G1 may have another finger count: a feature is a feature
                         continue
                     sw = rows.setdefault(f"{n}|{split}|swap {g1}/{g2}", Tally())
                     hit = oracle(hand, cloud, net.stages(s.points, s.normals, feature(g1))[-1][:TOP])
@@ -273,7 +275,8 @@ def main() -> None:
     ap.add_argument("--max-cases", type=int, default=30, help="cases per hand and split")
     ap.add_argument("--neighbors", type=int, default=32, help="neighbour sets checked per case")
     ap.add_argument("--swap", nargs="*", default=["robotiq-2f-140:wsg-50", "wsg-50:robotiq-2f-140",
-                                                  "robotiq-3f:allegro-3f", "allegro-3f:robotiq-3f"],
+                                                  "robotiq-3f:allegro-3f", "allegro-3f:robotiq-3f",
+                                                  "allegro:shadow", "shadow:allegro"],
                     help="G1:G2 pairs: G2's cases ranked with G1's feature")
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--results", action="store_true", help="also write the table to docs/RESULTS.md")

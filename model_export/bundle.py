@@ -135,15 +135,7 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
     hands = [enc_session.run(None, {ENCODER_INPUT: c})[0] for c in hand_clouds]
     hand = hands[0]
     # one PSSN per finger count
-    nets: dict[int, tuple[PSSN, dict[str, Any] | None, dict[str, Any] | None]] = {}
-    for ckpath in pssn or []:
-        ck = load_checkpoint(ckpath, "pssn")
-        cfg = PSSNConfig(**{**ck.config["model"], **({"ks": ks} if ks else {})})
-        net = PSSN(cfg)
-        net.load_state_dict(ck.model)
-        if cfg.n_fingers in nets:
-            raise ValueError(f"two PSSN checkpoints for {cfg.n_fingers} fingers")
-        nets[cfg.n_fingers] = (net, ck.config, _run_metrics(ckpath))
+    nets = _load_pssn(pssn or [], ks)
     clouds = fixture_clouds()
     for n in untrained or []:
         if n in nets:
@@ -152,27 +144,91 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
                           masks="recall")).eval()  # as the shipped
         metrics.setdefault("untrained_normal_cosine", {})[f"pssn_{n}f"] = calibrate_untrained(net, clouds, hands)
         nets[n] = (net, None, None)
-    for n, (net, training, run) in sorted(nets.items()):
-        net.eval()
-        path = export_pssn(net, out / pssn_file(n), torch.from_numpy(clouds["box"][0]))
-        par = pssn_parity(net, path, clouds, hand)
-        if not par["ok"]:
-            raise ParityError(f"{path.name}: max score error {par['max_score_error']:.3g}, normal error "
-                              f"{par['max_normal_error']:.3g}, "
-                              f"top-10 sets equal: {par['top10_equal']}")
-        metrics["parity"][f"pssn_{n}f"] = par
-        metrics["ort_latency_ms"][f"pssn_{n}f"] = float(np.median(par["ort_ms"]))
-        levels = len(net.cfg.encoder.npoints)
-        models.append(model_entry(
-            path, f"unigrasp-pssn-{n}f", "pssn", trained=training is not None, n_fingers=n, ks=net.cfg.ks,
-            npoints=net.cfg.encoder.npoints, inputs=input_names(levels, net.cfg.normals_input), outputs=list(OUTPUTS),
-            parameters=sum(p.numel() for p in net.parameters()), config=_plain(net.cfg), training=training,
-            training_metrics=run))
-    card = json.loads(Path(dataset_card).read_text()) if dataset_card and str(dataset_card).endswith(".json") else (
-        {"path": str(dataset_card), "text": Path(dataset_card).read_text()} if dataset_card else None)
+    for _, entry in sorted(nets.items()):
+        models.append(_export_pssn_entry(out, *entry, clouds, hand, metrics))
+    card = _card(dataset_card)
     if accuracy is not None:
         metrics["accuracy"] = json.loads(Path(accuracy).read_text())
     return write_manifest(out, models, opset=OPSET, dataset_card=card, metrics=metrics, commands=commands)
+
+
+Loaded = tuple[PSSN, dict[str, Any] | None, dict[str, Any] | None]  # network, training config, run metrics
+
+
+def _load_pssn(checkpoints: list[Path], ks: list[int] | None) -> dict[int, Loaded]:
+    """PSSN checkpoints by finger count (at most one each), with ``ks`` in place of their own when given."""
+    nets: dict[int, Loaded] = {}
+    for ckpath in checkpoints:
+        ck = load_checkpoint(ckpath, "pssn")
+        cfg = PSSNConfig(**{**ck.config["model"], **({"ks": ks} if ks else {})})
+        net = PSSN(cfg)
+        net.load_state_dict(ck.model)
+        if cfg.n_fingers in nets:
+            raise ValueError(f"two PSSN checkpoints for {cfg.n_fingers} fingers")
+        nets[cfg.n_fingers] = (net, ck.config, _run_metrics(ckpath))
+    return nets
+
+
+def _export_pssn_entry(out: Path, net: PSSN, training: dict[str, Any] | None, run: dict[str, Any] | None,
+                       clouds: dict[str, tuple[np.ndarray, np.ndarray]], hand: np.ndarray,
+                       metrics: dict[str, Any], **facts: Any) -> dict[str, Any]:
+    """Export one PSSN, check it against PyTorch (ParityError if it differs), record its parity and latency
+    in ``metrics`` and return its manifest entry (with ``facts`` added)."""
+    n = net.cfg.n_fingers
+    net.eval()
+    path = export_pssn(net, out / pssn_file(n), torch.from_numpy(clouds["box"][0]))
+    par = pssn_parity(net, path, clouds, hand)
+    if not par["ok"]:
+        raise ParityError(f"{path.name}: max score error {par['max_score_error']:.3g}, normal error "
+                          f"{par['max_normal_error']:.3g}, "
+                          f"top-10 sets equal: {par['top10_equal']}")
+    metrics["parity"][f"pssn_{n}f"] = par
+    metrics["ort_latency_ms"][f"pssn_{n}f"] = float(np.median(par["ort_ms"]))
+    levels = len(net.cfg.encoder.npoints)
+    return model_entry(
+        path, f"unigrasp-pssn-{n}f", "pssn", trained=training is not None, n_fingers=n, ks=net.cfg.ks,
+        npoints=net.cfg.encoder.npoints, inputs=input_names(levels, net.cfg.normals_input), outputs=list(OUTPUTS),
+        parameters=sum(p.numel() for p in net.parameters()), config=_plain(net.cfg), training=training,
+        training_metrics=run, **facts)
+
+
+def _card(dataset_card: Path | None) -> Any:
+    if not dataset_card:
+        return None
+    if str(dataset_card).endswith(".json"):
+        return json.loads(Path(dataset_card).read_text())
+    return {"path": str(dataset_card), "text": Path(dataset_card).read_text()}
+
+
+def add_models(out: Path, pssn: list[Path], *, ks: list[int] | None = None, dataset_card: Path | None = None,
+               accuracy: Path | None = None, commands: list[str] | None = None) -> Path:
+    """Add PSSN models to an exported folder whose gripper encoder stays: a new finger count trained on that
+    encoder's features (``unigrasp train pssn --set autoencoder=<out>/gripper_encoder.onnx``), or a
+    retrained one in place of the folder's. The folder must pass its own manifest check first; the other
+    models and the folder's dataset card are kept, the added models carry their own ``dataset_card``,
+    ``commands`` are appended and ``accuracy`` (when given) replaces the recorded one."""
+    from unigrasp.inference.sessions import read_manifest
+
+    out = Path(out)
+    manifest, _, problems = read_manifest(out)
+    if problems:
+        raise ValueError(f"{out}: fix the folder before adding to it: {'; '.join(problems)}")
+    if not any(m["role"] == "gripper_encoder" for m in manifest["models"]):
+        raise ValueError(f"{out}: no gripper encoder to add PSSN models to")
+    metrics = manifest["metrics"]
+    enc = session(out / ENCODER_FILE)
+    hand = enc.run(None, {ENCODER_INPUT: _fixture_hand_clouds()[0]})[0]
+    clouds = fixture_clouds()
+    nets = _load_pssn(pssn, ks)
+    card = _card(dataset_card)
+    added = [_export_pssn_entry(out, *entry, clouds, hand, metrics, dataset_card=card)
+             for _, entry in sorted(nets.items())]
+    kept = [m for m in manifest["models"] if not (m["role"] == "pssn" and m.get("n_fingers") in nets)]
+    if accuracy is not None:
+        metrics["accuracy"] = json.loads(Path(accuracy).read_text())
+    models = sorted(kept + added, key=lambda m: (m["role"] != "gripper_encoder", m.get("n_fingers", 0)))
+    return write_manifest(out, models, opset=OPSET, dataset_card=manifest["dataset_card"], metrics=metrics,
+                          commands=list(manifest.get("commands", [])) + list(commands or []))
 
 
 def _plain(cfg: PSSNConfig) -> dict[str, Any]:

@@ -20,16 +20,24 @@ def export_cmd(
     dataset_card: Annotated[Path | None, typer.Option(help="the dataset card the models were trained on")] = None,
     accuracy: Annotated[Path | None, typer.Option(help="results/accuracy.json measured on these checkpoints")] = None,
     command: Annotated[list[str] | None, typer.Option(help="a command that made the checkpoints; repeatable")] = None,
+    add: Annotated[bool, typer.Option(help="keep OUT's gripper encoder and other models; add or replace "
+                                           "the --pssn finger counts")] = False,
 ) -> None:
     """Write the gripper encoder and one object encoder + PSSN per finger count, checked against PyTorch."""
-    from model_export.bundle import ParityError, export_models
+    from model_export.bundle import ParityError, add_models, export_models
 
     if not pssn and not untrained:
         typer.echo("error: give --pssn checkpoints or --untrained finger counts", err=True)
         raise typer.Exit(2)
+    if add and (autoencoder is not None or untrained or not pssn):
+        typer.echo("error: --add takes --pssn checkpoints only (the folder's gripper encoder stays)", err=True)
+        raise typer.Exit(2)
     try:
-        path = export_models(out, autoencoder=autoencoder, pssn=pssn, untrained=untrained, ks=k,
-                             dataset_card=dataset_card, accuracy=accuracy, commands=command)
+        if add:
+            path = add_models(out, pssn or [], ks=k, dataset_card=dataset_card, accuracy=accuracy, commands=command)
+        else:
+            path = export_models(out, autoencoder=autoencoder, pssn=pssn, untrained=untrained, ks=k,
+                                 dataset_card=dataset_card, accuracy=accuracy, commands=command)
     except (ParityError, ValueError) as e:
         typer.echo(f"error: {e}", err=True)
         raise typer.Exit(1) from None

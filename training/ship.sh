@@ -5,6 +5,8 @@
 # running it again after an interruption continues. Run from the repository root with the train extra:
 #   pip install -e ".[data,train]" && bash training/ship.sh [data autoencoder pssn accuracy export]
 # (pssn-2 or pssn-3 in place of pssn trains one chain alone.)
+# The 4- and 5-finger models come after, on their own data and the shipped gripper encoder's features:
+#   bash training/ship.sh many   (data-many pssn-many accuracy-many export-many: about an hour)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-data/dataset/cpu}
@@ -12,15 +14,20 @@ RUNS=${RUNS:-runs}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # the PSSN chains run side by side, one core each
 
 STEPS=${*:-data autoencoder pssn accuracy export}
+STEPS=${STEPS/many/data-many pssn-many accuracy-many export-many}
 AE="$RUNS/autoencoder/last.pt"
 LATER_2=1500  # steps of each later stage (stage 1's are the config's)
 LATER_3=1000
+LATER_4=400
+LATER_5=400
+DATA_MANY=${DATA_MANY:-data/dataset/cpu-many}
+ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
 
-pssn() {  # pssn N STEPS_LATER_STAGES (stage 1 trains for the config's steps)
-    local n=$1 later=$2 out="$RUNS/pssn-$1"
-    unigrasp train pssn --config "pssn-$n" --set dataset="$DATA" --set autoencoder="$AE" --out "$out" --quiet
+pssn() {  # pssn N STEPS_LATER_STAGES [DATA FEATURES] (stage 1 trains for the config's steps)
+    local n=$1 later=$2 data=${3:-$DATA} features=${4:-$AE} out="$RUNS/pssn-$1"
+    unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" --quiet
     for s in $(seq 2 "$n"); do
-        unigrasp train pssn --config "pssn-$n" --set dataset="$DATA" --set autoencoder="$AE" --out "$out" \
+        unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" \
             --stage "$s" --init "$out/stage$((s - 1))/last.pt" --steps "$later" --quiet
     done
 }
@@ -61,6 +68,28 @@ for step in $STEPS; do
             --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 accuracy export)" >&2; exit 2 ;;
+    data-many)
+        unigrasp dataset build --config cpu-many --out "$DATA_MANY" --workers 2
+        unigrasp dataset card "$DATA_MANY"
+        ;;
+    pssn-many)  # the 4- and 5-finger chains side by side, one core each
+        mkdir -p "$RUNS"
+        pssn 4 "$LATER_4" "$DATA_MANY" "$ENCODER" > "$RUNS/pssn-4.log" 2>&1 &
+        p4=$!
+        pssn 5 "$LATER_5" "$DATA_MANY" "$ENCODER" > "$RUNS/pssn-5.log" 2>&1 &
+        p5=$!
+        wait $p4
+        wait $p5
+        ;;
+    accuracy-many)  # rows added to results/accuracy.json beside the 2- and 3-finger ones
+        python benchmarks/accuracy.py --dataset "$DATA_MANY" --autoencoder "$ENCODER" \
+            --pssn "$RUNS/pssn-4/stage4/last.pt" --pssn "$RUNS/pssn-5/stage5/last.pt" --merge --results
+        ;;
+    export-many)
+        unigrasp export --out models --add --pssn "$RUNS/pssn-4/stage4/last.pt" --pssn "$RUNS/pssn-5/stage5/last.pt" \
+            --k 256 --dataset-card "$DATA_MANY/card.json" --accuracy results/accuracy.json \
+            --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+        ;;
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 accuracy export many)" >&2; exit 2 ;;
     esac
 done

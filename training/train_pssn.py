@@ -28,24 +28,41 @@ STAGE1_INERT = ("teacher_forcing", "model.set_geometry", "model.masks")
 
 
 def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
-    """hand name -> (768,) from the autoencoder checkpoint's encoder (memoised); zeros without one."""
+    """hand name -> (768,) from the gripper encoder (memoised); zeros without one.
+
+    autoencoder: an autoencoder checkpoint (its encoder in PyTorch), or an exported gripper encoder
+    (``models/gripper_encoder.onnx``, run by ONNX Runtime as the service runs it at registration). The
+    second trains a PSSN for a new finger count in the feature space of the models already shipped,
+    without their autoencoder checkpoint."""
     if autoencoder is None:
         return lambda name: np.zeros(HAND_FEATURE_DIM, dtype=np.float32)
     from training.data.hands import load_dataset_hand
-    from training.models.autoencoder import GripperAutoencoder, HandFeatureModel
 
-    ck = load_checkpoint(autoencoder, "autoencoder")
-    ae = GripperAutoencoder(AutoencoderConfig(**ck.config["model"]))
-    ae.load_state_dict(ck.model)
-    net = HandFeatureModel(ae.encoder).eval()
+    embed: Callable[[np.ndarray], np.ndarray]
+    if str(autoencoder).endswith(".onnx"):
+        from unigrasp.inference.pssn import OnnxHandEmbedder
+        from unigrasp.inference.sessions import open_session
+
+        onnx = OnnxHandEmbedder("gripper-encoder", "training", open_session(Path(autoencoder)))
+        embed = onnx.embed
+    else:
+        from training.models.autoencoder import GripperAutoencoder, HandFeatureModel
+
+        ck = load_checkpoint(autoencoder, "autoencoder")
+        ae = GripperAutoencoder(AutoencoderConfig(**ck.config["model"]))
+        ae.load_state_dict(ck.model)
+        net = HandFeatureModel(ae.encoder).eval()
+
+        def embed(clouds: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                return net(torch.from_numpy(clouds)).numpy()
+
     cache: dict[str, np.ndarray] = {}
 
     def feature(name: str) -> np.ndarray:
         if name not in cache:
             hand = load_dataset_hand(name)
-            clouds = hand.surface_clouds(hand.configurations()).astype(np.float32)
-            with torch.no_grad():
-                cache[name] = net(torch.from_numpy(clouds)).numpy()
+            cache[name] = embed(hand.surface_clouds(hand.configurations()).astype(np.float32))
         return cache[name]
 
     return feature

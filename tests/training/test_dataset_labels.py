@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from training.data.hands import load_dataset_hand, tip_distance_filter, tip_distance_ranges
-from training.data.labels import relaxed_match, relaxed_witness, spread_sample, stage_labels
+from training.data.labels import relaxed_match, relaxed_witness, spread_sample, stage_labels, sub_sets
 from unigrasp.constants import CONTACT_TOL_M
 
 
@@ -44,6 +44,21 @@ def test_stage_labels_from_triplets():
     two = stage_labels(np.array([[5, 1]]), 8)
     assert two["stage2_pairs"].tolist() == [[1, 5]] and "stage3_triplets" not in two
     assert stage_labels(np.zeros((0, 3), int), 8)["stage1_points"].sum() == 0
+
+
+def test_sub_sets_are_every_later_stage_positive_of_many_finger_sets():
+    """A 5-finger hand's stage-n positives (n = 3, 4) are the valid sets' n-member sub-sets, sorted and unique;
+    at n = 3 they equal the triplet labels of stage_labels for 3-finger sets."""
+    pos = np.array([[9, 1, 4, 7, 2], [1, 2, 4, 7, 11]])
+    four = sub_sets(pos, 4)
+    assert four.shape == (9, 4)  # 5 + 5 sub-sets, {1, 2, 4, 7} in both
+    assert [1, 2, 4, 7] in four.tolist() and (np.diff(four, axis=1) > 0).all()
+    assert len(np.unique(four, axis=0)) == len(four)
+    assert sub_sets(pos, 5).tolist() == [[1, 2, 4, 7, 9], [1, 2, 4, 7, 11]]
+    tri = np.array([[0, 3, 7], [3, 7, 9]])
+    assert sub_sets(tri, 3).tolist() == stage_labels(tri, 12)["stage3_triplets"].tolist()
+    assert sub_sets(tri, 2).tolist() == stage_labels(tri, 12)["stage2_pairs"].tolist()
+    assert sub_sets(np.zeros((0, 5), int), 3).shape == (0, 3)
 
 
 def test_tip_distance_filter_keeps_reachable_and_drops_too_wide():

@@ -10,7 +10,7 @@ since a set has no order) -- the paper's own 5 mm relaxation.
 
 from __future__ import annotations
 
-from itertools import permutations
+from itertools import combinations, permutations
 
 import numpy as np
 
@@ -79,3 +79,13 @@ def stage_labels(positives: np.ndarray, n_points: int) -> dict[str, np.ndarray]:
     if k == 3:
         out["stage3_triplets"] = np.unique(np.sort(pos, axis=1), axis=0).reshape(-1, 3).astype(np.int32)
     return out
+
+
+def sub_sets(positives: np.ndarray, n: int) -> np.ndarray:
+    """The unique sorted n-member sub-sets (M, n) int64 of the positive sets (P, k), n <= k: stage n's
+    positives of a k-finger hand (its first n contacts, in any order, are part of a valid set)."""
+    if len(positives) == 0:
+        return np.zeros((0, n), np.int64)
+    pos = np.sort(np.asarray(positives, dtype=np.int64).reshape(len(positives), -1), axis=1)
+    subs = np.concatenate([pos[:, list(c)] for c in combinations(range(pos.shape[1]), n)])
+    return np.unique(subs, axis=0).reshape(-1, n)

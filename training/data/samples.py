@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from training.data.labels import stage_labels
+from training.data.labels import stage_labels, sub_sets
 from training.data.shards import _attr, _h5py
 
 #: Shard schema versions this reader understands.
@@ -111,9 +111,10 @@ def _read_positives(g: Any, version: int, k: int, sets: np.ndarray | None = None
     pos = [pts, np.asarray(stage2).astype(np.int64).reshape(-1, 2)]
     if k >= 3:
         pos.append(np.asarray(stage3).astype(np.int64).reshape(-1, 3))
-    if k >= 4:  # 2- and 3-finger hands only have stage arrays: the valid sets are the last stage's list
+    if k >= 4:  # the stage arrays stop at triplets: every stage's positives are sub-sets of the valid sets
         assert valid is not None
-        pos += [np.zeros((0, n), dtype=np.int64) for n in range(4, k)] + [np.asarray(valid).astype(np.int64)]
+        valid = np.asarray(valid, dtype=np.int64).reshape(-1, k)
+        pos = pos[:2] + [sub_sets(valid, n) for n in range(3, k)] + [valid]
     return pos
 
 
