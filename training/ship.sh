@@ -6,7 +6,8 @@
 #   pip install -e ".[data,train]" && bash training/ship.sh [data autoencoder pssn accuracy export]
 # (pssn-2 or pssn-3 in place of pssn trains one chain alone.)
 # The 4- and 5-finger models come after, on their own data and the shipped gripper encoder's features:
-#   bash training/ship.sh many   (data-many pssn-many accuracy-many export-many: about an hour)
+#   bash training/ship.sh many   (data-many pssn-many accuracy-many export-many: about 1.5 hours)
+# Their stage 1 and the stages 2 and 3 start from the shipped 3-finger network (model_export/recover.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-data/dataset/cpu}
@@ -14,7 +15,7 @@ RUNS=${RUNS:-runs}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # the PSSN chains run side by side, one core each
 
 STEPS=${*:-data autoencoder pssn accuracy export}
-STEPS=${STEPS/many/data-many pssn-many accuracy-many export-many}
+STEPS=$(for s in $STEPS; do [ "$s" = many ] && echo data-many pssn-many accuracy-many export-many || echo "$s"; done)
 AE="$RUNS/autoencoder/last.pt"
 LATER_2=1500  # steps of each later stage (stage 1's are the config's)
 LATER_3=1000
@@ -23,9 +24,10 @@ LATER_5=400
 DATA_MANY=${DATA_MANY:-data/dataset/cpu-many}
 ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
 
-pssn() {  # pssn N STEPS_LATER_STAGES [DATA FEATURES] (stage 1 trains for the config's steps)
-    local n=$1 later=$2 data=${3:-$DATA} features=${4:-$AE} out="$RUNS/pssn-$1"
-    unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" --quiet
+pssn() {  # pssn N STEPS_LATER_STAGES [DATA FEATURES INIT] (stage 1 trains for the config's steps, from INIT if given)
+    local n=$1 later=$2 data=${3:-$DATA} features=${4:-$AE} init=${5:-} out="$RUNS/pssn-$1"
+    unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" \
+        ${init:+--init "$init"} --quiet
     for s in $(seq 2 "$n"); do
         unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" \
             --stage "$s" --init "$out/stage$((s - 1))/last.pt" --steps "$later" --quiet
@@ -72,11 +74,12 @@ for step in $STEPS; do
         unigrasp dataset build --config cpu-many --out "$DATA_MANY" --workers 2
         unigrasp dataset card "$DATA_MANY"
         ;;
-    pssn-many)  # the 4- and 5-finger chains side by side, one core each
+    pssn-many)  # the 4- and 5-finger chains side by side, one core each, from the shipped 3-finger network
         mkdir -p "$RUNS"
-        pssn 4 "$LATER_4" "$DATA_MANY" "$ENCODER" > "$RUNS/pssn-4.log" 2>&1 &
+        python -m model_export.recover models pssn_3f.onnx "$RUNS/recovered/pssn-3.pt"
+        pssn 4 "$LATER_4" "$DATA_MANY" "$ENCODER" "$RUNS/recovered/pssn-3.pt" > "$RUNS/pssn-4.log" 2>&1 &
         p4=$!
-        pssn 5 "$LATER_5" "$DATA_MANY" "$ENCODER" > "$RUNS/pssn-5.log" 2>&1 &
+        pssn 5 "$LATER_5" "$DATA_MANY" "$ENCODER" "$RUNS/recovered/pssn-3.pt" > "$RUNS/pssn-5.log" 2>&1 &
         p5=$!
         wait $p4
         wait $p5
