@@ -35,7 +35,7 @@ from unigrasp.hands.model.export import export_options, export_zip
 from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
 #: The hands of the latency table: fingers -> catalog name.
-LATENCY_HANDS = {2: "panda-hand", 3: "allegro-3f", 5: "shadow"}
+LATENCY_HANDS = {2: "panda-hand", 3: "allegro-3f", 4: "allegro", 5: "shadow"}
 
 
 def start_server(data_dir: Path, log: Path, models: Path | None = None) -> tuple[subprocess.Popen[bytes], str]:
