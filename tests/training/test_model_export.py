@@ -125,39 +125,42 @@ def test_onnx_ranker_and_embedder(models: Path) -> None:
 
 
 def test_add_keeps_the_encoder_and_other_models_and_adds_a_finger_count(models: Path, tmp_path: Path) -> None:
-    """``unigrasp export --add``: a 4-finger checkpoint joins a folder; the encoder and the 2- and 3-finger
-    files stay byte for byte, the new one passes parity, and a folder that fails its own check is refused."""
+    """``unigrasp export --add``: a finger count the folder lacks (2 here: the cheapest graph to export) joins
+    it; the encoder and the 3-finger file stay byte for byte, the new one passes parity, and a folder that
+    fails its own check is refused."""
     import dataclasses
     import shutil
 
-    from model_export.bundle import add_models, calibrate_untrained
+    from model_export.bundle import _fixture_hand_clouds, add_models, calibrate_untrained
     from training.loop import Checkpoint
     from training.models.config import PSSNConfig
     from training.models.pssn import PSSN
 
     folder = tmp_path / "models"
-    shutil.copytree(models, folder, ignore=shutil.ignore_patterns("tampered", "extra.onnx"))
+    shutil.copytree(models, folder, ignore=shutil.ignore_patterns("tampered", "extra.onnx", "pssn_2f.onnx"))
     before = json.loads((folder / "manifest.json").read_text())
+    before["models"] = [e for e in before["models"] if e.get("n_fingers") != 2]
+    (folder / "manifest.json").write_text(json.dumps(before))
     torch.manual_seed(3)
-    net = PSSN(PSSNConfig(n_fingers=4, ks=[32], normals_input=True, set_geometry=True, masks="recall")).eval()
+    net = PSSN(PSSNConfig(n_fingers=2, ks=[32], normals_input=True, set_geometry=True, masks="recall")).eval()
     enc = session(folder / "gripper_encoder.onnx")
-    from model_export.bundle import _fixture_hand_clouds
-
     calibrate_untrained(net, fixture_clouds(), [enc.run(None, {"clouds": c})[0] for c in _fixture_hand_clouds()])
-    ck = Checkpoint("pssn", {"name": "pssn-4-test", "model": dataclasses.asdict(net.cfg)}, net.state_dict())
-    path = ck.save(tmp_path / "pssn4.pt")
+    ck = Checkpoint("pssn", {"name": "pssn-2-test", "model": dataclasses.asdict(net.cfg)}, net.state_dict())
+    path = ck.save(tmp_path / "pssn2.pt")
     add_models(folder, [path], commands=["a test"])
     after = json.loads((folder / "manifest.json").read_text())
     assert [(e["role"], e.get("n_fingers")) for e in after["models"]] == [
-        ("gripper_encoder", None), ("pssn", 2), ("pssn", 3), ("pssn", 4)]
+        ("gripper_encoder", None), ("pssn", 2), ("pssn", 3)]
     for old in before["models"]:
         assert old in after["models"]  # the same entries, the same files
-    par = after["metrics"]["parity"]["pssn_4f"]
+    added = next(e for e in after["models"] if e.get("n_fingers") == 2)
+    assert added["ks"] == [32, 32] and added["dataset_card"] is None
+    par = after["metrics"]["parity"]["pssn_2f"]
     assert par["ok"] and par["max_score_error"] <= SCORE_TOL and sum(par["unmasked"]) >= 10
     assert after["commands"] == before["commands"] + ["a test"]
     _, good, problems = read_manifest(folder)
-    assert len(good) == 4 and problems == []
-    with (folder / "pssn_2f.onnx").open("ab") as f:
+    assert len(good) == 3 and problems == []
+    with (folder / "pssn_3f.onnx").open("ab") as f:
         f.write(b"\0")
     with pytest.raises(ValueError, match="fix the folder"):
         add_models(folder, [path])
