@@ -192,6 +192,11 @@ def _export_pssn_entry(out: Path, net: PSSN, training: dict[str, Any] | None, ru
         training_metrics=run, **facts)
 
 
+def fixture_hand_feature(folder: Path) -> np.ndarray:
+    """The parity fixture's hand feature from the exported gripper encoder of ``folder``."""
+    return session(Path(folder) / ENCODER_FILE).run(None, {ENCODER_INPUT: _fixture_hand_clouds()[0]})[0]
+
+
 def _card(dataset_card: Path | None) -> Any:
     if not dataset_card:
         return None
@@ -216,8 +221,7 @@ def add_models(out: Path, pssn: list[Path], *, ks: list[int] | None = None, data
     if not any(m["role"] == "gripper_encoder" for m in manifest["models"]):
         raise ValueError(f"{out}: no gripper encoder to add PSSN models to")
     metrics = manifest["metrics"]
-    enc = session(out / ENCODER_FILE)
-    hand = enc.run(None, {ENCODER_INPUT: _fixture_hand_clouds()[0]})[0]
+    hand = fixture_hand_feature(out)
     clouds = fixture_clouds()
     nets = _load_pssn(pssn, ks)
     card = _card(dataset_card)

@@ -16,12 +16,11 @@ from typing import Any
 
 import torch
 
-from model_export.bundle import _fixture_hand_clouds
-from model_export.parity import fixture_clouds, pssn_parity, session
+from model_export.bundle import fixture_hand_feature
+from model_export.parity import fixture_clouds, pssn_parity
 from training.loop import Checkpoint
 from training.models.config import PSSNConfig
 from training.models.pssn import PSSN
-from unigrasp.inference.network_io import ENCODER_INPUT
 
 PREFIX = "model."
 
@@ -53,9 +52,7 @@ def main() -> None:
     ap.add_argument("out", type=Path)
     args = ap.parse_args()
     net, entry = recover_pssn(args.folder, args.file)
-    enc = session(args.folder / "gripper_encoder.onnx")
-    hand = enc.run(None, {ENCODER_INPUT: _fixture_hand_clouds()[0]})[0]
-    par = pssn_parity(net, args.folder / args.file, fixture_clouds(), hand)
+    par = pssn_parity(net, args.folder / args.file, fixture_clouds(), fixture_hand_feature(args.folder))
     print(f"parity against {args.file}: max score error {par['max_score_error']:.3g}, "
           f"top-10 equal {par['top10_equal']}, ok {par['ok']}")
     if not par["ok"]:

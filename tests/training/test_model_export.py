@@ -169,14 +169,13 @@ def test_add_keeps_the_encoder_and_other_models_and_adds_a_finger_count(models: 
 def test_a_network_is_recovered_from_its_graph_with_the_same_scores(models: Path) -> None:
     """model_export.recover: the initialisers of an exported graph load back into the PyTorch network and
     reproduce the graph's scores (the export's parity test); a file the manifest does not name is refused."""
-    from model_export.bundle import _fixture_hand_clouds
+    from model_export.bundle import fixture_hand_feature
     from model_export.parity import pssn_parity
     from model_export.recover import recover_pssn
 
     net, entry = recover_pssn(models, "pssn_3f.onnx")
     assert net.cfg.n_fingers == 3 and entry["file"] == "pssn_3f.onnx"
-    hand = session(models / "gripper_encoder.onnx").run(None, {"clouds": _fixture_hand_clouds()[0]})[0]
-    par = pssn_parity(net, models / "pssn_3f.onnx", fixture_clouds(), hand)
+    par = pssn_parity(net, models / "pssn_3f.onnx", fixture_clouds(), fixture_hand_feature(models))
     assert par["ok"] and par["max_score_error"] <= SCORE_TOL
     with pytest.raises(ValueError, match="names no PSSN model"):
         recover_pssn(models, "gripper_encoder.onnx")

@@ -20,8 +20,8 @@ model:
   normals_input: true
   set_geometry: true
   masks: recall
-  # 2 of 5 fingertips may touch 6-10 mm apart: the masks' 1 cm let 87 % of the oracle-valid 5-finger sets
-  # through, 6 mm 95 % (python benchmarks/mask_recall.py --fingers 5 --min-side 0.01 0.006)
+  # 2 of 5 fingertips may touch 6-10 mm apart: the masks' 1 cm let 89.9 % of the oracle-valid 5-finger sets
+  # through, 6 mm 96.4 % (python benchmarks/mask_recall.py --fingers 5 --min-side 0.01 0.006)
   min_side_m: 0.006
   n_fingers: 5
   ks: [256]
