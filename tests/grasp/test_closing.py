@@ -9,8 +9,8 @@ import trimesh
 from boxes import box_on_table
 
 from training.data.hands import load_dataset_hand
-from unigrasp.grasp.baseline import plan_baseline
-from unigrasp.grasp.closing import _rotations, closing_sets, sweep_plan
+from unigrasp.grasp.baseline import SWEEP_PATIENCE, LaterRankings, plan_baseline, rank_baseline, rank_sweeps
+from unigrasp.grasp.closing import _rotations, close_on, closing_sets, sweep_plan
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import SHARED, propose
 from unigrasp.grasp.verify import closure_of
@@ -99,6 +99,71 @@ def test_five_fingers_plan_from_the_hands_sets_first(box: Cloud) -> None:
     assert len(res.grasps) == 1
     assert res.stats.ik_solved >= 1 and res.stats.collision_free >= 1
     assert res.stats.candidates < 2000  # the drawn phase (20 000 sets) never ran
+
+
+def test_the_sweep_returns_the_hand_where_it_touched(box: Cloud) -> None:
+    """close_on's poses put every fingertip near its contact (within the touch test's reach)."""
+    hand = load_catalog_hand("allegro")
+    swept = close_on(hand, box.points, box.normals, support_plane=TABLE)
+    assert len(swept.sets) > 0
+    assert np.array_equal(swept.sets, closing_sets(hand, box.points, box.normals, support_plane=TABLE))
+    tips, _ = hand.tip_frames(swept.x)
+    world = np.einsum("bij,bkj->bki", swept.R, tips) + swept.t[:, None]
+    gap = np.linalg.norm(world - box.points[swept.sets], axis=2)
+    assert gap.max() < 0.015 + 1e-9  # REACH_M: the touching step's tip is this close to its contact point
+
+
+def test_more_sweeps_rank_only_new_sets_in_force_closure(box: Cloud) -> None:
+    hand = load_catalog_hand("allegro")
+    first = closing_sets(hand, box.points, box.normals, support_plane=TABLE)
+    more = rank_sweeps(hand, Cloud(box.points, box.normals), seed=1, support_plane=TABLE, exclude=first)
+    assert len(more.sets) > 0 and more.fc.all()
+    assert np.all(np.diff(more.scores) <= 0)
+    seen = {tuple(r) for r in np.sort(first, axis=1).tolist()}
+    assert not any(tuple(r) in seen for r in np.sort(more.sets, axis=1).tolist())
+    again = rank_sweeps(hand, Cloud(box.points, box.normals), seed=1, support_plane=TABLE)
+    assert len(again.sets) >= len(more.sets)  # without exclude, the overlap with the first sweep stays
+
+
+def test_later_rankings_sweep_while_they_find_then_draw(box: Cloud) -> None:
+    """After the first ranking: sweeps with seeds 1, 2, ... while they find grasps; SWEEP_PATIENCE sweeps in
+    a row without one end them, then the drawn sets come once, then nothing."""
+    hand = load_catalog_hand("allegro")
+    later = LaterRankings(hand, box, support_plane=TABLE, max_candidates=100)
+    first = rank_baseline(hand, box, support_plane=TABLE, heuristics=False)
+    r = later.next(first, 2)
+    assert r is not None and later.drawn
+    swept = closing_sets(hand, box.points, box.normals, seed=1, support_plane=TABLE)
+    assert {tuple(x) for x in r.sets.tolist()} <= {tuple(x) for x in swept.tolist()}
+    r = later.next(r, 1)  # it found one: the sweeps go on
+    for _ in range(SWEEP_PATIENCE):
+        assert r is not None and later.drawn and later.left()
+        r = later.next(r, 0)
+    assert r is not None and not later.drawn  # the drawn sets, ranked by quality
+    assert len(r.sets) <= 100 and r.fc.all()
+    assert later.next(r, 0) is None and not later.left()
+    assert LaterRankings(load_catalog_hand("allegro-3f"), box).next(first, 0) is None  # 3 fingers: none
+
+
+def test_the_service_baseline_sweeps_again_for_five_fingers(box: Cloud) -> None:
+    """The service's predictor gives the 5-finger baseline the same later sweeps: with a first ranking cut to
+    three sets it still returns five grasps, scores falling with the rank, the sweeps' sets counted."""
+    from unigrasp.grasp.baseline import Ranking
+    from unigrasp.inference.hands import prepare_hand
+    from unigrasp.inference.predictor import BaselineRanker, predict
+
+    class FirstThree(BaselineRanker):
+        def rank(self, prepared: object, cloud: Cloud, *, seed: int,
+                 support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+            r = super().rank(prepared, cloud, seed=seed, support_plane=support_plane)  # type: ignore[arg-type]
+            return Ranking(r.sets[:3], r.scores[:3], r.fc[:3], r.quality[:3], 3)
+
+    prepared = prepare_hand(load_catalog_hand("shadow"))
+    pred = predict(prepared, box.points, box.normals, FirstThree(), top_k=5, timeout_s=60.0, support_plane=TABLE)
+    assert len(pred.grasps) == 5
+    scores = [g.score for g in pred.grasps]
+    assert scores == sorted(scores, reverse=True)
+    assert pred.stats.candidates > 3 and pred.stats.collision_free >= 5
 
 
 def test_pose_rotations_point_the_approach_and_roll_about_it() -> None:

@@ -10,16 +10,23 @@ points where it touches when it closes on the cloud (:func:`unigrasp.grasp.closi
 are merged (a heuristic set that is a hand-driven set's points is dropped: the hand's keeps its finger
 order), filtered by force closure and ranked: each source by quality, best first, the two interleaved
 one for one (a quality-only order would put the hand's sets behind thousands of heuristic ones of higher
-quality that the hand cannot reach); for 4 and 5 fingers the hand's sets come first and the drawn sets
-are only ranked, in a second phase of :func:`plan_baseline`, when those leave grasps to find. The
-validity oracle then checks them in batches, in that order, until ``top_k`` are valid or the time runs
-out (10 s, as in the paper).
+quality that the hand cannot reach); for 4 and 5 fingers the hand's sets come first. The validity oracle
+then checks them in batches, in that order, until ``top_k`` are valid or the time runs out (10 s, as in
+the paper).
+
+For 4 and 5 fingers, when the first ranking leaves grasps to find, :func:`plan_baseline` closes the hand
+on the cloud again from new poses (up to SWEEP_ROUNDS sweeps of 2048 poses, each ranked by quality and
+verified before the next), and only when the sweeps stop finding grasps (SWEEP_PATIENCE rounds in a row
+with none) ranks the drawn sets. A 5-finger sweep gives a few dozen sets in force closure of which a
+tenth or less are valid, so five grasps take several sweeps; the drawn sets are rarely reachable by a
+5-finger hand (on the Shadow's held-out plans, 10 s of them gave 0-2 grasps).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from itertools import pairwise
 
 import numpy as np
 
@@ -46,6 +53,13 @@ MAX_PROPOSALS = 2000
 #: configurations proposed 0-15 sets in closure and 256 proposed 7-45, at 0.3-0.7 s more).
 MIN_CLOSED_PROPOSALS = 32
 MORE_CONFIGS = 256
+#: Closing sweeps after the first ranking, at most, for hands of 4 and 5 fingers, while grasps are left to find
+#: and time to find them: each its own POSES poses (closing.POSES), verified before the next is drawn. (On 20
+#: failed 3-finger plans -- robotiq-3f, jaco-3f, procedural -- 12 more sweeps found no grasp: not used there.)
+SWEEP_ROUNDS = 12
+#: The sweeps stop after this many rounds in a row found no grasp (the cloud is not one they serve; for 4 and
+#: 5 fingers the drawn sets come next).
+SWEEP_PATIENCE = 3
 
 
 @dataclass
@@ -99,12 +113,14 @@ def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.nd
 def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0,
                        support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
     """The baseline's hand-driven sets (M, k), at most ``max_sets`` (and the closing sweeps' on top):
-    :func:`propose` over its usual shapes, and when fewer than MIN_CLOSED_PROPOSALS of those are in force
-    closure, then over MORE_CONFIGS shapes too (appended; a set both find appears twice, the merge drops the
+    :func:`propose` over its usual shapes, and (2 and 3 fingers; 4 and 5 get more closing sweeps in
+    :func:`plan_baseline` instead) when fewer than MIN_CLOSED_PROPOSALS of those are in force closure, then
+    over MORE_CONFIGS shapes too (appended; a set both find appears twice, the merge drops the
     second); then, for 3 to 5 fingers, the sets where the hand closed on the cloud
     (:func:`unigrasp.grasp.closing.closing_sets`)."""
     prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane)
-    if len(prop) < max_sets and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS:
+    if (hand.n_fingers <= 3 and len(prop) < max_sets
+            and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS):
         more = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane,
                        configs=MORE_CONFIGS)
         prop = np.concatenate([prop, more])[:max_sets]
@@ -146,6 +162,117 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     return Ranking(sets[order], scores, fc[order], quality[order], len(sets))
 
 
+def rank_sweeps(hand: Hand, cloud: Cloud, *, seed: int, support_plane: tuple[np.ndarray, float] | None = None,
+                exclude: np.ndarray | None = None) -> Ranking:
+    """One more closing sweep (:func:`unigrasp.grasp.closing.closing_sets` with its own ``seed``): its sets in
+    force closure by quality, less those whose points are a row of ``exclude`` (sets already ranked)."""
+    k = hand.n_fingers
+    swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane)
+    if exclude is not None and len(exclude) and len(swept):
+        both = np.sort(np.concatenate([exclude.reshape(-1, k), swept]), axis=1)
+        _, inverse = np.unique(both, axis=0, return_inverse=True)
+        seen = np.zeros(inverse.max() + 1, dtype=bool)
+        seen[inverse[: len(exclude)]] = True
+        swept = swept[~seen[inverse[len(exclude):]]]
+    fc, quality = closure_of(cloud, swept) if len(swept) else (np.zeros(0, dtype=bool), np.zeros(0))
+    order = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
+    scores = np.minimum.accumulate(quality[order]) if len(order) else quality[order]
+    return Ranking(swept[order].reshape(-1, k), scores, fc[order], quality[order], len(swept))
+
+
+@dataclass
+class LaterRankings:
+    """The rankings after the first, for 4 and 5 fingers (module docstring): up to ``rounds`` more closing
+    sweeps (:func:`rank_sweeps`, seeds ``seed + 1``, ``seed + 2``, ...) while they find grasps -- they stop
+    after SWEEP_PATIENCE in a row found none -- then, with ``drawn``, the uniformly drawn sets
+    (:func:`rank_baseline` without proposals). Hands of 2 and 3 fingers get none. A caller verifies each
+    ranking and asks for the next with :meth:`next` while it has grasps left to find and time."""
+
+    hand: Hand
+    cloud: Cloud
+    seed: int = 0
+    max_candidates: int = MAX_CANDIDATES
+    support_plane: tuple[np.ndarray, float] | None = None
+    rounds: int = SWEEP_ROUNDS
+    drawn: bool = True
+    _ranked: list[np.ndarray] = field(default_factory=list)
+    _round: int = 0
+    _idle: int = 0
+
+    def left(self) -> bool:
+        """May :meth:`next` still give a ranking?"""
+        k = self.hand.n_fingers
+        return k > 3 and (self.drawn or (self._round < self.rounds and self._idle < SWEEP_PATIENCE
+                                         and k <= CLOSING_MAX))
+
+    def next(self, last: Ranking, found: int) -> Ranking | None:
+        """The next ranking after ``last`` (the one before, which gave ``found`` valid grasps), or None."""
+        k = self.hand.n_fingers
+        if k <= 3:
+            return None
+        self._ranked.append(last.sets)
+        self._idle = self._idle + 1 if self._round and not found else 0
+        if self._round < self.rounds and self._idle < SWEEP_PATIENCE and k <= CLOSING_MAX:
+            self._round += 1
+            return rank_sweeps(self.hand, self.cloud, seed=self.seed + self._round, support_plane=self.support_plane,
+                               exclude=np.concatenate(self._ranked))
+        if self.drawn:
+            self.drawn = False
+            return rank_baseline(self.hand, self.cloud, seed=self.seed, max_candidates=self.max_candidates,
+                                 support_plane=self.support_plane, proposals=False)
+        return None
+
+
+@dataclass
+class Chained:
+    """What :func:`verify_rankings` found: grasps best first (scores falling along all the rankings), sets
+    checked, the stage counts, sets enumerated and ranked over all rankings, and the time spent ranking the
+    later ones and verifying (ms)."""
+
+    grasps: list[Grasp]
+    evaluated: int
+    stats: VerifyStats
+    enumerated: int
+    ranked: int
+    rank_ms: float
+    verify_ms: float
+
+
+def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: LaterRankings | None, *, top_k: int,
+                    deadline: float, support_plane: tuple[np.ndarray, float] | None = None, seed: int = 0,
+                    batch: int = BATCH, first_batch: int | None = None, quick_first: bool = True) -> Chained:
+    """Verify ``first`` (:func:`unigrasp.grasp.verify.verify_ranked`), then while fewer than ``top_k`` are
+    valid and ``time.perf_counter()`` is before ``deadline``, each next ranking of ``later``. A grasp's score is
+    at most the one before it (the baseline's score is the quality's running minimum along all its rankings)."""
+    grasps: list[Grasp] = []
+    stats = VerifyStats()
+    evaluated = enumerated = ranked = 0
+    rank_ms = verify_ms = 0.0
+    ranking: Ranking | None = first
+    while ranking is not None:  # a few rankings, not candidates
+        t0 = time.perf_counter()
+        done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps), deadline=deadline,
+                             support_plane=support_plane, seed=seed, batch=batch, closure=(ranking.fc, ranking.quality),
+                             first_batch=first_batch, quick_first=quick_first)
+        t1 = time.perf_counter()
+        verify_ms += (t1 - t0) * 1e3
+        grasps += done.grasps
+        evaluated += done.evaluated
+        enumerated += ranking.enumerated
+        ranked += len(ranking.sets)
+        stats = stats.merged(done.stats)
+        if later is None or len(grasps) >= top_k or stats.timed_out:
+            break
+        if t1 > deadline:
+            stats.timed_out = later.left()
+            break
+        ranking = later.next(ranking, len(done.grasps))
+        rank_ms += (time.perf_counter() - t1) * 1e3
+    for a, b in pairwise(grasps):
+        b.score = min(b.score, a.score)
+    return Chained(grasps, evaluated, stats, enumerated, ranked, rank_ms, verify_ms)
+
+
 def plan_baseline(
     hand: Hand,
     points: np.ndarray,
@@ -158,43 +285,30 @@ def plan_baseline(
     batch: int = BATCH,
     max_candidates: int = MAX_CANDIDATES,
     quick_first: bool = True,
+    sweep_rounds: int | None = None,
 ) -> PlanResult:
     """Plan up to ``top_k`` IK-verified grasps of one cloud. points : (P, 3); normals : (P, 3) outward or None.
 
     ``quick_first``: the sets are checked with the IK's first seeds, and the oracle's full search only runs on
-    those that fail, once the ranking runs out (``unigrasp.grasp.verify.verify_ranked``)."""
+    those that fail, once the ranking runs out (``unigrasp.grasp.verify.verify_ranked``). ``sweep_rounds``:
+    closing sweeps after the first ranking, at most (default SWEEP_ROUNDS; 0: none)."""
     t0 = time.perf_counter()
     pts = np.asarray(points, dtype=float)
     nrm = estimate_normals(pts) if normals is None else np.asarray(normals, dtype=float)
     cloud = Cloud(pts, nrm)
     t_pre = time.perf_counter()
-    # 4 and 5 fingers: the hand-driven sets first, and the drawn ones (and their force closure, ~2.6 s for
-    # 20 000 five-finger sets) only if those leave grasps to find and time to find them.
-    phases = [{"heuristics": hand.n_fingers <= 3}] + ([{"proposals": False}] if hand.n_fingers > 3 else [])
-    grasps: list[Grasp] = []
-    stats = VerifyStats()
-    evaluated = enumerated = in_closure = 0
-    rank_ms = verify_ms = 0.0
-    for i, phase in enumerate(phases):  # one or two rankings, not candidates
-        if i and len(grasps) >= top_k:
-            break
-        if i and time.perf_counter() > t0 + timeout_s:
-            stats.timed_out = True
-            break
-        t1 = time.perf_counter()
-        ranking = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane,
-                                **phase)
-        t2 = time.perf_counter()
-        done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps),
-                             deadline=t0 + timeout_s, support_plane=support_plane, seed=seed, batch=batch,
-                             closure=(ranking.fc, ranking.quality), quick_first=quick_first)
-        rank_ms, verify_ms = rank_ms + (t2 - t1) * 1e3, verify_ms + (time.perf_counter() - t2) * 1e3
-        grasps += done.grasps
-        evaluated += done.evaluated
-        enumerated += ranking.enumerated
-        in_closure += len(ranking.sets)
-        stats = stats.merged(done.stats)
-    stats.candidates = enumerated
+    # The first ranking (for 4 and 5 fingers the hand's sets alone), then the later ones while grasps are left
+    # to find: more closing sweeps, each verified before the next is drawn, and last the drawn sets (their
+    # force closure costs ~2.6 s for 20 000 five-finger sets, and they are rarely reachable).
+    later = LaterRankings(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane,
+                          rounds=SWEEP_ROUNDS if sweep_rounds is None else sweep_rounds)
+    first = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane,
+                          heuristics=hand.n_fingers <= 3)
+    t_rank = time.perf_counter()
+    done = verify_rankings(hand, cloud, first, later, top_k=top_k, deadline=t0 + timeout_s,
+                           support_plane=support_plane, seed=seed, batch=batch, quick_first=quick_first)
+    done.stats.candidates = done.enumerated
     t_end = time.perf_counter()
-    timing = {"preprocess": (t_pre - t0) * 1e3, "candidates": rank_ms, "ik": verify_ms, "total": (t_end - t0) * 1e3}
-    return PlanResult(grasps, evaluated, in_closure, stats.timed_out, timing, stats)
+    timing = {"preprocess": (t_pre - t0) * 1e3, "candidates": (t_rank - t_pre) * 1e3 + done.rank_ms,
+              "ik": done.verify_ms, "total": (t_end - t0) * 1e3}
+    return PlanResult(done.grasps, done.evaluated, done.ranked, done.stats.timed_out, timing, done.stats)

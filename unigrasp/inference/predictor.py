@@ -20,10 +20,10 @@ from unigrasp.clouds.check import check_cloud, check_units
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
-from unigrasp.grasp.baseline import Ranking, rank_baseline
+from unigrasp.grasp.baseline import LaterRankings, Ranking, rank_baseline, verify_rankings
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.response import Grasp
-from unigrasp.grasp.verify import VerifyStats, closure_of, first_batch_for, unverified, verify_ranked
+from unigrasp.grasp.verify import VerifyStats, closure_of, first_batch_for, unverified
 from unigrasp.inference.hands import PreparedHand
 
 
@@ -67,6 +67,13 @@ class BaselineRanker:
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
         plane = support_plane if k >= PLANE_AWARE_FINGERS else None
         return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
+
+    def later(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
+              support_plane: tuple[np.ndarray, float] | None = None) -> LaterRankings:
+        """The rankings after :meth:`rank`'s, for 4 and 5 fingers: more closing sweeps while they find grasps
+        (:class:`unigrasp.grasp.baseline.LaterRankings`; the drawn sets are in the first ranking already)."""
+        plane = support_plane if prepared.hand.n_fingers >= PLANE_AWARE_FINGERS else None
+        return LaterRankings(prepared.hand, cloud, seed=seed, support_plane=plane, drawn=False)
 
 
 @dataclass
@@ -151,24 +158,30 @@ def predict(
     t1 = time.perf_counter()
     ranking = ranker.rank(prepared, pre.cloud, seed=seed, support_plane=support_plane)
     t2 = time.perf_counter()
+    later_ms = 0.0
+    enumerated = ranking.enumerated
     if ik:
-        done = verify_ranked(prepared.hand, pre.cloud, ranking.sets, ranking.scores, top_k=top_k,
-                             deadline=deadline, support_plane=support_plane, seed=seed,
-                             closure=(ranking.fc, ranking.quality),
-                             first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None,
-                             quick_first=quick_first)
-        grasps, evaluated, stats = done.grasps, done.evaluated, done.stats
+        # The baseline's hand may get later rankings (4 and 5 fingers: more closing sweeps) while grasps are
+        # left to find; the network's list is the one it ranked.
+        later = (ranker.later(prepared, pre.cloud, seed=seed, support_plane=support_plane)
+                 if isinstance(ranker, BaselineRanker) else None)
+        done = verify_rankings(prepared.hand, pre.cloud, ranking, later, top_k=top_k, deadline=deadline,
+                               support_plane=support_plane, seed=seed,
+                               first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None,
+                               quick_first=quick_first)
+        grasps, evaluated, stats, later_ms = done.grasps, done.evaluated, done.stats, done.rank_ms
+        enumerated = done.enumerated
     else:
         fc, quality = (ranking.fc, ranking.quality) if len(ranking.fc) == len(ranking.sets) else closure_of(
             pre.cloud, ranking.sets)
         grasps = unverified(ranking.sets, ranking.scores, quality, top_k)
         evaluated = 0
         stats = VerifyStats(candidates=len(ranking.sets), force_closure=int(np.count_nonzero(fc)))
-    stats.candidates = max(stats.candidates, ranking.enumerated)
+    stats.candidates = max(stats.candidates, enumerated)
     t3 = time.perf_counter()
     for g in grasps:  # back to the caller's indexing
         g.indices = pre.index[np.asarray(g.indices, dtype=int)]
-    timing = {"preprocess": (t1 - t0) * 1e3, "network": (t2 - t1) * 1e3, "ik": (t3 - t2) * 1e3,
+    timing = {"preprocess": (t1 - t0) * 1e3, "network": (t2 - t1) * 1e3 + later_ms, "ik": (t3 - t2) * 1e3 - later_ms,
               "total": (t3 - (t0 if started is None else started)) * 1e3}
     return Prediction(grasps, evaluated, stats, pre.normals, timing)
 
