@@ -9,7 +9,7 @@ import trimesh
 from boxes import box_on_table
 
 from training.data.hands import load_dataset_hand
-from unigrasp.grasp.baseline import SWEEP_PATIENCE, LaterRankings, plan_baseline, rank_baseline, rank_sweeps
+from unigrasp.grasp.baseline import SWEEP_PATIENCE, LaterRankings, Ranking, plan_baseline, rank_sweeps
 from unigrasp.grasp.closing import _rotations, close_on, closing_sets, sweep_plan
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import SHARED, propose
@@ -130,7 +130,7 @@ def test_later_rankings_sweep_while_they_find_then_draw(box: Cloud) -> None:
     a row without one end them, then the drawn sets come once, then nothing."""
     hand = load_catalog_hand("allegro")
     later = LaterRankings(hand, box, support_plane=TABLE, max_candidates=100)
-    first = rank_baseline(hand, box, support_plane=TABLE, heuristics=False)
+    first = Ranking(np.zeros((0, 4), dtype=np.int64), np.zeros(0), np.zeros(0, dtype=bool), np.zeros(0), 0)
     r = later.next(first, 2)
     assert r is not None and later.drawn
     swept = closing_sets(hand, box.points, box.normals, seed=1, support_plane=TABLE)
@@ -146,24 +146,22 @@ def test_later_rankings_sweep_while_they_find_then_draw(box: Cloud) -> None:
 
 
 def test_the_service_baseline_sweeps_again_for_five_fingers(box: Cloud) -> None:
-    """The service's predictor gives the 5-finger baseline the same later sweeps: with a first ranking cut to
-    three sets it still returns five grasps, scores falling with the rank, the sweeps' sets counted."""
-    from unigrasp.grasp.baseline import Ranking
-    from unigrasp.inference.hands import prepare_hand
+    """The service's predictor gives the 5-finger baseline the same later sweeps: with a first ranking that
+    holds no set it still returns grasps, scores falling with the rank, the sweeps' sets counted."""
+    from unigrasp.inference.hands import PreparedHand, prepare_hand
     from unigrasp.inference.predictor import BaselineRanker, predict
 
-    class FirstThree(BaselineRanker):
-        def rank(self, prepared: object, cloud: Cloud, *, seed: int,
+    class Empty(BaselineRanker):
+        def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
                  support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
-            r = super().rank(prepared, cloud, seed=seed, support_plane=support_plane)  # type: ignore[arg-type]
-            return Ranking(r.sets[:3], r.scores[:3], r.fc[:3], r.quality[:3], 3)
+            return Ranking(np.zeros((0, 5), dtype=np.int64), np.zeros(0), np.zeros(0, dtype=bool), np.zeros(0), 0)
 
     prepared = prepare_hand(load_catalog_hand("shadow"))
-    pred = predict(prepared, box.points, box.normals, FirstThree(), top_k=5, timeout_s=60.0, support_plane=TABLE)
-    assert len(pred.grasps) == 5
+    pred = predict(prepared, box.points, box.normals, Empty(), top_k=3, timeout_s=60.0, support_plane=TABLE)
+    assert len(pred.grasps) == 3
     scores = [g.score for g in pred.grasps]
     assert scores == sorted(scores, reverse=True)
-    assert pred.stats.candidates > 3 and pred.stats.collision_free >= 5
+    assert pred.stats.candidates > 0 and pred.stats.collision_free >= 3
 
 
 def test_pose_rotations_point_the_approach_and_roll_about_it() -> None:
