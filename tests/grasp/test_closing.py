@@ -145,6 +145,33 @@ def test_later_rankings_sweep_while_they_find_then_draw(box: Cloud) -> None:
     assert LaterRankings(load_catalog_hand("allegro-3f"), box).next(first, 0) is None  # 3 fingers: none
 
 
+def test_a_later_ranking_that_would_end_past_the_deadline_is_not_begun(box: Cloud) -> None:
+    """verify_rankings begins the next ranking only if the time left is at least what the last one took."""
+    import time
+
+    from unigrasp.grasp.baseline import verify_rankings
+
+    hand = load_catalog_hand("allegro")
+    empty = Ranking(np.zeros((0, 4), dtype=np.int64), np.zeros(0), np.zeros(0, dtype=bool), np.zeros(0), 0)
+    calls = []
+
+    class Slow(LaterRankings):
+        def next(self, last: Ranking, found: int) -> Ranking | None:
+            calls.append(time.perf_counter())
+            time.sleep(0.3)
+            return empty
+
+    later = Slow(hand, box)
+    t0 = time.perf_counter()
+    done = verify_rankings(hand, box, empty, later, top_k=1, deadline=t0 + 0.75)
+    assert len(calls) == 2  # at 0 s and 0.3 s; at 0.6 s another 0.3 s would end past the deadline
+    assert done.stats.timed_out and not done.grasps
+    calls.clear()
+    done = verify_rankings(hand, box, empty, Slow(hand, box), top_k=1, deadline=time.perf_counter() + 0.45)
+    assert len(calls) == 1  # at 0 s (nothing measured yet); at 0.3 s, 0.3 s more would end past it
+    assert done.stats.timed_out
+
+
 def test_the_service_baseline_sweeps_again_for_five_fingers(box: Cloud) -> None:
     """The service's predictor gives the 5-finger baseline the same later sweeps: with a first ranking that
     holds no set it still returns grasps, scores falling with the rank, the sweeps' sets counted."""

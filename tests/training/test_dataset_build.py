@@ -283,6 +283,25 @@ def test_four_fingers_get_proposals_and_drawn_sets(ray_built, tmp_path, monkeypa
     assert read_shard(pair)["allegro"]["origin"].tolist() == h["origin"].tolist()
 
 
+def test_more_sweeps_per_pair_add_sweep_sets_and_key_the_shards(ray_built):
+    """sweeps_per_pair: the first sweep is the one a build without the field draws (its shards keep their
+    keys), further ones add sets of their own; a value other than 1 keys the shards."""
+    from training.data.generate import ORIGIN_SWEEP, hand_candidates, pair_key
+
+    cfg, _ = ray_built
+    inst = read_shard(sorted((Path(cfg.out) / "instances" / "test").glob("*.h5"))[0])
+    hand = load_dataset_hand("allegro")
+    three = dataclasses.replace(cfg, sweeps_per_pair=3)
+    _, one = hand_candidates(inst, hand, 4, cfg, 7)
+    _, more = hand_candidates(inst, hand, 4, three, 7)
+    swept_one = {tuple(r) for r in one["sets"][one["origin"] == ORIGIN_SWEEP].tolist()}
+    swept_more = {tuple(r) for r in more["sets"][more["origin"] == ORIGIN_SWEEP].tolist()}
+    assert swept_one < swept_more
+    assert pair_key(three) != pair_key(cfg) == pair_key(dataclasses.replace(cfg, sweeps_per_pair=1))
+    with pytest.raises(ValueError, match="sweeps_per_pair"):
+        dataclasses.replace(cfg, sweeps_per_pair=0)
+
+
 def test_cli_card_and_render(ray_built, tmp_path):
     from typer.testing import CliRunner
 

@@ -30,7 +30,8 @@ class DatasetConfig:
     ones to measure how well the 5 mm relaxation agrees with the oracle. Per (instance, hand) up to
     ``proposals_per_pair`` of the hand's own tip-shaped sets (:func:`unigrasp.grasp.proposals.propose`)
     join the instance's heuristic sets (matched against ``proposal_configs`` of the hand's configurations),
-    and up to ``proposal_check_share`` of the oracle's checks go to them.
+    and up to ``proposal_check_share`` of the oracle's checks go to them; for 3 to 5 fingers so do the sets of
+    ``sweeps_per_pair`` closing sweeps (:func:`unigrasp.grasp.closing.closing_sets`, 2048 poses each).
     """
 
     name: str
@@ -53,6 +54,7 @@ class DatasetConfig:
     proposals_per_pair: int = 256
     proposal_check_share: float = 0.5
     proposal_configs: int = 96
+    sweeps_per_pair: int = 1
     hands_per_unit: int = 4
     range_samples: int = 2000
     range_margin_m: float = 2 * CONTACT_TOL_M
@@ -68,7 +70,7 @@ class DatasetConfig:
         if bad or not self.scales:
             raise ValueError(f"scales must be indices in 0..{len(OBJECT_SCALES_M) - 1}, got {self.scales}")
         for f in ("checks_per_pair", "valid_cap", "hands_per_unit", "max_pairs", "max_triplets", "oracle_batch",
-                  "range_samples", "proposal_configs"):
+                  "range_samples", "proposal_configs", "sweeps_per_pair"):
             if getattr(self, f) < 1:
                 raise ValueError(f"{f} must be positive, got {getattr(self, f)}")
         if self.audit_per_pair < 0 or self.procedural_count < 0 or self.proposals_per_pair < 0:

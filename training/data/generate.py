@@ -58,6 +58,8 @@ def _key(cfg: DatasetConfig, fields: tuple[str, ...]) -> str:
     ident = {"schema": SCHEMA_VERSION, "L": N_POINTS, **{f: getattr(cfg, f) for f in fields}}
     if fields is _PAIR_FIELDS:
         ident["labels"] = LABELS_REVISION
+        if cfg.sweeps_per_pair != 1:  # keyed only when set, so builds from before the field keep their shards
+            ident["sweeps_per_pair"] = cfg.sweeps_per_pair
     return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -174,8 +176,9 @@ def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
                     ) -> tuple[np.ndarray, Tree]:
     """All candidate sets of one (instance, hand) (M + N, k): the instance's heuristic sets (M, sorted rows of
     ``fc/k<k>/sets``; none for 4 and 5 fingers) then the hand's own sets in force closure that are not among
-    them (N): for 3 to 5 fingers its closing sweeps (the baseline's, finger order, first: where a sweep and a
-    proposal give one point set it counts as the sweep's), its proposals (finger order) and, for 4 and 5
+    them (N): for 3 to 5 fingers the sets of its ``cfg.sweeps_per_pair`` closing sweeps (the baseline's, finger
+    order, first: where a sweep and a proposal give one point set it counts as the sweep's), its proposals
+    (finger order) and, for 4 and 5
     fingers, uniformly drawn sets (``max_triplets`` draws). Returns the rows and the ``extra`` subtree that
     stores the N (sets, quality, origin)."""
     from unigrasp.grasp.baseline import draw_sets
@@ -195,7 +198,10 @@ def hand_candidates(inst: Tree, hand: Any, k: int, cfg: DatasetConfig, seed: int
     # 4 and 5 fingers: no heuristic sets (the paper has none), uniformly drawn ones instead, as the baseline
     drawn = (draw_sets(len(cloud.points), k, cfg.max_triplets, stable_seed(seed, "random")) if key not in inst["fc"]
              else np.zeros((0, k), np.int64))
-    swept = (closing_sets(hand, cloud.points, cloud.normals, seed=stable_seed(seed, "sweeps"), support_plane=TABLE)
+    # the first sweep's seed as before the field existed; the others their own
+    swept = (np.concatenate([closing_sets(hand, cloud.points, cloud.normals, support_plane=TABLE,
+                                          seed=stable_seed(seed, "sweeps", *([r] if r else [])))
+                             for r in range(cfg.sweeps_per_pair)])
              if SWEEP_MIN <= k <= SWEEP_MAX else np.zeros((0, k), np.int64))
     sets = np.concatenate([swept.reshape(-1, k), prop.reshape(-1, k), drawn.reshape(-1, k)]).astype(np.int64)
     origin = np.r_[np.full(len(swept), ORIGIN_SWEEP, np.uint8), np.full(len(prop), ORIGIN_PROPOSAL, np.uint8),

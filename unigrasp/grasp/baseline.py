@@ -242,13 +242,15 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: LaterRankin
                     deadline: float, support_plane: tuple[np.ndarray, float] | None = None, seed: int = 0,
                     batch: int = BATCH, first_batch: int | None = None, quick_first: bool = True) -> Chained:
     """Verify ``first`` (:func:`unigrasp.grasp.verify.verify_ranked`), then while fewer than ``top_k`` are
-    valid and ``time.perf_counter()`` is before ``deadline``, each next ranking of ``later``. A grasp's score is
-    at most the one before it (the baseline's score is the quality's running minimum along all its rankings)."""
+    valid and there is time for it before ``deadline`` (as long as the last later ranking took), each next
+    ranking of ``later``. A grasp's score is at most the one before it (the baseline's score is the
+    quality's running minimum along all its rankings)."""
     grasps: list[Grasp] = []
     stats = VerifyStats()
     evaluated = enumerated = ranked = 0
     rank_ms = verify_ms = 0.0
     ranking: Ranking | None = first
+    last_s = 0.0  # how long the last later ranking took: one that would not end before the deadline is not begun
     while ranking is not None:  # a few rankings, not candidates
         t0 = time.perf_counter()
         done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps), deadline=deadline,
@@ -263,11 +265,12 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: LaterRankin
         stats = stats.merged(done.stats)
         if later is None or len(grasps) >= top_k or stats.timed_out:
             break
-        if t1 > deadline:
+        if t1 + last_s > deadline:
             stats.timed_out = later.left()
             break
         ranking = later.next(ranking, len(done.grasps))
-        rank_ms += (time.perf_counter() - t1) * 1e3
+        last_s = time.perf_counter() - t1
+        rank_ms += last_s * 1e3
     for a, b in pairwise(grasps):
         b.score = min(b.score, a.score)
     return Chained(grasps, evaluated, stats, enumerated, ranked, rank_ms, verify_ms)
