@@ -20,14 +20,9 @@ FILES = ["gripper_encoder.onnx", "pssn_2f.onnx", "pssn_3f.onnx"]
 
 
 @pytest.fixture(scope="module")
-def models_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    pytest.importorskip("torch", reason="exporting the test models needs the train extra")
-    pytest.importorskip("onnxscript")
-    from model_export.bundle import export_models
-
-    out = tmp_path_factory.mktemp("models")
-    export_models(out, untrained=[2, 3], ks=[64])
-    return out
+def models_dir(untrained_models: Path) -> Path:
+    """The session's random-weight export (tests/conftest.py), shared with the export tests."""
+    return untrained_models
 
 
 @pytest.fixture(scope="module")

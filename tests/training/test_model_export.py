@@ -12,7 +12,6 @@ import pytest
 torch = pytest.importorskip("torch")
 pytest.importorskip("onnxscript")
 
-from model_export.bundle import export_models  # noqa: E402
 from model_export.parity import fixture_clouds, session  # noqa: E402
 from unigrasp.inference.network_io import MASKED_BELOW, network_inputs, sample_centres  # noqa: E402
 from unigrasp.inference.sessions import read_manifest, sha256_file  # noqa: E402
@@ -23,13 +22,12 @@ SCORE_TOL = 1e-4
 
 
 @pytest.fixture(scope="module")
-def models(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("models")
-    export_models(out, untrained=[2, 3], ks=[64])
-    return out
+def models(untrained_models: Path) -> Path:
+    """The session's random-weight export (tests/conftest.py): read only, changes go to a test's tmp_path."""
+    return untrained_models
 
 
-def test_manifest_names_every_file_with_its_hash(models: Path) -> None:
+def test_manifest_names_every_file_with_its_hash(models: Path, tmp_path: Path) -> None:
     m = json.loads((models / "manifest.json").read_text())
     assert m["opset"] >= 17 and {"torch", "onnx", "onnxruntime", "unigrasp"} <= set(m["versions"])
     roles = sorted((e["role"], e.get("n_fingers")) for e in m["models"])
@@ -42,8 +40,8 @@ def test_manifest_names_every_file_with_its_hash(models: Path) -> None:
     assert m["metrics"]["accuracy"] is None and m["dataset_card"] is None  # not measured: null
     _, good, problems = read_manifest(models)
     assert len(good) == 3 and problems == []
-    (models / "tampered").mkdir(exist_ok=True)
-    copy = models / "tampered"
+    copy = tmp_path / "tampered"
+    copy.mkdir()
     for e in m["models"]:
         (copy / e["file"]).write_bytes((models / e["file"]).read_bytes())
     (copy / "manifest.json").write_text(json.dumps(m))
@@ -62,7 +60,7 @@ def test_parity_was_measured_on_unmasked_sets(models: Path) -> None:
         assert sum(p["unmasked"]) >= 10, p["unmasked"]  # the comparison compared real candidates
 
 
-def test_onnx_equals_torch_on_another_cloud_batch_and_size(models: Path) -> None:
+def test_onnx_equals_torch_on_another_cloud_batch_and_size(tmp_path: Path) -> None:
     """Dynamic batch and L: a batch of 2 clouds of 1500 points, checked against PyTorch here."""
     from model_export.bundle import calibrate_untrained
     from training.models.config import PSSNConfig
@@ -76,7 +74,7 @@ def test_onnx_equals_torch_on_another_cloud_batch_and_size(models: Path) -> None
     calibrate_untrained(net, clouds, [hand])
     from model_export.export import export_pssn
 
-    path = export_pssn(net, models / "extra.onnx", torch.from_numpy(clouds["box"][0]))
+    path = export_pssn(net, tmp_path / "extra.onnx", torch.from_numpy(clouds["box"][0]))
     pts = np.stack([clouds["cylinder"][0], clouds["sphere"][0]])
     feeds = {"points": pts, "hand": np.stack([hand, hand[::-1].copy()]),
              "point_normals": np.stack([clouds["cylinder"][1], clouds["sphere"][1]])}
@@ -137,7 +135,7 @@ def test_add_keeps_the_encoder_and_other_models_and_adds_a_finger_count(models: 
     from training.models.pssn import PSSN
 
     folder = tmp_path / "models"
-    shutil.copytree(models, folder, ignore=shutil.ignore_patterns("tampered", "extra.onnx", "pssn_2f.onnx"))
+    shutil.copytree(models, folder, ignore=shutil.ignore_patterns("pssn_2f.onnx"))
     before = json.loads((folder / "manifest.json").read_text())
     before["models"] = [e for e in before["models"] if e.get("n_fingers") != 2]
     (folder / "manifest.json").write_text(json.dumps(before))
