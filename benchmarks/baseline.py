@@ -185,8 +185,9 @@ def summarise(rows: list[dict[str, Any]], fit: list[bool] | None = None,
 def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_objects: int,
             before: dict[str, dict[str, Any]] | None = None, before_name: str = "") -> str:
     lines = [f"The analytic baseline (`method=baseline`: estimated normals, the hand's own sets -- proposals and, "
-             "for 3 to 5 fingers, closing sweeps -- and the object heuristics, for 4 and 5 fingers uniformly drawn "
-             "sets checked after the hand's; force closure by quality, IK and collision in rank order) asked for "
+             "for 3 to 5 fingers, closing sweeps -- and the object heuristics, for 4 and 5 fingers more sweeps while "
+             "they find grasps, then uniformly drawn sets, checked after the hand's; force closure by quality, IK "
+             "and collision in rank order) asked for "
              f"the top {TOP_K} "
              f"grasps within the paper's {TIMEOUT_S:.0f} s, table at z = 0, on {n_objects} held-out objects (test "
              f"split, one seeded scale each, fused 8-view clouds). {n_proc} procedural 3-finger grippers of "
