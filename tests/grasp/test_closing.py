@@ -10,7 +10,7 @@ from boxes import box_on_table
 
 from training.data.hands import load_dataset_hand
 from unigrasp.grasp.baseline import SWEEP_PATIENCE, LaterRankings, Ranking, plan_baseline, rank_sweeps
-from unigrasp.grasp.closing import _rotations, close_on, closing_sets, sweep_plan
+from unigrasp.grasp.closing import _rotations, closing_sets, sweep_plan
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import SHARED, propose
 from unigrasp.grasp.verify import closure_of
@@ -99,18 +99,6 @@ def test_five_fingers_plan_from_the_hands_sets_first(box: Cloud) -> None:
     assert len(res.grasps) == 1
     assert res.stats.ik_solved >= 1 and res.stats.collision_free >= 1
     assert res.stats.candidates < 2000  # the drawn phase (20 000 sets) never ran
-
-
-def test_the_sweep_returns_the_hand_where_it_touched(box: Cloud) -> None:
-    """close_on's poses put every fingertip near its contact (within the touch test's reach)."""
-    hand = load_catalog_hand("allegro")
-    swept = close_on(hand, box.points, box.normals, support_plane=TABLE)
-    assert len(swept.sets) > 0
-    assert np.array_equal(swept.sets, closing_sets(hand, box.points, box.normals, support_plane=TABLE))
-    tips, _ = hand.tip_frames(swept.x)
-    world = np.einsum("bij,bkj->bki", swept.R, tips) + swept.t[:, None]
-    gap = np.linalg.norm(world - box.points[swept.sets], axis=2)
-    assert gap.max() < 0.015 + 1e-9  # REACH_M: the touching step's tip is this close to its contact point
 
 
 def test_more_sweeps_rank_only_new_sets_in_force_closure(box: Cloud) -> None:

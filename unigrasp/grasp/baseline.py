@@ -169,11 +169,8 @@ def rank_sweeps(hand: Hand, cloud: Cloud, *, seed: int, support_plane: tuple[np.
     k = hand.n_fingers
     swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane)
     if exclude is not None and len(exclude) and len(swept):
-        both = np.sort(np.concatenate([exclude.reshape(-1, k), swept]), axis=1)
-        _, inverse = np.unique(both, axis=0, return_inverse=True)
-        seen = np.zeros(inverse.max() + 1, dtype=bool)
-        seen[inverse[: len(exclude)]] = True
-        swept = swept[~seen[inverse[len(exclude):]]]
+        merged, ranked = merge_candidates(exclude.reshape(-1, k), swept)  # first occurrences: exclude's first
+        swept = merged[~ranked]
     fc, quality = closure_of(cloud, swept) if len(swept) else (np.zeros(0, dtype=bool), np.zeros(0))
     order = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
     scores = np.minimum.accumulate(quality[order]) if len(order) else quality[order]

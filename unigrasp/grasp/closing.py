@@ -32,7 +32,6 @@ and the validity oracle still decide.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
@@ -134,38 +133,17 @@ def _directions(rng: np.random.Generator, n: int, support_plane: tuple[np.ndarra
     return -np.cos(tilt)[:, None] * up + np.sin(tilt)[:, None] * side
 
 
-@dataclass
-class Swept:
-    """Where the hand closed on the cloud: sets (M, k) cloud indices in finger order, and the hand there,
-    root poses R (M, 3, 3), t (M, 3) and joints x (M, d) at the touching configuration."""
-
-    sets: np.ndarray
-    R: np.ndarray
-    t: np.ndarray
-    x: np.ndarray
-
-    @classmethod
-    def empty(cls, k: int, d: int) -> Swept:
-        return cls(np.zeros((0, k), dtype=np.int64), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, d)))
-
-
 def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: int = POSES, steps: int = STEPS,
                  seed: int = 0, support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
     """Contact sets (M, k) of cloud indices, in finger order, where the hand closed on the cloud (see the
     module docstring); points, normals (P, 3), normals outward. Empty for hands the sweep does not serve
     (:func:`sweep_plan`)."""
-    return close_on(hand, points, normals, poses=poses, steps=steps, seed=seed, support_plane=support_plane).sets
-
-
-def close_on(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: int = POSES, steps: int = STEPS,
-             seed: int = 0, support_plane: tuple[np.ndarray, float] | None = None) -> Swept:
-    """:func:`closing_sets` with the hand where it touched (:class:`Swept`), one row per distinct set."""
     k = hand.n_fingers
     plan = sweep_plan(hand)
     pts = np.asarray(points, dtype=float)
     nrm = np.asarray(normals, dtype=float)
     if plan is None or len(pts) < k:
-        return Swept.empty(k, hand.dof)
+        return np.zeros((0, k), dtype=np.int64)
     rng = np.random.default_rng(seed)
     d = hand.dof
     # per pose: where the sweep starts (a drawn part of the way from open towards central), spreads drawn
@@ -199,24 +177,23 @@ def close_on(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: int 
     ok &= facing.all(axis=1)
     srt = np.sort(contact, axis=1)
     ok &= (np.diff(srt, axis=1) > 0).all(axis=1)
-    rows = np.flatnonzero(ok)
-    # the configuration at contact: where the last finger touched when all close together, else each
-    # finger's joints at its own touching step
-    if plan["together"]:
-        xs = X[rows, first[rows].max(axis=1)]
-    else:
-        xs = x_open[rows].copy()
-        for fi in range(k):  # fingers
-            cols = np.flatnonzero(plan["owner"] == fi)
-            xs[:, cols] = X[rows, first[rows, fi]][:, cols]
-    if support_plane is not None and len(rows):
+    if support_plane is not None and ok.any():
         from unigrasp.grasp.collision import reaches_below
 
-        high = ~reaches_below(hand, R[rows], t[rows], xs, support_plane, TABLE_SLACK_M)
-        rows, xs = rows[high], xs[high]
-    sets = contact[rows]
+        rows = np.flatnonzero(ok)
+        # the configuration at contact: where the last finger touched when all close together, else each
+        # finger's joints at its own touching step
+        if plan["together"]:
+            xs = X[rows, first[rows].max(axis=1)]
+        else:
+            xs = x_open[rows].copy()
+            for fi in range(k):  # fingers
+                cols = np.flatnonzero(plan["owner"] == fi)
+                xs[:, cols] = X[rows, first[rows, fi]][:, cols]
+        low = reaches_below(hand, R[rows], t[rows], xs, support_plane, TABLE_SLACK_M)
+        ok[rows[low]] = False
+    sets = contact[ok]
     if not len(sets):
-        return Swept.empty(k, d)
+        return np.zeros((0, k), dtype=np.int64)
     _, keep = np.unique(np.sort(sets, axis=1), axis=0, return_index=True)
-    keep = np.sort(keep)
-    return Swept(sets[keep].astype(np.int64), R[rows[keep]], t[rows[keep]], xs[keep])
+    return sets[np.sort(keep)].astype(np.int64)
