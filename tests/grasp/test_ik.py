@@ -53,9 +53,40 @@ def test_targets_beyond_the_span_are_refused(name: str) -> None:
     assert not res.success.any()
 
 
-def test_assignments_are_cyclic() -> None:
+def test_assignments_are_the_cyclic_shifts_and_their_reversals() -> None:
     assert assignments(2).tolist() == [[0, 1], [1, 0]]
-    assert assignments(3).tolist() == [[0, 1, 2], [1, 2, 0], [2, 0, 1]]
+    assert assignments(3).tolist() == [[0, 1, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0], [1, 0, 2], [0, 2, 1]]
+    a5 = assignments(5)
+    assert len(a5) == 10 and len({tuple(r) for r in a5.tolist()}) == 10
+
+
+@pytest.mark.parametrize("name", ["allegro-3f", "robotiq-3f"])
+def test_contacts_in_mirrored_order_are_reached_from_above_the_table(name: str) -> None:
+    """Contacts the hand touches coming down onto a table, listed in the mirror order of its fingers: no
+    rotation of the hand fits them in a cyclic order from above (it would come from under the table),
+    so the reversed orders must be tried, and the one from above chosen first."""
+    hand = load_catalog_hand(name)
+    rng = np.random.default_rng(5)
+    B = 40
+    x = np.broadcast_to(hand.central, (B, hand.dof))
+    p, n = hand.tip_frames(x)
+    # Root poses that point the approach straight down (-z), rolled at random about it.
+    a = hand.approach / np.linalg.norm(hand.approach)
+    axis = np.cross(a, [0.0, 0.0, -1.0])
+    flip = _exp_so3((axis / np.linalg.norm(axis) * np.arccos(np.clip(a @ [0.0, 0.0, -1.0], -1, 1)))[None])[0]
+    roll = _exp_so3(np.outer(rng.uniform(-np.pi, np.pi, B), [0.0, 0.0, 1.0]))
+    R = roll @ flip
+    c = np.einsum("bij,bkj->bki", R, p)
+    c[..., 2] -= c[..., 2].min() - 0.15  # contacts 15 cm or more above the table: the whole hand fits over it
+    m = -np.einsum("bij,bkj->bki", R, n)
+    mirror = np.arange(hand.n_fingers)[::-1]
+    table = (np.array([0.0, 0.0, 1.0]), 0.0)
+    res = solve_ik(hand, c[:, mirror], m[:, mirror], prefer=np.array([0.0, 0.0, -1.0]), support_plane=table,
+                   distal=False)
+    assert res.success.mean() >= 0.95
+    assert res.clear is not None and res.clear[res.success].all()
+    down = np.einsum("bij,j->bi", res.R, hand.approach)[:, 2] / np.linalg.norm(hand.approach)
+    assert np.all(down[res.success] < -0.9), "solved from above, as the contacts were made"
 
 
 def test_bad_shapes() -> None:

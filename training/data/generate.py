@@ -46,7 +46,9 @@ _PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pa
 #: 2: the table clearance filter, table-aware IK selection, proposals with the out-of-plane test and the table.
 #: 3: IK may touch with the pads' distal points where the pad centres would enter the table (valid/pad).
 #: 4: the closing sweeps' sets among the hand's own candidates (3 to 5 fingers, origin 3).
-LABELS_REVISION = 4
+#: 5: IK tries the reversed finger orders too (3 to 5 fingers): sets reachable only from the other side of
+#: their contacts' plane, above the table, are found.
+LABELS_REVISION = 5
 
 
 def stable_seed(*parts: object) -> int:

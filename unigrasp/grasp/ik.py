@@ -1,7 +1,8 @@
 """Batched grasp inverse kinematics: hand root pose and joint values that put the fingertips on contacts.
 
 For each candidate contact set (B of them) and each finger-to-contact assignment (cyclic shifts of the
-contacts) and seed, Levenberg-Marquardt solves all problems at once:
+contacts and, for 3+ fingers, of their reverse: :func:`assignments`) and seed, Levenberg-Marquardt
+solves all problems at once:
 
     unknowns   xi = (dv, dw) a world-frame twist on the root pose T = (R, t), and x (d) joint values
     residuals  R p_i(x) + t - c_s(i)                       (3 per finger, metres)
@@ -14,8 +15,8 @@ within NORMAL_TOL_DEG of the inward surface normal.
 
 Seeds align the hand's canonical grasp frame (its tips at the central configuration) with the contacts:
 Kabsch on the assigned points and pad normals for 3+ fingers (the assignment tried first is the one
-that fits best, normals included); for 2 fingers the contact axis is matched and the free rotation
-about it is sampled.
+that fits best, normals included, among those that point the hand's approach along ``prefer``); for 2
+fingers the contact axis is matched and the free rotation about it is sampled.
 
 With a support plane, a candidate solved only through it is solved again touching with each pad's
 distal point (:attr:`Hand.distal_offsets`, the same pad face nearer the fingertip's end: a gripper picks a
@@ -54,12 +55,13 @@ STALL_ITERATIONS = 6
 #: Extra random joint seeds tried, in a second round, for the candidates the central seed did not solve.
 RETRY_SEEDS = 3
 #: Retry rounds; round r uses r * RETRY_SEEDS new seeds, on the candidates still unsolved.
-#: With 3+ fingers they try only the RETRY_ASSIGNMENTS best-ranked finger-to-contact assignments: 6 (all of
-#: a 3-finger hand's) since the pads follow the closing motion; with 2, Shadow's reachable targets
-#: were 98.4 % (3 fingers) and 99.1 % (5) solved, with 6 100 %, at no measurable cost (retries are
-#: for the few unsolved).
+#: With k >= 3 fingers and a ``prefer``red approach, the second round and the retries try only the k best-ranked
+#: of the 2k finger-to-contact assignments (:func:`rank_assignments`; those past them point the hand against
+#: ``prefer``): on 128 clear sets of each of 10 (hand, object) pairs with a table, all 2k found 116 valid in
+#: 3.6-3.9 s, the k best 115 in 2.3 s, and the k cyclic shifts alone (before the reversed orders) 79 in 2.4 s.
+#: Without ``prefer`` the retries try all 2k (the reversed orders can fit a hand's central tips better
+#: than the right one at another configuration).
 RETRY_ROUNDS = 2
-RETRY_ASSIGNMENTS = 6
 #: Weight (metres) of the normals in the two-finger seed axes: decides them for contacts closer than ~1 cm.
 NORMAL_AXIS_M = 0.01
 #: Length (metres) at which pad and surface normals count in the fit that ranks finger-to-contact assignments.
@@ -161,8 +163,14 @@ def _orthonormal(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def assignments(k: int) -> np.ndarray:
-    """(A, k) finger-to-contact assignments tried: the cyclic shifts (2 for 2 fingers, k for k)."""
-    return np.stack([np.roll(np.arange(k), -s) for s in range(k)])
+    """(A, k) finger-to-contact assignments tried: the cyclic shifts and, for 3+ fingers, the cyclic shifts of
+    the reversed order (2 for 2 fingers, 2k for k). A rotation cannot mirror the hand, so for one order of a
+    set's contacts the seed's fit reaches them from one side of their plane only; the reversed orders reach
+    them from the other (with a table under the object, often the only side a hand can come from)."""
+    shifts = [np.roll(np.arange(k), -s) for s in range(k)]
+    if k >= 3:
+        shifts += [np.roll(np.arange(k)[::-1], -s) for s in range(k)]
+    return np.stack(shifts)
 
 
 def _perpendicular(v: np.ndarray, a: np.ndarray, fallback: np.ndarray) -> np.ndarray:
@@ -362,11 +370,14 @@ def lm_compiled(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.n
 LM_BACKENDS = {"compiled": lm_compiled, "reference": lm_reference}
 
 
-def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None) -> np.ndarray:
+def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None,
+                     prefer: np.ndarray | None = None) -> np.ndarray:
     """(B, A) indices into :func:`assignments`, best rigid fit first: the RMS distance between the hand's
     tips at the central configuration, aligned by Kabsch, and the contacts (B, k, 3) under each. With the
     contacts' outward normals ``m`` (B, k, 3), the pad normals are fitted against -m too, as points
-    RANK_NORMAL_M away (most hands' tip polygons alone do not tell their cyclic shifts apart)."""
+    RANK_NORMAL_M away (most hands' tip polygons alone do not tell their cyclic shifts apart). With
+    ``prefer`` (B, 3), assignments whose fit points the hand's approach against it (from under a table) come
+    after all the others."""
     assign = assignments(c.shape[1])
     B, A, k = len(c), len(assign), c.shape[1]
     tips, tip_n = hand.tip_frames(hand.central)
@@ -380,6 +391,9 @@ def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None) -> 
     R = _kabsch_centred(src, dst)
     fit = np.einsum("bij,bkj->bki", R, src) - dst
     rms = np.sqrt((fit**2).sum(-1).mean(-1)).reshape(B, A)
+    if prefer is not None:
+        approach = (R @ hand.approach).reshape(B, A, 3)
+        rms = rms + np.where(np.einsum("bai,bi->ba", approach, np.asarray(prefer, dtype=float)) < 0, 1e3, 0.0)
     return np.argsort(rms, axis=1, kind="stable")
 
 
@@ -491,14 +505,14 @@ def solve_ik(
     k = c.shape[1]
     if k >= 3 and B:
         # Round 0: only the assignment that fits the hand's tip layout best; the others for what it misses.
-        order = rank_assignments(hand, c, m)
+        order = rank_assignments(hand, c, m, pref)
         all_assign = assignments(k)
         res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, all_assign[order[:, :1]], backend,
                            support_plane)
         fail = np.flatnonzero(~res.good)  # unsolved, or solved only through the table
         if len(fail):
             again = _solve_stage(hand, c[fail], m[fail], seeds, iterations, rolls,
-                                 None if pref is None else pref[fail], all_assign[order[fail, 1:]], backend,
+                                 None if pref is None else pref[fail], all_assign[order[fail, 1:k]], backend,
                                  support_plane)
             _merge(res, again, fail)
     else:
@@ -509,7 +523,7 @@ def solve_ik(
         if not len(fail):
             break
         more = _hold(hand, rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof)), free)
-        retry_assign = None if k < 3 else all_assign[order[fail, :RETRY_ASSIGNMENTS]]
+        retry_assign = None if k < 3 else all_assign[order[fail, :k if pref is not None else None]]
         again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail],
                              retry_assign, backend, support_plane)
         _merge(res, again, fail)
