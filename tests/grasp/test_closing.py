@@ -130,7 +130,27 @@ def test_later_rankings_sweep_while_they_find_then_draw(box: Cloud) -> None:
     assert r is not None and not later.drawn  # the drawn sets, ranked by quality
     assert len(r.sets) <= 100 and r.fc.all()
     assert later.next(r, 0) is None and not later.left()
-    assert LaterRankings(load_catalog_hand("allegro-3f"), box).next(first, 0) is None  # 3 fingers: none
+    assert LaterRankings(load_catalog_hand("panda-hand"), box).next(first, 0) is None  # 2 fingers: none
+
+
+def test_three_fingers_get_the_rest_of_the_heuristic_sets_once(box: Cloud) -> None:
+    """A 3-finger hand's later ranking is the object's heuristic sets (max_candidates of them) less every set
+    already ranked, by quality; then nothing."""
+    from unigrasp.grasp.baseline import rank_baseline
+
+    hand = load_catalog_hand("allegro-3f")
+    first = rank_baseline(hand, box, max_candidates=300, support_plane=TABLE)
+    later = LaterRankings(hand, box, support_plane=TABLE, max_candidates=3000)
+    assert later.left()
+    r = later.next(first, 0)
+    assert r is not None and len(r.sets) and r.fc.all() and not later.left()
+    seen = {tuple(sorted(x)) for x in first.sets.tolist()}
+    again = [tuple(sorted(x)) for x in r.sets.tolist()]
+    assert not seen & set(again) and len(set(again)) == len(again)
+    assert np.all(np.diff(r.scores) <= 0) and np.all(r.scores <= r.quality)
+    everything = rank_baseline(hand, box, max_candidates=3000, support_plane=TABLE, proposals=False)
+    assert len(r.sets) == len({tuple(sorted(x)) for x in everything.sets.tolist()} - seen)
+    assert later.next(r, 0) is None
 
 
 def test_a_later_ranking_that_would_end_past_the_deadline_is_not_begun(box: Cloud) -> None:

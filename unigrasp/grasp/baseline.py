@@ -14,7 +14,9 @@ quality that the hand cannot reach); for 4 and 5 fingers the hand's sets come fi
 then checks them in batches, in that order, until ``top_k`` are valid or the time runs out (10 s, as in
 the paper).
 
-For 4 and 5 fingers, when the first ranking leaves grasps to find, :func:`plan_baseline` closes the hand
+A 3-finger hand's first ranking has FIRST_HEURISTICS heuristic sets; the whole ``max_candidates`` are ranked
+after it only when it runs out first (a plan that succeeds verifies tens of sets). For 4 and 5 fingers, when
+the first ranking leaves grasps to find, :func:`plan_baseline` closes the hand
 on the cloud again from new poses (up to SWEEP_ROUNDS sweeps of 2048 poses, each ranked by quality and
 verified before the next), and only when the sweeps stop finding grasps (SWEEP_PATIENCE rounds in a row
 with none) ranks the drawn sets. A 5-finger sweep gives a few dozen sets in force closure of which a
@@ -53,6 +55,11 @@ MAX_PROPOSALS = 2000
 #: configurations proposed 0-15 sets in closure and 256 proposed 7-45, at 0.3-0.7 s more).
 MIN_CLOSED_PROPOSALS = 32
 MORE_CONFIGS = 256
+#: Heuristic sets in a 3-finger hand's first ranking, interleaved with the hand's own; the whole
+#: ``max_candidates`` come as a later ranking, only when the first runs out before ``top_k`` grasps are valid.
+#: A plan verifies tens of sets when it succeeds, and ranking 20 000 heuristic triplets costs 0.6-0.8 s
+#: (the Shadow's three fingers, 2026-12-21) of which 4000 cost a quarter.
+FIRST_HEURISTICS = 4000
 #: Closing sweeps after the first ranking, at most, for hands of 4 and 5 fingers, while grasps are left to find
 #: and time to find them: each its own POSES poses (closing.POSES), verified before the next is drawn. (On 20
 #: failed 3-finger plans -- robotiq-3f, jaco-3f, procedural -- 12 more sweeps found no grasp: not used there.)
@@ -168,9 +175,8 @@ def rank_sweeps(hand: Hand, cloud: Cloud, *, seed: int, support_plane: tuple[np.
     force closure by quality, less those whose points are a row of ``exclude`` (sets already ranked)."""
     k = hand.n_fingers
     swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane)
-    if exclude is not None and len(exclude) and len(swept):
-        merged, ranked = merge_candidates(exclude.reshape(-1, k), swept)  # first occurrences: exclude's first
-        swept = merged[~ranked]
+    if exclude is not None and len(swept):
+        swept = swept[unranked(swept, exclude)]
     fc, quality = closure_of(cloud, swept) if len(swept) else (np.zeros(0, dtype=bool), np.zeros(0))
     order = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
     scores = np.minimum.accumulate(quality[order]) if len(order) else quality[order]
@@ -179,11 +185,13 @@ def rank_sweeps(hand: Hand, cloud: Cloud, *, seed: int, support_plane: tuple[np.
 
 @dataclass
 class LaterRankings:
-    """The rankings after the first, for 4 and 5 fingers (module docstring): up to ``rounds`` more closing
+    """The rankings after the first (module docstring). For 4 and 5 fingers: up to ``rounds`` more closing
     sweeps (:func:`rank_sweeps`, seeds ``seed + 1``, ``seed + 2``, ...) while they find grasps -- they stop
     after SWEEP_PATIENCE in a row found none -- then, with ``drawn``, the uniformly drawn sets
-    (:func:`rank_baseline` without proposals). Hands of 2 and 3 fingers get none. A caller verifies each
-    ranking and asks for the next with :meth:`next` while it has grasps left to find and time."""
+    (:func:`rank_baseline` without proposals). For 3 fingers, with ``drawn``: the object's heuristic sets,
+    ``max_candidates`` of them, less those ranked already (the first ranking has FIRST_HEURISTICS). Hands of
+    2 fingers get none. A caller verifies each ranking and asks for the next with :meth:`next` while it has
+    grasps left to find and time."""
 
     hand: Hand
     cloud: Cloud
@@ -196,28 +204,49 @@ class LaterRankings:
     _round: int = 0
     _idle: int = 0
 
+    def _sweeps_left(self) -> bool:
+        k = self.hand.n_fingers
+        return 3 < k <= CLOSING_MAX and self._round < self.rounds and self._idle < SWEEP_PATIENCE
+
     def left(self) -> bool:
         """May :meth:`next` still give a ranking?"""
-        k = self.hand.n_fingers
-        return k > 3 and (self.drawn or (self._round < self.rounds and self._idle < SWEEP_PATIENCE
-                                         and k <= CLOSING_MAX))
+        return self.hand.n_fingers >= 3 and (self.drawn or self._sweeps_left())
 
     def next(self, last: Ranking, found: int) -> Ranking | None:
         """The next ranking after ``last`` (the one before, which gave ``found`` valid grasps), or None."""
         k = self.hand.n_fingers
-        if k <= 3:
+        if k < 3:
             return None
         self._ranked.append(last.sets)
         self._idle = self._idle + 1 if self._round and not found else 0
-        if self._round < self.rounds and self._idle < SWEEP_PATIENCE and k <= CLOSING_MAX:
+        if self._sweeps_left():
             self._round += 1
             return rank_sweeps(self.hand, self.cloud, seed=self.seed + self._round, support_plane=self.support_plane,
                                exclude=np.concatenate(self._ranked))
         if self.drawn:
             self.drawn = False
-            return rank_baseline(self.hand, self.cloud, seed=self.seed, max_candidates=self.max_candidates,
+            rest = rank_baseline(self.hand, self.cloud, seed=self.seed, max_candidates=self.max_candidates,
                                  support_plane=self.support_plane, proposals=False)
+            return _excluding(rest, np.concatenate(self._ranked)) if k == 3 else rest
         return None
+
+
+def unranked(sets: np.ndarray, ranked: np.ndarray) -> np.ndarray:
+    """Indices, ascending, of the rows of ``sets`` (K, k) whose points are no row of ``ranked`` (R, k) and no
+    earlier row of ``sets``."""
+    k = sets.shape[1]
+    both = np.concatenate([ranked.reshape(-1, k), sets]).astype(np.int64)
+    _, first = np.unique(np.sort(both, axis=1), axis=0, return_index=True)
+    return np.sort(first[first >= len(both) - len(sets)]) - (len(both) - len(sets))
+
+
+def _excluding(ranking: Ranking, ranked: np.ndarray) -> Ranking:
+    """``ranking`` less the sets whose points are a row of ``ranked``, in the same order, its scores the running
+    minimum of the qualities kept."""
+    keep = unranked(ranking.sets, ranked)
+    q = ranking.quality[keep]
+    return Ranking(ranking.sets[keep], np.minimum.accumulate(q) if len(q) else q, ranking.fc[keep], q,
+                   ranking.enumerated)
 
 
 @dataclass
@@ -297,13 +326,15 @@ def plan_baseline(
     nrm = estimate_normals(pts) if normals is None else np.asarray(normals, dtype=float)
     cloud = Cloud(pts, nrm)
     t_pre = time.perf_counter()
-    # The first ranking (for 4 and 5 fingers the hand's sets alone), then the later ones while grasps are left
-    # to find: more closing sweeps, each verified before the next is drawn, and last the drawn sets (their
-    # force closure costs ~2.6 s for 20 000 five-finger sets, and they are rarely reachable).
+    # The first ranking (for 4 and 5 fingers the hand's sets alone; for 3 with FIRST_HEURISTICS heuristic sets),
+    # then the later ones while grasps are left to find: for 4 and 5 fingers more closing sweeps, each verified
+    # before the next is drawn, and last the drawn sets (their force closure costs ~2.6 s for 20 000 five-finger
+    # sets, and they are rarely reachable); for 3 the rest of the heuristic sets.
     later = LaterRankings(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane,
                           rounds=SWEEP_ROUNDS if sweep_rounds is None else sweep_rounds)
-    first = rank_baseline(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane,
-                          heuristics=hand.n_fingers <= 3)
+    k = hand.n_fingers
+    first = rank_baseline(hand, cloud, seed=seed, max_candidates=min(max_candidates, FIRST_HEURISTICS) if k == 3
+                          else max_candidates, support_plane=support_plane, heuristics=k <= 3)
     t_rank = time.perf_counter()
     done = verify_rankings(hand, cloud, first, later, top_k=top_k, deadline=t0 + timeout_s,
                            support_plane=support_plane, seed=seed, batch=batch, quick_first=quick_first)
