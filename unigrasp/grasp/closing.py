@@ -163,8 +163,10 @@ def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: 
     t = target - np.einsum("bij,bj->bi", R, tips[:, steps // 2].mean(1))
     world = np.einsum("bij,bskj->bski", R, tips) + t[:, None, None]
     wpad = np.einsum("bij,bskj->bski", R, pads)
-    dist, idx = cKDTree(pts).query(world.reshape(-1, 3))
-    dist, idx = dist.reshape(poses, steps, k), idx.reshape(poses, steps, k)
+    # Tips farther than REACH_M from every point touch nothing: the bounded query skips them (a third of the
+    # time), giving them dist = inf and the index len(pts), clipped here (such a tip never counts as touching).
+    dist, idx = cKDTree(pts).query(world.reshape(-1, 3), distance_upper_bound=REACH_M)
+    dist, idx = dist.reshape(poses, steps, k), np.minimum(idx, len(pts) - 1).reshape(poses, steps, k)
     signed = np.einsum("bski,bski->bsk", world - pts[idx], nrm[idx])
     touch = (signed < TOUCH_M) & (dist < REACH_M)  # (poses, S, k)
     first = np.argmax(touch, axis=1)  # (poses, k) the first touching step per finger
