@@ -106,15 +106,22 @@ def _interleave(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return np.concatenate([first, second])[np.argsort(rank, kind="stable")]
 
 
+def unranked(sets: np.ndarray, ranked: np.ndarray) -> np.ndarray:
+    """Indices, ascending, of the rows of ``sets`` (K, k) whose points are no row of ``ranked`` (R, k) and no
+    earlier row of ``sets``."""
+    k = sets.shape[1]
+    both = np.concatenate([ranked.reshape(-1, k), sets]).astype(np.int64)
+    _, first = np.unique(np.sort(both, axis=1), axis=0, return_index=True)
+    return np.sort(first[first >= len(both) - len(sets)]) - (len(both) - len(sets))
+
+
 def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Proposals (P, k) then the heuristic sets (H, k) whose points are not a proposal's, and the source of
     each row (True = proposal). Proposals keep their finger order; duplicates among them are dropped too."""
     k = heuristic.shape[1] if heuristic.ndim == 2 else proposed.shape[1]
     sets = np.concatenate([proposed.reshape(-1, k), heuristic.reshape(-1, k)]).astype(np.int64)
-    src = np.r_[np.ones(len(proposed), dtype=bool), np.zeros(len(heuristic), dtype=bool)]
-    _, first = np.unique(np.sort(sets, axis=1), axis=0, return_index=True)
-    keep = np.sort(first)  # the first occurrence of each point set: proposals come first
-    return sets[keep], src[keep]
+    keep = unranked(sets, sets[:0])  # the first occurrence of each point set: proposals come first
+    return sets[keep], keep < len(proposed)
 
 
 def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0,
@@ -229,15 +236,6 @@ class LaterRankings:
                                  support_plane=self.support_plane, proposals=False)
             return _excluding(rest, np.concatenate(self._ranked)) if k == 3 else rest
         return None
-
-
-def unranked(sets: np.ndarray, ranked: np.ndarray) -> np.ndarray:
-    """Indices, ascending, of the rows of ``sets`` (K, k) whose points are no row of ``ranked`` (R, k) and no
-    earlier row of ``sets``."""
-    k = sets.shape[1]
-    both = np.concatenate([ranked.reshape(-1, k), sets]).astype(np.int64)
-    _, first = np.unique(np.sort(both, axis=1), axis=0, return_index=True)
-    return np.sort(first[first >= len(both) - len(sets)]) - (len(both) - len(sets))
 
 
 def _excluding(ranking: Ranking, ranked: np.ndarray) -> Ranking:

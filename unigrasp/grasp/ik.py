@@ -55,7 +55,7 @@ STALL_ITERATIONS = 6
 #: Extra random joint seeds tried, in a second round, for the candidates the central seed did not solve.
 RETRY_SEEDS = 3
 #: Retry rounds; round r uses r * RETRY_SEEDS new seeds, on the candidates still unsolved.
-#: With k >= 3 fingers and a ``prefer``red approach, the second round and the retries try only the k best-ranked
+#: With k >= 3 fingers and a preferred approach (``prefer``), the second round and the retries try the k best-ranked
 #: of the 2k finger-to-contact assignments (:func:`rank_assignments`; those past them point the hand against
 #: ``prefer``): on 128 clear sets of each of 10 (hand, object) pairs with a table, all 2k found 116 valid in
 #: 3.6-3.9 s, the k best 115 in 2.3 s, and the k cyclic shifts alone (before the reversed orders) 79 in 2.4 s.
