@@ -281,18 +281,20 @@ def main() -> None:
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--results", action="store_true", help="also write the table to docs/RESULTS.md")
     ap.add_argument("--merge", action="store_true",
-                    help="add these rows to results/accuracy.json (another finger count measured apart)")
+                    help="add these rows to results/<name>.json (another finger count measured apart)")
+    ap.add_argument("--name", default="accuracy",
+                    help="results/<name>.json (another name keeps a candidate's figures apart from the shipped ones)")
     args = ap.parse_args()
     result = evaluate(args)
     config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()} | {"argv": sys.argv[1:]}
     result["runs"] = [config]
-    previous = RESULTS / "accuracy.json"
+    previous = RESULTS / f"{args.name}.json"
     if args.merge and previous.is_file():
         old = json.loads(previous.read_text())
         result["rows"] = {**old.get("rows", {}), **result["rows"]}
         result["runs"] = [*old.get("runs", []), config]
     print(table(result))
-    write_json("accuracy", result)
+    write_json(args.name, result)
     if args.results:
         commands = "; ".join("python benchmarks/accuracy.py " + " ".join(r["argv"]) for r in result["runs"])
         write_section("PSSN accuracy (the paper's table)", commands, table(result))

@@ -64,6 +64,10 @@ class PSSNTrainConfig:
     #: Later stages train on lists that hold the labelled positives: the frozen earlier stages keep them
     #: (training.train_pssn.positive_marks). Off, most stage-2 and 3 lists held none (docs/design-notes.md).
     teacher_forcing: bool = False
+    #: Each sample is turned about the vertical through its centroid by a fresh random angle whenever it is
+    #: drawn. The labels stay true (the table is the plane z = 0 and the hand may turn with the object), and
+    #: the encoder sees coordinates, so it is not invariant to that turn by itself.
+    rotate_z: bool = False
     eval_every: int = 500
     checkpoint_every: int = 500
     model: PSSNConfig = field(default_factory=PSSNConfig)

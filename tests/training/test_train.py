@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pytest
@@ -98,6 +99,24 @@ def test_samples_read_the_shard_schema(tmp_path: Path) -> None:
     ds = PSSNDataset(tmp_path, "train", 3, [512, 128, 64, 16, 4], lambda name: np.ones(768, np.float32))
     item = ds[0]
     assert [tuple(c.shape) for c in item["centres"]] == [(512,), (128,), (64,), (16,), (4,)]  # type: ignore[union-attr]
+    # Turned about the vertical: every pairwise distance, height and normal-to-vertical angle stays, the
+    # cloud moves, and the positives (index sets) are the same ones.
+    turned = PSSNDataset(tmp_path, "train", 3, [512, 128, 64, 16, 4], lambda name: np.ones(768, np.float32),
+                         rotate_z=True, seed=3)
+    a, b = ds[0], turned[0]
+    pa, pb = np.asarray(a["points"]), np.asarray(b["points"])
+    na, nb = np.asarray(a["normals"]), np.asarray(b["normals"])
+    assert np.abs(pa - pb).max() > 1e-3
+    np.testing.assert_allclose(pb[:, 2], pa[:, 2], atol=1e-6)
+    np.testing.assert_allclose(nb[:, 2], na[:, 2], atol=1e-6)
+    np.testing.assert_allclose(pb[:, :2].mean(0), pa[:, :2].mean(0), atol=1e-5)
+    np.testing.assert_allclose(np.linalg.norm(pb[:50, None] - pb[None, :50], axis=-1),
+                               np.linalg.norm(pa[:50, None] - pa[None, :50], axis=-1), atol=1e-5)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", pb - pb.mean(0), nb), np.einsum("ij,ij->i", pa - pa.mean(0), na),
+                               atol=1e-5)
+    pos_a, pos_b = cast(list[torch.Tensor], a["positives"]), cast(list[torch.Tensor], b["positives"])
+    assert len(pos_a) == 3 and all(torch.equal(x, y) for x, y in zip(pos_a, pos_b, strict=True))
+    assert not np.allclose(np.asarray(turned[0]["points"]), pb, atol=1e-4)  # a fresh angle per draw
 
 
 def test_pssn_stage_by_stage_reduces_the_loss_and_freezes_earlier_stages(tmp_path: Path) -> None:

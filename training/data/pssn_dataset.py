@@ -19,27 +19,43 @@ class PSSNDataset(Dataset[dict[str, object]]):
 
     hand_feature : hand name -> (768,) float32 (computed once per hand by the caller). verified_only : the
     positives are the sets the oracle checked (no relaxation labels), and samples without one are left out.
+    rotate_z : each item is the sample turned about the vertical through its centroid by an angle drawn
+    from ``seed``'s stream (points and normals; the positives, sets of point indices, stay as they are).
     """
 
     def __init__(self, root: str | Path, split: str, n_fingers: int, npoints: list[int],
-                 hand_feature: Callable[[str], np.ndarray], verified_only: bool = False) -> None:
+                 hand_feature: Callable[[str], np.ndarray], verified_only: bool = False,
+                 rotate_z: bool = False, seed: int = 0) -> None:
         self.refs: list[SampleRef] = index_samples(root, split, n_fingers, verified_only=verified_only)
         if not self.refs:
             raise ValueError(f"no {n_fingers}-finger samples with positives in {root} ({split})")
         self.npoints = npoints
         self.hand_feature = hand_feature
         self.verified_only = verified_only
+        self.rotate_z = rotate_z
+        self.rng = np.random.default_rng(seed)
 
     def __len__(self) -> int:
         return len(self.refs)
 
     def __getitem__(self, i: int) -> dict[str, object]:
         s = load_sample(self.refs[i], verified_only=self.verified_only)
-        return {"points": torch.from_numpy(s.points), "normals": torch.from_numpy(s.normals),
+        points, normals = s.points, s.normals
+        if self.rotate_z:
+            points, normals = turn_about_z(points, normals, float(self.rng.uniform(0.0, 2.0 * np.pi)))
+        return {"points": torch.from_numpy(points), "normals": torch.from_numpy(normals),
                 "hand": torch.from_numpy(np.asarray(self.hand_feature(s.ref.hand), dtype=np.float32)),
-                "centres": [torch.from_numpy(c) for c in sample_centres(s.points, self.npoints)],
+                "centres": [torch.from_numpy(c) for c in sample_centres(points, self.npoints)],
                 "positives": [torch.from_numpy(p) for p in s.positives],
                 "name": f"{s.ref.instance}/{s.ref.hand}"}
+
+
+def turn_about_z(points: np.ndarray, normals: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    """points and normals (L, 3) turned by ``angle`` about the vertical through the points' centroid."""
+    c, s = np.cos(angle), np.sin(angle)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], dtype=points.dtype)
+    centre = np.array([*points[:, :2].mean(0), 0.0], dtype=points.dtype)
+    return ((points - centre) @ R.T + centre).astype(points.dtype), (normals @ R.T).astype(normals.dtype)
 
 
 def collate(items: list[dict[str, object]]) -> dict[str, object]:
