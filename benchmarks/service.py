@@ -128,6 +128,13 @@ def main() -> None:
     ap.add_argument("--objects", type=int, default=6, help="held-out objects whose clouds are sent")
     ap.add_argument("--models", type=Path, default=ROOT / "models",
                     help="models folder the server loads ('' for the baseline only)")
+    ap.add_argument("--hands", nargs="+", default=None,
+                    help="catalog hands whose grasp rows are measured (default: one per finger count, "
+                         + ", ".join(LATENCY_HANDS.values()) + ")")
+    ap.add_argument("--concurrency", type=int, nargs="+", default=[1, 4])
+    ap.add_argument("--name", default="service",
+                    help="results/<name>.json; only the default also writes docs/RESULTS.md (a candidate's run "
+                         "stays apart from the shipped models' table)")
     args = ap.parse_args()
     models = args.models if args.models and (args.models / "manifest.json").is_file() else None
     with tempfile.TemporaryDirectory() as tmp:
@@ -138,10 +145,12 @@ def main() -> None:
             reg, ids = register_all(url)
             cloud_set = clouds(args.objects)
             lat = []
-            for k, name in LATENCY_HANDS.items():
+            fingers = {r["hand"]: r["fingers"] for r in reg}
+            for name in args.hands or LATENCY_HANDS.values():
+                k = fingers[name]
                 for method in (["pssn"] if k in pssn_fingers else []) + ["baseline"]:
                     latency(url, ids[name], cloud_set, 2, 1, args.timeout_ms, method)  # warm hand and caches
-                    for conc in (1, 4):
+                    for conc in args.concurrency:
                         row = latency(url, ids[name], cloud_set, args.requests, conc, args.timeout_ms, method)
                         lat.append({"hand": name, "fingers": k, **row})
                         print(json.dumps(lat[-1]))
@@ -150,9 +159,10 @@ def main() -> None:
             proc.wait(30)
     payload = {"requests": args.requests, "timeout_ms": args.timeout_ms, "objects": args.objects,
                "models": str(models) if models else None, "pssn_fingers": sorted(pssn_fingers),
-               "registration": reg, "latency": lat}
-    write_json("service", payload)
-    report(payload)
+               "registration": reg, "latency": lat, "hands": args.hands, "concurrency": args.concurrency}
+    write_json(args.name, payload)
+    if args.name == "service":
+        report(payload)
 
 
 def report(payload: dict[str, Any]) -> None:
@@ -189,7 +199,10 @@ def report(payload: dict[str, Any]) -> None:
     table += ["", "Client wall time includes sending 2048 points as JSON and reading the answer, over one keep-alive "
                   "connection per concurrent client."]
     command = "python benchmarks/service.py" + (f" --requests {requests}" if requests != 12 else "") + (
-        f" --timeout-ms {timeout_ms}" if timeout_ms != 5000 else "")
+        f" --timeout-ms {timeout_ms}" if timeout_ms != 5000 else "") + (
+        " --hands " + " ".join(payload["hands"]) if payload.get("hands") else "") + (
+        " --concurrency " + " ".join(map(str, payload["concurrency"]))
+        if payload.get("concurrency", [1, 4]) != [1, 4] else "")
     write_section("Service", command, "\n".join(table))
 
 
