@@ -611,6 +611,17 @@ components:
           - type: number
           - type: 'null'
           title: Ik Error Mm
+        source:
+          anyOf:
+          - type: string
+            enum:
+            - pssn
+            - baseline
+          - type: 'null'
+          title: Source
+          description: 'which ranker proposed this set: with method pssn, the network''s sets come first
+            and, when they run out before top_k grasps are found and time is left, the baseline''s (scores
+            stay non-increasing down the list)'
       type: object
       required:
       - rank

@@ -139,6 +139,10 @@ class GraspOut(BaseModel):
     joint_positions: dict[str, float] | None = Field(description="every non-fixed joint, mimic included")
     approach: Vec3 | None = Field(description="unit direction the hand moves in to close")
     ik_error_mm: float | None
+    source: Literal["pssn", "baseline"] | None = Field(
+        None, description="which ranker proposed this set: with method pssn, the network's sets come first and, "
+                          "when they run out before top_k grasps are found and time is left, the baseline's "
+                          "(scores stay non-increasing down the list)")
 
 
 class ModelRef(BaseModel):

@@ -199,6 +199,36 @@ def test_the_service_baseline_sweeps_again_for_five_fingers(box: Cloud) -> None:
     assert pred.stats.candidates > 0 and pred.stats.collision_free >= 3
 
 
+def test_a_network_list_without_grasps_is_followed_by_the_baseline(box: Cloud) -> None:
+    """method pssn: when the network's sets hold no valid grasp, the verifier goes on with the baseline's ranking
+    (less the network's sets) and says so per grasp; with fallback off the answer is the network's alone."""
+    from unigrasp.inference.hands import PreparedHand, prepare_hand
+    from unigrasp.inference.predictor import predict
+
+    hand = load_catalog_hand("allegro-3f")
+    prepared = prepare_hand(hand)
+    # the network's "sets": three points in a row on the box's top face, never a grasp
+    top = np.flatnonzero(box.points[:, 2] > box.points[:, 2].max() - 1e-3)[:3]
+    bad = np.array([top], dtype=np.int64)
+
+    class Network:
+        name, version = "net", "0"
+
+        def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
+                 support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+            return Ranking(bad, np.ones(1), np.zeros(1, dtype=bool), np.zeros(1), 1, "pssn")
+
+    alone = predict(prepared, box.points, box.normals, Network(), top_k=3, timeout_s=60.0, support_plane=TABLE,
+                    fallback=False)
+    assert alone.grasps == [] and alone.stats.candidates == 1
+    pred = predict(prepared, box.points, box.normals, Network(), top_k=3, timeout_s=60.0, support_plane=TABLE)
+    assert len(pred.grasps) == 3 and {g.source for g in pred.grasps} == {"baseline"}
+    assert all(sorted(g.indices.tolist()) != sorted(top.tolist()) for g in pred.grasps)
+    scores = [g.score for g in pred.grasps]
+    assert scores == sorted(scores, reverse=True) and pred.stats.candidates > 1
+    assert pred.stats.collision_free >= 3
+
+
 def test_pose_rotations_point_the_approach_and_roll_about_it() -> None:
     rng = np.random.default_rng(0)
     a = np.array([0.0, 0.0, 1.0])

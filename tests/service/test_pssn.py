@@ -51,8 +51,11 @@ def test_registration_embeds_and_pssn_answers(pssn_client: UniGraspClient, uploa
     assert res["model"]["name"] == "unigrasp-pssn"  # the default once a model is present
     k = 2 if hand == "proc-2f" else 3
     # the network's unmasked sets at K = 64 (random weights may keep none: the masks test the cloud's own
-    # normals; the shipped models' answers are tested in test_shipped_models.py)
-    assert 0 <= res["stats"]["candidates"] <= 64
+    # normals; the shipped models' answers are tested in test_shipped_models.py), then the baseline's while
+    # grasps are missing: the network's come first
+    sources = [g["source"] for g in res["grasps"]]
+    assert set(sources) <= {"pssn", "baseline"} and sources == sorted(sources, key=lambda s: s != "pssn")
+    assert res["stats"]["candidates"] > 64 or len(res["grasps"]) == 3
     for g in res["grasps"]:
         idx = [c["index"] for c in g["contacts"]]
         assert len(idx) == k and max(idx) < len(o.points)

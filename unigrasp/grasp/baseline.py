@@ -29,6 +29,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from itertools import pairwise
+from typing import Protocol
 
 import numpy as np
 
@@ -83,13 +84,15 @@ class PlanResult:
 
 @dataclass
 class Ranking:
-    """Contact sets best first. sets : (K, k) cloud indices; scores : (K,); fc, quality : (K,) force closure."""
+    """Contact sets best first. sets : (K, k) cloud indices; scores : (K,); fc, quality : (K,) force closure;
+    source : the ranker that made it, given to its grasps by :func:`verify_rankings` ("" leaves them as they are)."""
 
     sets: np.ndarray
     scores: np.ndarray
     fc: np.ndarray
     quality: np.ndarray
     enumerated: int
+    source: str = ""
 
 
 def draw_sets(L: int, k: int, n: int, seed: int) -> np.ndarray:
@@ -234,17 +237,25 @@ class LaterRankings:
             self.drawn = False
             rest = rank_baseline(self.hand, self.cloud, seed=self.seed, max_candidates=self.max_candidates,
                                  support_plane=self.support_plane, proposals=False)
-            return _excluding(rest, np.concatenate(self._ranked)) if k == 3 else rest
+            return excluding(rest, np.concatenate(self._ranked)) if k == 3 else rest
         return None
 
 
-def _excluding(ranking: Ranking, ranked: np.ndarray) -> Ranking:
+def excluding(ranking: Ranking, ranked: np.ndarray) -> Ranking:
     """``ranking`` less the sets whose points are a row of ``ranked``, in the same order, its scores the running
     minimum of the qualities kept."""
     keep = unranked(ranking.sets, ranked)
     q = ranking.quality[keep]
     return Ranking(ranking.sets[keep], np.minimum.accumulate(q) if len(q) else q, ranking.fc[keep], q,
-                   ranking.enumerated)
+                   ranking.enumerated, ranking.source)
+
+
+class Later(Protocol):
+    """Rankings to verify after a first one (:class:`LaterRankings`; the service's network has its own)."""
+
+    def left(self) -> bool: ...
+
+    def next(self, last: Ranking, found: int) -> Ranking | None: ...
 
 
 @dataclass
@@ -262,7 +273,7 @@ class Chained:
     verify_ms: float
 
 
-def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: LaterRankings | None, *, top_k: int,
+def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | None, *, top_k: int,
                     deadline: float, support_plane: tuple[np.ndarray, float] | None = None, seed: int = 0,
                     batch: int = BATCH, first_batch: int | None = None, quick_first: bool = True) -> Chained:
     """Verify ``first`` (:func:`unigrasp.grasp.verify.verify_ranked`), then while fewer than ``top_k`` are
@@ -282,6 +293,8 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: LaterRankin
                              first_batch=first_batch, quick_first=quick_first)
         t1 = time.perf_counter()
         verify_ms += (t1 - t0) * 1e3
+        for g in done.grasps:
+            g.source = ranking.source or g.source
         grasps += done.grasps
         evaluated += done.evaluated
         enumerated += ranking.enumerated

@@ -22,7 +22,7 @@ class Grasp:
     R : (3, 3), t : (3,) hand root pose; x : (d,) independent joint values; ik_error_m : the IK residual;
     pads : (k, 3) the point of each finger's tip link (its frame) that touches its contact: the contact
     offset, or the pad's distal point (:attr:`Hand.distal_offsets`); None without IK, or when unknown
-    (then the contact offsets).
+    (then the contact offsets). source : the ranker whose set it is ("pssn", "baseline"; "" when not told).
     """
 
     indices: np.ndarray
@@ -33,6 +33,7 @@ class Grasp:
     score: float
     ik_error_m: float | None
     pads: np.ndarray | None = None
+    source: str = ""
 
 
 def grasp_json(hand: Hand, points: np.ndarray, normals: np.ndarray, g: Grasp, rank: int) -> dict[str, Any]:
@@ -46,7 +47,8 @@ def grasp_json(hand: Hand, points: np.ndarray, normals: np.ndarray, g: Grasp, ra
         for f_i, (f, i) in enumerate(zip(hand.fingers, g.indices, strict=True))
     ]
     out: dict[str, Any] = {"rank": rank, "score": float(g.score), "quality": float(g.quality), "contacts": contacts,
-                           "hand_pose": None, "joint_positions": None, "approach": None, "ik_error_mm": None}
+                           "hand_pose": None, "joint_positions": None, "approach": None, "ik_error_mm": None,
+                           "source": g.source or None}
     if g.R is not None and g.t is not None and g.x is not None:
         quat = Rotation.from_matrix(g.R).as_quat()  # scalar last: [x, y, z, w]
         out["hand_pose"] = {"position": [float(v) for v in g.t], "orientation": [float(v) for v in quat]}

@@ -20,7 +20,7 @@ from unigrasp.clouds.check import check_cloud, check_units
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
-from unigrasp.grasp.baseline import LaterRankings, Ranking, rank_baseline, verify_rankings
+from unigrasp.grasp.baseline import LaterRankings, Ranking, excluding, rank_baseline, verify_rankings
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.response import Grasp
 from unigrasp.grasp.verify import VerifyStats, closure_of, first_batch_for, unverified
@@ -66,7 +66,9 @@ class BaselineRanker:
         k = prepared.hand.n_fingers
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
         plane = support_plane if k >= PLANE_AWARE_FINGERS else None
-        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
+        ranking = rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
+        ranking.source = "baseline"
+        return ranking
 
     def later(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
               support_plane: tuple[np.ndarray, float] | None = None) -> LaterRankings:
@@ -74,6 +76,35 @@ class BaselineRanker:
         (:class:`unigrasp.grasp.baseline.LaterRankings`; the drawn sets are in the first ranking already)."""
         plane = support_plane if prepared.hand.n_fingers >= PLANE_AWARE_FINGERS else None
         return LaterRankings(prepared.hand, cloud, seed=seed, support_plane=plane, drawn=False)
+
+
+@dataclass
+class AfterNetwork:
+    """What the verifier gets once the network's list is spent with grasps still to find and time left: the
+    baseline's ranking less the sets the network ranked, then the baseline's own later rankings. So method
+    pssn finds no fewer grasps than the baseline would in what is left of the budget; each grasp's ``source``
+    says which ranked it. Measured 2026-12-21 (docs/RESULTS.md "Service"): without it, the network's 256 sets
+    held a median of 0.5 valid grasps for jaco-3f and 1 for robotiq-3f, where the baseline found 10 and 5.5."""
+
+    prepared: PreparedHand
+    cloud: Cloud
+    seed: int = 0
+    support_plane: tuple[np.ndarray, float] | None = None
+    baseline: BaselineRanker = field(default_factory=BaselineRanker)
+    _later: LaterRankings | None = None
+    _ranked: list[np.ndarray] = field(default_factory=list)
+
+    def left(self) -> bool:
+        return self._later is None or self._later.left()
+
+    def next(self, last: Ranking, found: int) -> Ranking | None:
+        self._ranked.append(last.sets)
+        if self._later is None:
+            plane = self.support_plane
+            self._later = self.baseline.later(self.prepared, self.cloud, seed=self.seed, support_plane=plane)
+            first = self.baseline.rank(self.prepared, self.cloud, seed=self.seed, support_plane=plane)
+            return excluding(first, np.concatenate(self._ranked))
+        return self._later.next(last, found)
 
 
 @dataclass
@@ -141,6 +172,7 @@ def predict(
     max_points: int = MAX_CLOUD_POINTS,
     first_batch: int | None = None,
     quick_first: bool = True,
+    fallback: bool = True,
 ) -> Prediction:
     """Up to ``top_k`` grasps of one cloud, IK-verified unless ``ik`` is False.
 
@@ -151,6 +183,9 @@ def predict(
 
     ``timeout_s`` counts from ``started`` (a ``time.perf_counter()`` value, e.g. when the request
     arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set.
+
+    ``fallback``: a ranker other than the baseline is followed by the baseline's ranking while grasps are
+    missing and time is left (:class:`AfterNetwork`).
     """
     t0 = time.perf_counter()
     deadline = (t0 if started is None else started) + timeout_s
@@ -162,9 +197,10 @@ def predict(
     enumerated = ranking.enumerated
     if ik:
         # The baseline's hand may get later rankings (4 and 5 fingers: more closing sweeps) while grasps are
-        # left to find; the network's list is the one it ranked.
+        # left to find; after the network's list, the baseline's (AfterNetwork).
         later = (ranker.later(prepared, pre.cloud, seed=seed, support_plane=support_plane)
-                 if isinstance(ranker, BaselineRanker) else None)
+                 if isinstance(ranker, BaselineRanker) else
+                 AfterNetwork(prepared, pre.cloud, seed=seed, support_plane=support_plane) if fallback else None)
         done = verify_rankings(prepared.hand, pre.cloud, ranking, later, top_k=top_k, deadline=deadline,
                                support_plane=support_plane, seed=seed,
                                first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None,
@@ -175,6 +211,8 @@ def predict(
         fc, quality = (ranking.fc, ranking.quality) if len(ranking.fc) == len(ranking.sets) else closure_of(
             pre.cloud, ranking.sets)
         grasps = unverified(ranking.sets, ranking.scores, quality, top_k)
+        for g in grasps:
+            g.source = ranking.source
         evaluated = 0
         stats = VerifyStats(candidates=len(ranking.sets), force_closure=int(np.count_nonzero(fc)))
     stats.candidates = max(stats.candidates, enumerated)

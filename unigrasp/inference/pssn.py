@@ -113,4 +113,4 @@ class PSSNRanker:
         sets, scores = self.networks[n](cloud.points.astype(np.float32), prepared.embedding,
                                         cloud.normals.astype(np.float32))
         fc, quality = closure_of(cloud, sets)
-        return Ranking(sets, scores, fc, quality, len(sets))
+        return Ranking(sets, scores, fc, quality, len(sets), "pssn")
