@@ -141,9 +141,10 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     first = cfg.stage == 1
     step, history = resume(out, KIND, conf, model, optim, STAGE1_INERT if first else (),
                            stage_parameters(model, 2) if first else ())
+    stream = cfg.seed * 1_000_003 + step  # the shuffle and the turns, resumed from the step reached
     data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder),
-                       verified_only=cfg.verified_only, rotate_z=cfg.rotate_z, seed=cfg.seed * 1_000_003 + step)
-    gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step)
+                       verified_only=cfg.verified_only, rotate_z=cfg.rotate_z, seed=stream)
+    gen = torch.Generator().manual_seed(stream)
     loader = DataLoader(data, batch_size=cfg.batch, shuffle=True, collate_fn=collate, generator=gen, drop_last=False)
 
     def checkpoint() -> None:

@@ -82,6 +82,10 @@ class PlanResult:
     stats: VerifyStats = field(default_factory=VerifyStats)
 
 
+#: The ``source`` of every ranking this module makes (the response's per-grasp ``source``).
+SOURCE = "baseline"
+
+
 @dataclass
 class Ranking:
     """Contact sets best first. sets : (K, k) cloud indices; scores : (K,); fc, quality : (K,) force closure;
@@ -176,7 +180,7 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     # The score falls with the rank, as for every ranker (responses are best score first): the quality, made
     # non-increasing along the interleaved order (a running minimum); without proposals it is the quality.
     scores = np.minimum.accumulate(quality[order]) if len(order) else quality[order]
-    return Ranking(sets[order], scores, fc[order], quality[order], len(sets))
+    return Ranking(sets[order], scores, fc[order], quality[order], len(sets), SOURCE)
 
 
 def rank_sweeps(hand: Hand, cloud: Cloud, *, seed: int, support_plane: tuple[np.ndarray, float] | None = None,
@@ -190,7 +194,7 @@ def rank_sweeps(hand: Hand, cloud: Cloud, *, seed: int, support_plane: tuple[np.
     fc, quality = closure_of(cloud, swept) if len(swept) else (np.zeros(0, dtype=bool), np.zeros(0))
     order = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
     scores = np.minimum.accumulate(quality[order]) if len(order) else quality[order]
-    return Ranking(swept[order].reshape(-1, k), scores, fc[order], quality[order], len(swept))
+    return Ranking(swept[order].reshape(-1, k), scores, fc[order], quality[order], len(swept), SOURCE)
 
 
 @dataclass

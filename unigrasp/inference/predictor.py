@@ -66,9 +66,7 @@ class BaselineRanker:
         k = prepared.hand.n_fingers
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
         plane = support_plane if k >= PLANE_AWARE_FINGERS else None
-        ranking = rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
-        ranking.source = "baseline"
-        return ranking
+        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
 
     def later(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
               support_plane: tuple[np.ndarray, float] | None = None) -> LaterRankings:
@@ -92,18 +90,16 @@ class AfterNetwork:
     support_plane: tuple[np.ndarray, float] | None = None
     baseline: BaselineRanker = field(default_factory=BaselineRanker)
     _later: LaterRankings | None = None
-    _ranked: list[np.ndarray] = field(default_factory=list)
 
     def left(self) -> bool:
         return self._later is None or self._later.left()
 
     def next(self, last: Ranking, found: int) -> Ranking | None:
-        self._ranked.append(last.sets)
-        if self._later is None:
+        if self._later is None:  # ``last`` is the network's ranking
             plane = self.support_plane
             self._later = self.baseline.later(self.prepared, self.cloud, seed=self.seed, support_plane=plane)
             first = self.baseline.rank(self.prepared, self.cloud, seed=self.seed, support_plane=plane)
-            return excluding(first, np.concatenate(self._ranked))
+            return excluding(first, last.sets)
         return self._later.next(last, found)
 
 
