@@ -68,6 +68,10 @@ class PSSNTrainConfig:
     #: drawn. The labels stay true (the table is the plane z = 0 and the hand may turn with the object), and
     #: the encoder sees coordinates, so it is not invariant to that turn by itself.
     rotate_z: bool = False
+    #: Draws weighted so each catalog hand, and the procedural grippers as one family, is drawn equally
+    #: often (with replacement; an epoch is still len(samples) draws). Off, a hand is drawn in proportion to
+    #: its samples: the 3-finger procedural grippers are 474 of 812 (labels revision 5).
+    balance_hands: bool = False
     eval_every: int = 500
     checkpoint_every: int = 500
     model: PSSNConfig = field(default_factory=PSSNConfig)

@@ -22,16 +22,18 @@ LATER_3=1000
 LATER_4=400
 LATER_5=400
 DATA_MANY=${DATA_MANY:-data/dataset/cpu-many}
-PSSN_SET=${PSSN_SET:-}  # one more --set for every PSSN stage, e.g. PSSN_SET=rotate_z=true
+PSSN_SET=${PSSN_SET:-}  # more --set for every PSSN stage, space-separated, e.g. PSSN_SET="rotate_z=true seed=1"
+EXTRA=()
+for kv in $PSSN_SET; do EXTRA+=(--set "$kv"); done
 ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
 
 pssn() {  # pssn N STEPS_LATER_STAGES [DATA FEATURES INIT] (stage 1 trains for the config's steps, from INIT if given)
     local n=$1 later=$2 data=${3:-$DATA} features=${4:-$AE} init=${5:-} out="$RUNS/pssn-$1"
     unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" \
-        ${init:+--init "$init"} ${PSSN_SET:+--set "$PSSN_SET"} --quiet
+        ${init:+--init "$init"} "${EXTRA[@]}" --quiet
     for s in $(seq 2 "$n"); do
         unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" \
-            --stage "$s" --init "$out/stage$((s - 1))/last.pt" --steps "$later" ${PSSN_SET:+--set "$PSSN_SET"} --quiet
+            --stage "$s" --init "$out/stage$((s - 1))/last.pt" --steps "$later" "${EXTRA[@]}" --quiet
     done
 }
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from torch.utils.data import DataLoader
+from torch.utils.data import DataLoader, WeightedRandomSampler
 
 from training.config import PSSNTrainConfig, config_dict
 from training.data.pssn_dataset import PSSNDataset, collate
@@ -145,7 +145,12 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder),
                        verified_only=cfg.verified_only, rotate_z=cfg.rotate_z, seed=stream)
     gen = torch.Generator().manual_seed(stream)
-    loader = DataLoader(data, batch_size=cfg.batch, shuffle=True, collate_fn=collate, generator=gen, drop_last=False)
+    if cfg.balance_hands:
+        sampler = WeightedRandomSampler(torch.from_numpy(data.balanced_weights()), len(data), generator=gen)
+        loader = DataLoader(data, batch_size=cfg.batch, sampler=sampler, collate_fn=collate, drop_last=False)
+    else:
+        loader = DataLoader(data, batch_size=cfg.batch, shuffle=True, collate_fn=collate, generator=gen,
+                            drop_last=False)
 
     def checkpoint() -> None:
         Checkpoint(KIND, conf, model.state_dict(), optim.state_dict(), step, history).save(out / "last.pt")

@@ -17,7 +17,7 @@ from typer.testing import CliRunner  # noqa: E402
 
 from training.config import AutoencoderTrainConfig, PSSNTrainConfig, load_config  # noqa: E402
 from training.data.pssn_dataset import PSSNDataset  # noqa: E402
-from training.data.samples import index_samples, load_sample  # noqa: E402
+from training.data.samples import SampleRef, index_samples, load_sample  # noqa: E402
 from training.data.shards import write_shard  # noqa: E402
 from training.loop import load_checkpoint  # noqa: E402
 from training.train_pssn import train_pssn  # noqa: E402
@@ -117,6 +117,21 @@ def test_samples_read_the_shard_schema(tmp_path: Path) -> None:
     pos_a, pos_b = cast(list[torch.Tensor], a["positives"]), cast(list[torch.Tensor], b["positives"])
     assert len(pos_a) == 3 and all(torch.equal(x, y) for x, y in zip(pos_a, pos_b, strict=True))
     assert not np.allclose(np.asarray(turned[0]["points"]), pb, atol=1e-4)  # a fresh angle per draw
+
+
+def test_balanced_draws_give_each_catalog_hand_and_the_procedural_family_one_share(tmp_path: Path) -> None:
+    _synthetic_dataset(tmp_path / "data")
+    ds = PSSNDataset(tmp_path / "data", "train", 3, [512, 128], lambda name: np.ones(768, np.float32))
+    hands = ["proc_00001"] * 6 + ["proc_00002"] * 2 + ["allegro-3f"] * 3 + ["jaco-3f"]
+    ds.refs = [SampleRef("p.h5", h, "i.h5", f"obj{i}@0", 3) for i, h in enumerate(hands)]
+    w = ds.balanced_weights()
+    share = {g: w[[hand.startswith(g) for hand in hands]].sum() for g in ("proc", "allegro-3f", "jaco-3f")}
+    np.testing.assert_allclose(list(share.values()), [1 / 3] * 3)
+    np.testing.assert_allclose(w[:8], 1 / 24)  # the 8 procedural samples share their family's third
+    # and it trains: the weighted sampler draws the same number of samples per epoch
+    over = {"dataset": str(tmp_path / "data"), "out": str(tmp_path / "run"), "steps": "2", "batch": "1",
+            "verified_only": "false", "balance_hands": "true"}
+    assert train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", over), progress=False)["step"] == 2
 
 
 def test_pssn_stage_by_stage_reduces_the_loss_and_freezes_earlier_stages(tmp_path: Path) -> None:

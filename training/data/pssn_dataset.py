@@ -38,6 +38,13 @@ class PSSNDataset(Dataset[dict[str, object]]):
     def __len__(self) -> int:
         return len(self.refs)
 
+    def balanced_weights(self) -> np.ndarray:
+        """(len,) draw weights giving each catalog hand, and the procedural grippers together, one equal
+        share; each group's samples share it equally."""
+        groups = [hand_group(r.hand) for r in self.refs]
+        names, index, counts = np.unique(groups, return_inverse=True, return_counts=True)
+        return 1.0 / (len(names) * counts[index])
+
     def __getitem__(self, i: int) -> dict[str, object]:
         s = load_sample(self.refs[i], verified_only=self.verified_only)
         points, normals = s.points, s.normals
@@ -48,6 +55,11 @@ class PSSNDataset(Dataset[dict[str, object]]):
                 "centres": [torch.from_numpy(c) for c in sample_centres(points, self.npoints)],
                 "positives": [torch.from_numpy(p) for p in s.positives],
                 "name": f"{s.ref.instance}/{s.ref.hand}"}
+
+
+def hand_group(hand: str) -> str:
+    """The group a hand is balanced in: its own name, or "procedural" for a procedural gripper."""
+    return "procedural" if hand.startswith("proc") else hand
 
 
 def turn_about_z(points: np.ndarray, normals: np.ndarray, angle: float) -> tuple[np.ndarray, np.ndarray]:
