@@ -146,7 +146,7 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
                        verified_only=cfg.verified_only, rotate_z=cfg.rotate_z, seed=stream)
     gen = torch.Generator().manual_seed(stream)
     if cfg.balance_hands:
-        sampler = WeightedRandomSampler(torch.from_numpy(data.balanced_weights()), len(data), generator=gen)
+        sampler = WeightedRandomSampler(data.balanced_weights().tolist(), len(data), generator=gen)
         loader = DataLoader(data, batch_size=cfg.batch, sampler=sampler, collate_fn=collate, drop_last=False)
     else:
         loader = DataLoader(data, batch_size=cfg.batch, shuffle=True, collate_fn=collate, generator=gen,
