@@ -245,3 +245,28 @@ def test_pose_rotations_point_the_approach_and_roll_about_it() -> None:
     u = np.array([1.0, 0.0, 0.0])
     c = np.einsum("bi,bi->b", R0 @ u, R @ u)
     assert np.allclose(c, np.cos(roll), atol=1e-9)
+
+
+def test_the_drawn_sets_force_closure_stops_at_the_deadline(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With a deadline, rank_baseline's force closure runs CLOSURE_CHUNK sets at a time and leaves out the sets
+    it did not reach; without one (or with time enough) it ranks them all, the same ranking."""
+    import time
+
+    from unigrasp.grasp import baseline
+    from unigrasp.grasp.baseline import rank_baseline
+
+    hand = load_catalog_hand("allegro")
+    full = rank_baseline(hand, box, max_candidates=3000, proposals=False)
+    assert full.enumerated == 3000
+    later_deadline = rank_baseline(hand, box, max_candidates=3000, proposals=False, deadline=time.perf_counter() + 60)
+    assert np.array_equal(later_deadline.sets, full.sets) and np.array_equal(later_deadline.quality, full.quality)
+    assert rank_baseline(hand, box, max_candidates=3000, proposals=False, deadline=time.perf_counter()).enumerated == 0
+    # a clock that passes the deadline after the second chunk: two chunks are ranked, the same sets as the
+    # full ranking's among the first 2 * CLOSURE_CHUNK drawn
+    ticks = iter([0.0, 0.5, 2.0])
+    monkeypatch.setattr(baseline.time, "perf_counter", lambda: next(ticks, 9.0))
+    part = rank_baseline(hand, box, max_candidates=3000, proposals=False, deadline=1.0)
+    assert part.enumerated == 2 * baseline.CLOSURE_CHUNK
+    kept = {tuple(x) for x in part.sets.tolist()}
+    assert kept and kept < {tuple(x) for x in full.sets.tolist()}
+    assert np.all(np.diff(part.scores) <= 0)

@@ -68,6 +68,9 @@ SWEEP_ROUNDS = 12
 #: The sweeps stop after this many rounds in a row found no grasp (the cloud is not one they serve; for 4 and
 #: 5 fingers the drawn sets come next).
 SWEEP_PATIENCE = 3
+#: Sets whose force closure is computed at a time when a ranking has a deadline (about 0.13 s for five fingers):
+#: the drawn phase's 20 000 five-finger sets take 2.6 s, more than it may have left.
+CLOSURE_CHUNK = 1000
 
 
 @dataclass
@@ -153,7 +156,7 @@ def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0
 
 def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES,
                   proposals: bool = True, heuristics: bool = True,
-                  support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+                  support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None) -> Ranking:
     """The baseline's ranking: heuristic (or, for 4 and 5 fingers, drawn) sets and the hand's own sets
     (:func:`baseline_proposals`) in force closure, each by quality, interleaved -- for 4 and 5 fingers the
     hand's first (see the module docstring). ``proposals=False``: the heuristics alone, by quality;
@@ -162,6 +165,8 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
 
     ``enumerated`` counts the sets of both sources after the merge (API ``stats.candidates``). With a
     ``support_plane`` the proposals are only those the hand can take from above it (see ``propose``).
+    ``deadline`` (``time.perf_counter()`` seconds): the force closure runs CLOSURE_CHUNK sets at a time and stops
+    there; the sets it did not reach are left out (and not counted in ``enumerated``).
     """
     k = hand.n_fingers
     # Draw chunks sized to the need: a small candidate budget is met by one small chunk of draws.
@@ -173,7 +178,10 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     prop = (baseline_proposals(hand, cloud, n_prop, seed=seed, support_plane=support_plane)
             if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
     sets, from_hand = merge_candidates(prop, heur)
-    fc, quality = closure_of(cloud, sets)
+    if deadline is None:
+        fc, quality = closure_of(cloud, sets)
+    else:
+        sets, from_hand, fc, quality = _closure_until(cloud, sets, from_hand, deadline)
     by_quality = np.flatnonzero(fc)[np.argsort(-quality[fc], kind="stable")]
     hand_first, other = by_quality[from_hand[by_quality]], by_quality[~from_hand[by_quality]]
     order = _interleave(hand_first, other) if k <= 3 else np.concatenate([hand_first, other])
@@ -181,6 +189,19 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     # non-increasing along the interleaved order (a running minimum); without proposals it is the quality.
     scores = np.minimum.accumulate(quality[order]) if len(order) else quality[order]
     return Ranking(sets[order], scores, fc[order], quality[order], len(sets), SOURCE)
+
+
+def _closure_until(cloud: Cloud, sets: np.ndarray, from_hand: np.ndarray, deadline: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The sets (and their from_hand flags) whose force closure was computed before ``deadline``, with it."""
+    fcs, qs = [np.zeros(0, dtype=bool)], [np.zeros(0)]
+    done = 0
+    while done < len(sets) and time.perf_counter() < deadline:  # chunks of sets, not candidates one by one
+        fc, q = closure_of(cloud, sets[done:done + CLOSURE_CHUNK])
+        fcs.append(fc)
+        qs.append(q)
+        done += len(fc)
+    return sets[:done], from_hand[:done], np.concatenate(fcs), np.concatenate(qs)
 
 
 def rank_sweeps(hand: Hand, cloud: Cloud, *, seed: int, support_plane: tuple[np.ndarray, float] | None = None,
@@ -214,6 +235,8 @@ class LaterRankings:
     support_plane: tuple[np.ndarray, float] | None = None
     rounds: int = SWEEP_ROUNDS
     drawn: bool = True
+    #: ``time.perf_counter()`` seconds by which the drawn sets' force closure stops (None: it runs to the end)
+    deadline: float | None = None
     _ranked: list[np.ndarray] = field(default_factory=list)
     _round: int = 0
     _idle: int = 0
@@ -240,7 +263,7 @@ class LaterRankings:
         if self.drawn:
             self.drawn = False
             rest = rank_baseline(self.hand, self.cloud, seed=self.seed, max_candidates=self.max_candidates,
-                                 support_plane=self.support_plane, proposals=False)
+                                 support_plane=self.support_plane, proposals=False, deadline=self.deadline)
             return excluding(rest, np.concatenate(self._ranked)) if k == 3 else rest
         return None
 
@@ -346,7 +369,7 @@ def plan_baseline(
     # before the next is drawn, and last the drawn sets (their force closure costs ~2.6 s for 20 000 five-finger
     # sets, and they are rarely reachable); for 3 the rest of the heuristic sets.
     later = LaterRankings(hand, cloud, seed=seed, max_candidates=max_candidates, support_plane=support_plane,
-                          rounds=SWEEP_ROUNDS if sweep_rounds is None else sweep_rounds)
+                          rounds=SWEEP_ROUNDS if sweep_rounds is None else sweep_rounds, deadline=t0 + timeout_s)
     k = hand.n_fingers
     first = rank_baseline(hand, cloud, seed=seed, max_candidates=min(max_candidates, FIRST_HEURISTICS) if k == 3
                           else max_candidates, support_plane=support_plane, heuristics=k <= 3)
