@@ -20,6 +20,9 @@ A case is one (object instance, hand) of the dataset's split with at least one o
   service's ``method=baseline``; the hand's own sets taken from above the table from PLANE_AWARE_FINGERS
   fingers on, as there) on the same cases, checked by the same oracle.
 - swap: the cases of hand G2 ranked with the feature of G1 and checked for G2 (G1/G2), beside G2/G2.
+- T+shape, U+shape, B+shape (3 fingers): the same ranked lists (the network's last stage, the baseline's first
+  SHAPE_LIST sets) with the sets the hand's fingertips can take first (``unigrasp.grasp.reach.shape_order``,
+  what the service's network ranker does), checked by the same oracle.
 
 The network runs in PyTorch from the checkpoints; `unigrasp export` checks that ONNX Runtime gives the
 same scores (1e-4) and top-10 sets, so the shipped graphs rank as measured here.
@@ -49,6 +52,8 @@ from unigrasp.constants import CONTACT_TOL_M
 PAPER = {"T sawyer": 92.8, "T franka": 83.7, "T kinova-3f": 77.1, "T robotiq-3f": 86.9, "T barrett": 89.6,
          "U sawyer": 86.6, "U robotiq-2f": 75.8}
 TOP = 10
+#: Sets of the baseline's ranking put in shape order for its B+shape rows (the network's list is K = 256 long).
+SHAPE_LIST = 256
 SEEN_TOP1, SEEN_TOP10, UNSEEN_TOP1 = 0.90, 0.98, 0.80  # the targets
 
 
@@ -148,6 +153,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from training.train_pssn import hand_features
     from unigrasp.grasp.baseline import rank_baseline
     from unigrasp.grasp.oracle import Cloud, validate
+    from unigrasp.grasp.reach import FINGERS as SHAPE_FINGERS
+    from unigrasp.grasp.reach import shape_order
     from unigrasp.inference.predictor import PLANE_AWARE_FINGERS, SERVICE_CANDIDATES, SERVICE_CANDIDATES_MANY
 
     cfg = json.loads((Path(args.dataset) / "config.json").read_text())
@@ -197,6 +204,13 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                         row.add(f"s{st}_label_top10", bool(lab.any()))
                     row.add(f"s{st}_top1", bool(hit[:1].any()))
                     row.add(f"s{st}_top10", bool(hit.any()))
+                if args.shape_order and n in SHAPE_FINGERS:
+                    so = rows.setdefault(f"{n}|{split}|{kind}+shape {ref.hand}", Tally())
+                    last = ranked[-1]
+                    hit = oracle(hand, cloud, last[shape_order(hand, cloud.points, cloud.normals, last)][:TOP])
+                    so.cases += 1
+                    so.add(f"s{n}_top1", bool(hit[:1].any()))
+                    so.add(f"s{n}_top10", bool(hit.any()))
                 if len(ranked[-1]):
                     nb = neighbour_sets(s.points, ranked[-1][0], args.neighbors, rng)
                     row.neighbor.append(float(oracle(hand, cloud, nb).mean()))
@@ -218,6 +232,13 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                     lab = label_hits(s.points, top, s.positives[n - 1])
                     b.add(f"s{n}_label_top1", bool(lab[:1].any()))
                     b.add(f"s{n}_label_top10", bool(lab.any()))
+                    if args.shape_order and n in SHAPE_FINGERS:
+                        bs = rows.setdefault(f"{n}|{split}|B+shape {ref.hand}", Tally())
+                        head = rk.sets[rk.fc][:SHAPE_LIST]
+                        hit = oracle(hand, cloud, head[shape_order(hand, cloud.points, cloud.normals, head)][:TOP])
+                        bs.cases += 1
+                        bs.add(f"s{n}_top1", bool(hit[:1].any()))
+                        bs.add(f"s{n}_top10", bool(hit.any()))
                 for g1, g2 in swaps:
                     if split != "test" or ref.hand != g2:  # G1 may have another finger count: a feature is a feature
                         continue
@@ -279,6 +300,8 @@ def main() -> None:
                                                   "allegro:shadow", "shadow:allegro"],
                     help="G1:G2 pairs: G2's cases ranked with G1's feature")
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--no-shape-order", dest="shape_order", action="store_false",
+                    help="leave out the +shape rows (3 fingers: the lists in the hand's shape order)")
     ap.add_argument("--results", action="store_true", help="also write the table to docs/RESULTS.md")
     ap.add_argument("--merge", action="store_true",
                     help="add these rows to results/<name>.json (another finger count measured apart)")

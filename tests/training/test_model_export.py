@@ -95,6 +95,8 @@ def test_onnx_equals_torch_on_another_cloud_batch_and_size(tmp_path: Path) -> No
 
 
 def test_onnx_ranker_and_embedder(models: Path) -> None:
+    import dataclasses
+
     from unigrasp.grasp.oracle import Cloud
     from unigrasp.hands.model.loader import load_hand
     from unigrasp.hands.sources.procedural import generate_gripper
@@ -114,6 +116,15 @@ def test_onnx_ranker_and_embedder(models: Path) -> None:
     assert r.sets.shape[1] == 3 and 0 < len(r.sets) <= 64 and r.enumerated == len(r.sets)
     assert (np.diff(r.scores) <= 0).all() and r.fc.shape == r.quality.shape == (len(r.sets),)
     assert (np.diff(np.sort(r.sets, axis=1), axis=1) > 0).all()
+    # the sets the gripper's fingertips can take come first (unigrasp.grasp.reach), each part in network order
+    from unigrasp.grasp.reach import fits
+
+    f = fits(prepared.hand, pts, nrm, r.sets)
+    assert np.all(np.diff(f.astype(int)) <= 0)  # (this untrained model's sets may all miss: test_reach.py)
+    plain = dataclasses.replace(ranker, shape_order=False).rank(prepared, Cloud(pts, nrm), seed=0)
+    assert {tuple(x) for x in plain.sets.tolist()} == {tuple(x) for x in r.sets.tolist()}
+    keep = fits(prepared.hand, pts, nrm, plain.sets)
+    assert np.array_equal(np.concatenate([plain.sets[keep], plain.sets[~keep]]), r.sets)
     small = Cloud(pts[:40], nrm[:40])  # fewer points than K1 = 64: padded, indices stay in the cloud
     rs = ranker.rank(prepared, small, seed=0)
     assert len(rs.sets) == 0 or rs.sets.max() < 40

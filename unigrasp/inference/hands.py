@@ -15,6 +15,7 @@ import numpy as np
 from unigrasp.grasp.clearance import clearance_table
 from unigrasp.grasp.collision import collision_model
 from unigrasp.grasp.ik import distal_hand
+from unigrasp.grasp.reach import shape_index
 from unigrasp.hands.model.hand import Hand
 
 
@@ -63,6 +64,8 @@ def prepare_hand(hand: Hand, embedder: HandEmbedder | None = None) -> PreparedHa
     _ = hand.approach
     distal_hand(hand)
     clearance_table(hand)
+    if embedder is not None:  # a network deployment: the fingertip shapes its sets are ordered by (3 fingers)
+        shape_index(hand)
     t2 = time.perf_counter()
     timing = {"clouds": (t1 - t0) * 1e3, "tables": (t2 - t1) * 1e3}
     emb = None

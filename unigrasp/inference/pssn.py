@@ -16,6 +16,7 @@ import numpy as np
 from unigrasp.errors import MethodUnavailableError
 from unigrasp.grasp.baseline import Ranking
 from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.reach import shape_order
 from unigrasp.grasp.verify import closure_of
 from unigrasp.inference.hands import HandEmbedder, PreparedHand
 from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, NORMALS_INPUT, network_inputs
@@ -87,6 +88,9 @@ class PSSNRanker:
 
     networks: dict[int, PSSNNetwork]
     embedder: HandEmbedder | None = None
+    #: Put the sets whose shape the hand's fingertips can take first (:func:`unigrasp.grasp.reach.shape_order`;
+    #: 3 fingers; docs/design-notes.md "Shape order").
+    shape_order: bool = True
     name: str = "unigrasp-pssn"
     version: str = field(default="")
 
@@ -112,5 +116,10 @@ class PSSNRanker:
             prepared.embedding = np.asarray(self.embedder.embed(prepared.clouds), dtype=np.float32)
         sets, scores = self.networks[n](cloud.points.astype(np.float32), prepared.embedding,
                                         cloud.normals.astype(np.float32))
+        if self.shape_order and len(sets):
+            # the sets the hand's fingertips can take first (unigrasp.grasp.reach), each part in the network's
+            # order; the scores made non-increasing along it, as every ranker's
+            order = shape_order(prepared.hand, cloud.points, cloud.normals, sets)
+            sets, scores = sets[order], np.minimum.accumulate(scores[order])
         fc, quality = closure_of(cloud, sets)
         return Ranking(sets, scores, fc, quality, len(sets), "pssn")

@@ -1,0 +1,94 @@
+"""Shape fit (unigrasp.grasp.reach): contact sets whose shape the hand's fingertips can take, checked against
+the hand's own tip frames and against the IK (an independent reference: it solves from the kinematics)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from boxes import box_on_table
+from scipy.spatial.transform import Rotation
+
+from unigrasp.grasp.baseline import rank_baseline
+from unigrasp.grasp.ik import solve_ik
+from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.reach import fits, shape_index, shape_order
+from unigrasp.hands.model.hand import Hand
+from unigrasp.hands.sources.catalog import load_catalog_hand
+
+
+@pytest.fixture(scope="module")
+def jaco() -> Hand:
+    return load_catalog_hand("jaco-3f")
+
+
+def test_the_hands_own_tip_shapes_fit_in_any_pose_and_order_and_a_far_wider_one_does_not(jaco: Hand) -> None:
+    rng = np.random.default_rng(3)
+    X = rng.uniform(jaco.lower, jaco.upper, (20, jaco.dof))  # configurations the index did not sample
+    p, pad = jaco.tip_frames(X)  # (20, 3, 3) root frame
+    R = Rotation.random(20, random_state=4).as_matrix()
+    t = rng.normal(size=(20, 1, 3))
+    pw, nw = np.einsum("bij,bkj->bki", R, p) + t, np.einsum("bij,bkj->bki", R, pad)
+    points, normals = pw.reshape(-1, 3), -nw.reshape(-1, 3)  # a pad presses against the outward normal
+    sets = np.arange(60).reshape(20, 3)
+    assert fits(jaco, points, normals, sets).mean() >= 0.95
+    assert fits(jaco, points, normals, sets[:, [2, 0, 1]]).mean() >= 0.95  # another order the IK tries
+    assert fits(jaco, points, normals, sets[:, [1, 0, 2]]).mean() >= 0.95  # a reversed one
+    wide = (pw - pw.mean(1, keepdims=True)) * 5 + pw.mean(1, keepdims=True)  # the same shape five times larger
+    assert not fits(jaco, wide.reshape(-1, 3), normals, sets).any()
+    flipped = fits(jaco, points, -normals, sets)  # pads facing away from the surfaces
+    assert flipped.mean() <= 0.2
+
+
+def test_sets_the_ik_solves_fit_and_most_it_cannot_do_not(jaco: Hand) -> None:
+    """On a box, every set the IK puts the Jaco's pads on fits one of its sampled shapes; of the sets it cannot
+    solve, most do not fit (the test says something)."""
+    box = Cloud(*box_on_table((0.05, 0.04, 0.06)))
+    sets = rank_baseline(jaco, box, max_candidates=1000).sets[:300]
+    f = fits(jaco, box.points, box.normals, sets)
+    solved = solve_ik(jaco, box.points[sets], box.normals[sets], seed=0).success
+    assert solved.sum() >= 30 and (~solved).sum() >= 30
+    assert f[solved].mean() >= 0.98
+    assert (~f[~solved]).mean() >= 0.7
+
+
+def test_shape_order_is_a_stable_partition(jaco: Hand) -> None:
+    box = Cloud(*box_on_table((0.05, 0.04, 0.06)))
+    sets = rank_baseline(jaco, box, max_candidates=500).sets[:100]
+    f = fits(jaco, box.points, box.normals, sets)
+    order = shape_order(jaco, box.points, box.normals, sets)
+    assert sorted(order.tolist()) == list(range(len(sets)))
+    assert np.array_equal(f[order], np.sort(f)[::-1])  # the fitting ones first
+    assert np.all(np.diff(order[: f.sum()]) > 0) and np.all(np.diff(order[f.sum():]) > 0)  # each in rank order
+
+
+def test_hands_not_served_fit_everything() -> None:
+    panda = load_catalog_hand("panda-hand")
+    assert shape_index(panda) is None
+    box = Cloud(*box_on_table((0.05, 0.04, 0.06)))
+    assert fits(panda, box.points, box.normals, np.array([[0, 1], [2, 3]])).all()
+
+
+def test_the_network_ranker_puts_the_fitting_sets_first(jaco: Hand) -> None:
+    """PSSNRanker with shape_order: the network's sets that fit first, each part in the network's order, scores
+    non-increasing; without it, the network's order (a stand-in network returns a fixed list)."""
+    from unigrasp.inference.hands import PreparedHand
+    from unigrasp.inference.pssn import PSSNRanker
+
+    box = Cloud(*box_on_table((0.05, 0.04, 0.06)))
+    listed = rank_baseline(jaco, box, max_candidates=500).sets[:100]
+    listed = listed[np.random.default_rng(0).permutation(len(listed))]
+    scores = np.linspace(1.0, 0.0, len(listed))
+
+    class Listed:
+        def __call__(self, points: np.ndarray, hand: np.ndarray, normals: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+            return listed, scores
+
+    prepared = PreparedHand(jaco, jaco.configurations(), np.zeros((1, 1, 3), np.float32), np.zeros(768, np.float32))
+    f = fits(jaco, box.points, box.normals, listed)
+    assert 0 < f.sum() < len(f)
+    r = PSSNRanker({3: Listed()}, version="test").rank(prepared, box, seed=0)  # type: ignore[dict-item]
+    assert np.array_equal(r.sets, np.concatenate([listed[f], listed[~f]]))
+    assert np.all(np.diff(r.scores) <= 0) and r.source == "pssn"
+    plain = PSSNRanker({3: Listed()}, shape_order=False, version="test").rank(prepared, box, seed=0)  # type: ignore[dict-item]
+    assert np.array_equal(plain.sets, listed) and np.array_equal(plain.scores, scores)

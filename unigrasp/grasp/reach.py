@@ -1,0 +1,99 @@
+"""Shape fit: can the hand's fingertips take a contact set's shape at all? A cheap test before the IK.
+
+A set of k contacts has pairwise distances d_ab and pad-edge cosines c_ab = n_a . (p_b - p_a) / d_ab, with n_a
+the pad normal pressing at contact a (minus the surface's outward normal); rigid motions keep both (as in
+:mod:`unigrasp.grasp.proposals`). The hand's fingertips have the same quantities at each configuration. A set
+*fits* when, for one of the finger orders the IK tries (:func:`unigrasp.grasp.ik.assignments`), some sampled
+configuration has every side within DIST_TOL_M and every cosine within COS_TOL of the set's: a nearest-neighbour
+query in the L-infinity norm, the features scaled by the tolerances, against POOL configurations (uniform in
+the joint limits, plus the hand's own central and corner ones). The query is approximate (SEARCH_EPS): it may
+miss a fitting shape, never report a shape that is not within the tolerances. (The pads' distal points, where
+the IK may touch instead, :func:`unigrasp.grasp.ik.distal_hand`, changed no fit fraction measured: left out.)
+
+It is a necessary condition only up to the sampling: a set may fit and still fail the IK (the tolerances are
+the IK's, a little wider) or collide. On the shipped 3-finger network's top 64 sets of the test cases
+(2026-12-22, docs/design-notes.md "Shape order"), the IK solved 30 % of the fitting sets for jaco-3f and 0 %
+of the others, 29 % and 0 % for robotiq-3f, 85 % and 76 % for allegro-3f: the network's sets are in force
+closure but often of a shape the hand cannot make. :func:`shape_order` puts the fitting sets first.
+
+Three fingers only: pairs (2 fingers) have one side and fit almost always, and with 4 or 5 fingers the
+30-dimensional query covers too little of the hand's shapes at POOL samples (not measured).
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from unigrasp.constants import CONTACT_TOL_M
+from unigrasp.grasp.ik import assignments
+from unigrasp.hands.model.hand import Hand
+
+#: Side lengths match within this (each contact may be CONTACT_TOL_M off, so a side up to twice that).
+DIST_TOL_M = 2 * CONTACT_TOL_M
+#: Pad-edge cosines match within this (the proposals' tolerance).
+COS_TOL = 0.3
+#: Configurations sampled per hand. At 65 536, a fresh uniform
+#: configuration of allegro-3f fits one of them 75 % of the time (16 384: 42 %), jaco-3f and robotiq-3f
+#: 100 %, shadow-3f 95 %. Building the index costs 0.3-0.8 s per hand, once.
+POOL = 65_536
+#: Approximation of the nearest-shape query (scipy's ``eps``): on 256 ranked sets of a box, 0.5 found the
+#: same fits as the exact query (jaco-3f, robotiq-3f; allegro-3f 0.248 against 0.255 of the sets) in a half to
+#: a quarter of its time (jaco-3f 31 against 71 ms on a loaded machine, allegro-3f 4 against 16 ms).
+SEARCH_EPS = 0.5
+#: Finger counts served.
+FINGERS = (3,)
+_LOCK = threading.Lock()
+
+
+def _features(p: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """(B, k(k-1)/2 + k(k-1)) scaled sides and cosines of B sets of k points p with pad normals n (B, k, 3)."""
+    k = p.shape[1]
+    diff = p[:, None, :, :] - p[:, :, None, :]  # [a, b] = p_b - p_a
+    D = np.linalg.norm(diff, axis=-1)
+    E = np.einsum("bad,bacd->bac", n, diff) / np.maximum(D, 1e-9)
+    iu = np.triu_indices(k, 1)
+    off = ~np.eye(k, dtype=bool)
+    return np.concatenate([D[:, iu[0], iu[1]] / DIST_TOL_M, E[:, off] / COS_TOL], axis=1)
+
+
+def shape_index(hand: Hand) -> cKDTree | None:
+    """The hand's fingertip shapes as a tree (cached on the hand); None for finger counts not served."""
+    if hand.n_fingers not in FINGERS or not hand.dof:
+        return None
+    cached = hand.info.get("shape_index")
+    if isinstance(cached, cKDTree):
+        return cached
+    with _LOCK:  # the service prepares hands from worker threads: one builds, the others wait for it
+        cached = hand.info.get("shape_index")
+        if isinstance(cached, cKDTree):
+            return cached
+        rng = np.random.default_rng(0)
+        X = np.vstack([hand.configurations(), rng.uniform(hand.lower, hand.upper, (POOL, hand.dof))])
+        p, pad = hand.tip_frames(X)
+        tree = cKDTree(_features(p, pad))
+        hand.info["shape_index"] = tree
+        return tree
+
+
+def fits(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.ndarray) -> np.ndarray:
+    """(B,) bool: does some sampled configuration of the hand take the (B, k) index sets' shape, for one of the
+    IK's finger orders? points, normals : (P, 3), normals outward. All True where the hand is not served."""
+    sets = np.asarray(sets, dtype=np.int64).reshape(-1, hand.n_fingers)
+    tree = shape_index(hand)
+    if tree is None or not len(sets):
+        return np.ones(len(sets), dtype=bool)
+    p, n = np.asarray(points, dtype=float)[sets], -np.asarray(normals, dtype=float)[sets]
+    out = np.zeros(len(sets), dtype=bool)
+    for a in assignments(hand.n_fingers):  # the 2k finger orders, each a query vectorised over the sets
+        d, _ = tree.query(_features(p[:, a], n[:, a]), k=1, p=np.inf, distance_upper_bound=1.0, eps=SEARCH_EPS)
+        out |= np.isfinite(d)
+    return out
+
+
+def shape_order(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.ndarray) -> np.ndarray:
+    """(B,) a stable order of the ranked sets: those that fit (:func:`fits`) first, each part in its rank order."""
+    ok = fits(hand, points, normals, sets)
+    return np.concatenate([np.flatnonzero(ok), np.flatnonzero(~ok)])
