@@ -28,7 +28,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from unigrasp.constants import CONTACT_TOL_M
+from unigrasp.grasp.baseline import Ranking
 from unigrasp.grasp.ik import assignments
+from unigrasp.grasp.oracle import Cloud
 from unigrasp.hands.model.hand import Hand
 
 #: Side lengths match within this (each contact may be CONTACT_TOL_M off, so a side up to twice that).
@@ -97,3 +99,15 @@ def shape_order(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.nd
     """(B,) a stable order of the ranked sets: those that fit (:func:`fits`) first, each part in its rank order."""
     ok = fits(hand, points, normals, sets)
     return np.concatenate([np.flatnonzero(ok), np.flatnonzero(~ok)])
+
+
+def in_shape_order(hand: Hand, cloud: Cloud, ranking: Ranking, head: int | None = None) -> Ranking:
+    """``ranking`` with its first ``head`` sets (all: None) in :func:`shape_order`, the rest after them as they
+    were; the scores made non-increasing along it (a running minimum), as every ranker's."""
+    if hand.n_fingers not in FINGERS or not len(ranking.sets):
+        return ranking
+    n = len(ranking.sets) if head is None else min(head, len(ranking.sets))
+    order = np.concatenate([shape_order(hand, cloud.points, cloud.normals, ranking.sets[:n]),
+                            np.arange(n, len(ranking.sets))])
+    return Ranking(ranking.sets[order], np.minimum.accumulate(ranking.scores[order]), ranking.fc[order],
+                   ranking.quality[order], ranking.enumerated, ranking.source)

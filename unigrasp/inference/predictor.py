@@ -22,6 +22,7 @@ from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
 from unigrasp.grasp.baseline import LaterRankings, Ranking, excluding, rank_baseline, verify_rankings
 from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.reach import in_shape_order
 from unigrasp.grasp.response import Grasp
 from unigrasp.grasp.verify import VerifyStats, closure_of, first_batch_for, unverified
 from unigrasp.inference.hands import PreparedHand
@@ -49,6 +50,10 @@ SERVICE_CANDIDATES_MANY = 500
 #: without (p50 2034 against 2617 ms); panda-hand (p50 609 against 435 ms) and allegro-3f (1088 against
 #: 960 ms) paid for the table test in their ranking and found as many (the verifier sees the plane anyway).
 PLANE_AWARE_FINGERS = 4
+#: The service's baseline puts this many of its best sets in the hand's shape order (3 fingers,
+#: :func:`unigrasp.grasp.reach.in_shape_order`): the verifier rarely reaches past them, and the query costs
+#: about 0.1 ms a set for the densest shape index (jaco-3f).
+SHAPE_HEAD = 256
 
 
 @dataclass
@@ -58,6 +63,7 @@ class BaselineRanker:
     name: str = "unigrasp-baseline"
     version: str = unigrasp.__version__
     max_candidates: int | None = None  # None: SERVICE_CANDIDATES for the hand's finger count
+    shape_order: bool = True  # the first SHAPE_HEAD sets in the hand's shape order (3 fingers)
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
              support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
@@ -66,7 +72,8 @@ class BaselineRanker:
         k = prepared.hand.n_fingers
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
         plane = support_plane if k >= PLANE_AWARE_FINGERS else None
-        return rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
+        ranking = rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
+        return in_shape_order(prepared.hand, cloud, ranking, SHAPE_HEAD) if self.shape_order else ranking
 
     def later(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
               support_plane: tuple[np.ndarray, float] | None = None) -> LaterRankings:

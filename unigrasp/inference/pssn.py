@@ -16,7 +16,7 @@ import numpy as np
 from unigrasp.errors import MethodUnavailableError
 from unigrasp.grasp.baseline import Ranking
 from unigrasp.grasp.oracle import Cloud
-from unigrasp.grasp.reach import shape_order
+from unigrasp.grasp.reach import in_shape_order
 from unigrasp.grasp.verify import closure_of
 from unigrasp.inference.hands import HandEmbedder, PreparedHand
 from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, NORMALS_INPUT, network_inputs
@@ -116,10 +116,7 @@ class PSSNRanker:
             prepared.embedding = np.asarray(self.embedder.embed(prepared.clouds), dtype=np.float32)
         sets, scores = self.networks[n](cloud.points.astype(np.float32), prepared.embedding,
                                         cloud.normals.astype(np.float32))
-        if self.shape_order and len(sets):
-            # the sets the hand's fingertips can take first (unigrasp.grasp.reach), each part in the network's
-            # order; the scores made non-increasing along it, as every ranker's
-            order = shape_order(prepared.hand, cloud.points, cloud.normals, sets)
-            sets, scores = sets[order], np.minimum.accumulate(scores[order])
         fc, quality = closure_of(cloud, sets)
-        return Ranking(sets, scores, fc, quality, len(sets), "pssn")
+        ranking = Ranking(sets, scores, fc, quality, len(sets), "pssn")
+        # the sets the hand's fingertips can take first (unigrasp.grasp.reach), each part in the network's order
+        return in_shape_order(prepared.hand, cloud, ranking) if self.shape_order else ranking
