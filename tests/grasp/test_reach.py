@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 from unigrasp.grasp.baseline import rank_baseline
 from unigrasp.grasp.ik import solve_ik
 from unigrasp.grasp.oracle import Cloud
-from unigrasp.grasp.reach import fits, shape_index, shape_order
+from unigrasp.grasp.reach import DROP_COVERAGE, coverage, fits, in_shape_order, shape_index, shape_order
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
@@ -87,8 +87,25 @@ def test_the_network_ranker_puts_the_fitting_sets_first(jaco: Hand) -> None:
     prepared = PreparedHand(jaco, jaco.configurations(), np.zeros((1, 1, 3), np.float32), np.zeros(768, np.float32))
     f = fits(jaco, box.points, box.normals, listed)
     assert 0 < f.sum() < len(f)
+    kept = PSSNRanker({3: Listed()}, drop_misfits=False, version="test").rank(prepared, box, seed=0)  # type: ignore[dict-item]
+    assert np.array_equal(kept.sets, np.concatenate([listed[f], listed[~f]]))
+    assert np.all(np.diff(kept.scores) <= 0) and kept.source == "pssn"
+    # the Jaco's shapes are covered (a fresh configuration fits), so by default the misfits are left out
+    assert coverage(jaco) >= DROP_COVERAGE
     r = PSSNRanker({3: Listed()}, version="test").rank(prepared, box, seed=0)  # type: ignore[dict-item]
-    assert np.array_equal(r.sets, np.concatenate([listed[f], listed[~f]]))
-    assert np.all(np.diff(r.scores) <= 0) and r.source == "pssn"
+    assert np.array_equal(r.sets, listed[f]) and np.array_equal(r.scores, kept.scores[: f.sum()])
     plain = PSSNRanker({3: Listed()}, shape_order=False, version="test").rank(prepared, box, seed=0)  # type: ignore[dict-item]
     assert np.array_equal(plain.sets, listed) and np.array_equal(plain.scores, scores)
+
+
+def test_misfits_are_dropped_only_where_the_index_covers_the_hand() -> None:
+    """allegro-3f (12 joints) has shapes the samples miss (coverage about 0.75): its misfits stay, after the fits."""
+    from unigrasp.grasp.baseline import Ranking
+
+    allegro = load_catalog_hand("allegro-3f")
+    assert 0.5 < coverage(allegro) < DROP_COVERAGE
+    box = Cloud(*box_on_table((0.05, 0.04, 0.06)))
+    r = rank_baseline(allegro, box, max_candidates=500)
+    out = in_shape_order(allegro, box, r, 100, drop=True)
+    assert len(out.sets) == len(r.sets) and np.array_equal(out.sets[100:], r.sets[100:])
+    assert isinstance(out, Ranking) and np.all(np.diff(out.scores) <= 0)

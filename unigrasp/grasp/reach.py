@@ -45,6 +45,11 @@ POOL = 65_536
 #: same fits as the exact query (jaco-3f, robotiq-3f; allegro-3f 0.248 against 0.255 of the sets) in a half to
 #: a quarter of its time (jaco-3f 31 against 71 ms on a loaded machine, allegro-3f 4 against 16 ms).
 SEARCH_EPS = 0.5
+#: Fresh configurations that measure the index's coverage (:func:`coverage`).
+COVERAGE_SAMPLES = 1000
+#: From this coverage on, :func:`in_shape_order` drops the sets that do not fit, where asked to (the IK solved
+#: none of 1434 such sets of the network's lists for jaco-3f and robotiq-3f, coverage 1.0 and 0.999).
+DROP_COVERAGE = 0.99
 #: Finger counts served.
 FINGERS = (3,)
 _LOCK = threading.Lock()
@@ -76,8 +81,22 @@ def shape_index(hand: Hand) -> cKDTree | None:
         X = np.vstack([hand.configurations(), rng.uniform(hand.lower, hand.upper, (POOL, hand.dof))])
         p, pad = hand.tip_frames(X)
         tree = cKDTree(_features(p, pad))
+        # How densely the samples cover the hand's shapes: the share of fresh uniform configurations that fit
+        Y = np.random.default_rng(1).uniform(hand.lower, hand.upper, (COVERAGE_SAMPLES, hand.dof))
+        d, _ = tree.query(_features(*hand.tip_frames(Y)), k=1, p=np.inf, distance_upper_bound=1.0, eps=SEARCH_EPS)
+        hand.info["shape_coverage"] = float(np.isfinite(d).mean())
         hand.info["shape_index"] = tree
         return tree
+
+
+def coverage(hand: Hand) -> float:
+    """The share of fresh uniform configurations whose tip shape fits the index (0.0 where not served): near 1,
+    a set that does not fit is one the hand cannot take; lower, the samples miss shapes the hand can make."""
+    if shape_index(hand) is None:
+        return 0.0
+    value = hand.info["shape_coverage"]
+    assert isinstance(value, float)
+    return value
 
 
 def fits(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.ndarray) -> np.ndarray:
@@ -101,13 +120,16 @@ def shape_order(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.nd
     return np.concatenate([np.flatnonzero(ok), np.flatnonzero(~ok)])
 
 
-def in_shape_order(hand: Hand, cloud: Cloud, ranking: Ranking, head: int | None = None) -> Ranking:
+def in_shape_order(hand: Hand, cloud: Cloud, ranking: Ranking, head: int | None = None, *,
+                   drop: bool = False) -> Ranking:
     """``ranking`` with its first ``head`` sets (all: None) in :func:`shape_order`, the rest after them as they
-    were; the scores made non-increasing along it (a running minimum), as every ranker's."""
+    were; the scores made non-increasing along it (a running minimum), as every ranker's. ``drop``: where the
+    hand's :func:`coverage` is at least DROP_COVERAGE, the sets of the head that do not fit are left out."""
     if hand.n_fingers not in FINGERS or not len(ranking.sets):
         return ranking
     n = len(ranking.sets) if head is None else min(head, len(ranking.sets))
-    order = np.concatenate([shape_order(hand, cloud.points, cloud.normals, ranking.sets[:n]),
-                            np.arange(n, len(ranking.sets))])
+    ok = fits(hand, cloud.points, cloud.normals, ranking.sets[:n])
+    misfits = np.flatnonzero(~ok) if not (drop and coverage(hand) >= DROP_COVERAGE) else np.zeros(0, np.int64)
+    order = np.concatenate([np.flatnonzero(ok), misfits, np.arange(n, len(ranking.sets))])
     return Ranking(ranking.sets[order], np.minimum.accumulate(ranking.scores[order]), ranking.fc[order],
                    ranking.quality[order], ranking.enumerated, ranking.source)

@@ -64,6 +64,7 @@ class BaselineRanker:
     version: str = unigrasp.__version__
     max_candidates: int | None = None  # None: SERVICE_CANDIDATES for the hand's finger count
     shape_order: bool = True  # the first SHAPE_HEAD sets in the hand's shape order (3 fingers)
+    drop_misfits: bool = True  # and those that do not fit left out, where the shape index covers the hand
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
              support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
@@ -73,7 +74,8 @@ class BaselineRanker:
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
         plane = support_plane if k >= PLANE_AWARE_FINGERS else None
         ranking = rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
-        return in_shape_order(prepared.hand, cloud, ranking, SHAPE_HEAD) if self.shape_order else ranking
+        return (in_shape_order(prepared.hand, cloud, ranking, SHAPE_HEAD, drop=self.drop_misfits) if self.shape_order
+                else ranking)
 
     def later(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
               support_plane: tuple[np.ndarray, float] | None = None) -> LaterRankings:

@@ -91,6 +91,9 @@ class PSSNRanker:
     #: Put the sets whose shape the hand's fingertips can take first (:func:`unigrasp.grasp.reach.shape_order`;
     #: 3 fingers; docs/design-notes.md "Shape order").
     shape_order: bool = True
+    #: With shape_order, leave out the sets that do not fit, for hands whose shapes the index covers
+    #: (:data:`unigrasp.grasp.reach.DROP_COVERAGE`: the verifier would spend its IK on them for nothing).
+    drop_misfits: bool = True
     name: str = "unigrasp-pssn"
     version: str = field(default="")
 
@@ -119,4 +122,5 @@ class PSSNRanker:
         fc, quality = closure_of(cloud, sets)
         ranking = Ranking(sets, scores, fc, quality, len(sets), "pssn")
         # the sets the hand's fingertips can take first (unigrasp.grasp.reach), each part in the network's order
-        return in_shape_order(prepared.hand, cloud, ranking) if self.shape_order else ranking
+        return (in_shape_order(prepared.hand, cloud, ranking, drop=self.drop_misfits) if self.shape_order
+                else ranking)
