@@ -47,8 +47,10 @@ POOL = 65_536
 SEARCH_EPS = 0.5
 #: Fresh configurations that measure the index's coverage (:func:`coverage`).
 COVERAGE_SAMPLES = 1000
-#: From this coverage on, :func:`in_shape_order` drops the sets that do not fit, where asked to (the IK solved
-#: none of 1434 such sets of the network's lists for jaco-3f and robotiq-3f, coverage 1.0 and 0.999).
+#: From this coverage on, :func:`in_shape_order` drops the sets that do not fit, where asked to. Measured on the
+#: shipped 3-finger network's lists (2026-12-22), jaco-3f and robotiq-3f (coverage 1.0): of the sets that did
+#: not fit, the IK solved 1 of 1454 and 4 of 864 (the dataset's test cases, top 64), and 6 of 1367 and 0 of 811
+#: were valid (the service benchmark's six clouds, all 256), against 44 of 169 and 67 of 725 of those that fit.
 DROP_COVERAGE = 0.99
 #: Finger counts served.
 FINGERS = (3,)
