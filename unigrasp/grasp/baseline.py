@@ -68,6 +68,8 @@ SWEEP_ROUNDS = 12
 #: The sweeps stop after this many rounds in a row found no grasp (the cloud is not one they serve; for 4 and
 #: 5 fingers the drawn sets come next).
 SWEEP_PATIENCE = 3
+#: With ``shape_order``, this many of the first ranking's sets are put in the hand's shape order.
+SHAPE_HEAD = 256
 #: Sets whose force closure is computed at a time when a ranking has a deadline (about 0.13 s for five fingers):
 #: the drawn phase's 20 000 five-finger sets take 2.6 s, more than it may have left.
 CLOSURE_CHUNK = 1000
@@ -353,12 +355,15 @@ def plan_baseline(
     max_candidates: int = MAX_CANDIDATES,
     quick_first: bool = True,
     sweep_rounds: int | None = None,
+    shape_order: bool = False,
 ) -> PlanResult:
     """Plan up to ``top_k`` IK-verified grasps of one cloud. points : (P, 3); normals : (P, 3) outward or None.
 
     ``quick_first``: the sets are checked with the IK's first seeds, and the oracle's full search only runs on
     those that fail, once the ranking runs out (``unigrasp.grasp.verify.verify_ranked``). ``sweep_rounds``:
-    closing sweeps after the first ranking, at most (default SWEEP_ROUNDS; 0: none)."""
+    closing sweeps after the first ranking, at most (default SWEEP_ROUNDS; 0: none). ``shape_order``: the first
+    ranking's first SHAPE_HEAD sets in the hand's shape order, as the service's baseline
+    (:func:`unigrasp.grasp.reach.in_shape_order`; 3 fingers)."""
     t0 = time.perf_counter()
     pts = np.asarray(points, dtype=float)
     nrm = estimate_normals(pts) if normals is None else np.asarray(normals, dtype=float)
@@ -373,6 +378,10 @@ def plan_baseline(
     k = hand.n_fingers
     first = rank_baseline(hand, cloud, seed=seed, max_candidates=min(max_candidates, FIRST_HEURISTICS) if k == 3
                           else max_candidates, support_plane=support_plane, heuristics=k <= 3)
+    if shape_order:
+        from unigrasp.grasp.reach import in_shape_order  # reach builds on this module's Ranking
+
+        first = in_shape_order(hand, cloud, first, SHAPE_HEAD, drop=True)
     t_rank = time.perf_counter()
     done = verify_rankings(hand, cloud, first, later, top_k=top_k, deadline=t0 + timeout_s,
                            support_plane=support_plane, seed=seed, batch=batch, quick_first=quick_first)
