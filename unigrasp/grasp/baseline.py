@@ -68,7 +68,8 @@ SWEEP_ROUNDS = 12
 #: The sweeps stop after this many rounds in a row found no grasp (the cloud is not one they serve; for 4 and
 #: 5 fingers the drawn sets come next).
 SWEEP_PATIENCE = 3
-#: With ``shape_order``, this many of the first ranking's sets are put in the hand's shape order.
+#: With ``shape_order`` (and in the service's baseline), this many of the first ranking's sets are put in the hand's
+#: shape order (:func:`unigrasp.grasp.reach.in_shape_order`).
 SHAPE_HEAD = 256
 #: Sets whose force closure is computed at a time when a ranking has a deadline (about 0.13 s for five fingers):
 #: the drawn phase's 20 000 five-finger sets take 2.6 s, more than it may have left.

@@ -39,7 +39,7 @@ DIST_TOL_M = 2 * CONTACT_TOL_M
 COS_TOL = 0.3
 #: Configurations sampled per hand. At 65 536, a fresh uniform
 #: configuration of allegro-3f fits one of them 75 % of the time (16 384: 42 %), jaco-3f and robotiq-3f
-#: 100 %, shadow-3f 95 %. Building the index costs 0.3-0.8 s per hand, once.
+#: 100 %, shadow-3f 95 %. Building the index costs 0.3-0.8 s per hand, once, and it holds about 10 MB.
 POOL = 65_536
 #: Approximation of the nearest-shape query (scipy's ``eps``): on 256 ranked sets of a box, 0.5 found the
 #: same fits as the exact query (jaco-3f, robotiq-3f; allegro-3f 0.248 against 0.255 of the sets) in a half to

@@ -20,7 +20,7 @@ from unigrasp.clouds.check import check_cloud, check_units
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
-from unigrasp.grasp.baseline import LaterRankings, Ranking, excluding, rank_baseline, verify_rankings
+from unigrasp.grasp.baseline import SHAPE_HEAD, LaterRankings, Ranking, excluding, rank_baseline, verify_rankings
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.reach import in_shape_order
 from unigrasp.grasp.response import Grasp
@@ -50,10 +50,6 @@ SERVICE_CANDIDATES_MANY = 500
 #: without (p50 2034 against 2617 ms); panda-hand (p50 609 against 435 ms) and allegro-3f (1088 against
 #: 960 ms) paid for the table test in their ranking and found as many (the verifier sees the plane anyway).
 PLANE_AWARE_FINGERS = 4
-#: The service's baseline puts this many of its best sets in the hand's shape order (3 fingers,
-#: :func:`unigrasp.grasp.reach.in_shape_order`): the verifier rarely reaches past them, and the query costs
-#: about 0.1 ms a set for the densest shape index (jaco-3f).
-SHAPE_HEAD = 256
 
 
 @dataclass
@@ -63,7 +59,9 @@ class BaselineRanker:
     name: str = "unigrasp-baseline"
     version: str = unigrasp.__version__
     max_candidates: int | None = None  # None: SERVICE_CANDIDATES for the hand's finger count
-    shape_order: bool = True  # the first SHAPE_HEAD sets in the hand's shape order (3 fingers)
+    # the first SHAPE_HEAD sets in the hand's shape order (3 fingers): the verifier rarely reaches past them, and
+    # the query costs about 0.1 ms a set for the densest shape index (jaco-3f)
+    shape_order: bool = True
     drop_misfits: bool = True  # and those that do not fit left out, where the shape index covers the hand
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
