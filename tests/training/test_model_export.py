@@ -106,7 +106,8 @@ def test_onnx_ranker_and_embedder(models: Path) -> None:
     _, good, _ = read_manifest(models)
     by = {(f.role, f.entry.get("n_fingers")): f for f in good}
     emb = OnnxHandEmbedder.load(by[("gripper_encoder", None)], threads=1)
-    ranker = PSSNRanker({n: PSSNNetwork.load(by[("pssn", n)], threads=1) for n in (2, 3)}, emb)
+    # the network's own list first: the shape order (below) may leave out every set of this untrained model
+    ranker = PSSNRanker({n: PSSNNetwork.load(by[("pssn", n)], threads=1) for n in (2, 3)}, emb, shape_order=False)
     name, urdf = generate_gripper(1)  # 3 fingers
     prepared = prepare_hand(load_hand(urdf.encode(), filename=f"{name}.urdf"), emb)
     assert prepared.embedding is not None and prepared.embedding.shape == (768,)
@@ -116,15 +117,16 @@ def test_onnx_ranker_and_embedder(models: Path) -> None:
     assert r.sets.shape[1] == 3 and 0 < len(r.sets) <= 64 and r.enumerated == len(r.sets)
     assert (np.diff(r.scores) <= 0).all() and r.fc.shape == r.quality.shape == (len(r.sets),)
     assert (np.diff(np.sort(r.sets, axis=1), axis=1) > 0).all()
-    # the sets the gripper's fingertips can take come first (unigrasp.grasp.reach), each part in network order
-    from unigrasp.grasp.reach import fits
+    # in shape order (unigrasp.grasp.reach): the sets that fit first, each part in the network's order; the
+    # misfits left out where the index covers the gripper (tests/grasp/test_reach.py has sets that fit)
+    from unigrasp.grasp.reach import DROP_COVERAGE, coverage, fits
 
-    f = fits(prepared.hand, pts, nrm, r.sets)
-    assert np.all(np.diff(f.astype(int)) <= 0)  # (this untrained model's sets may all miss: test_reach.py)
-    plain = dataclasses.replace(ranker, shape_order=False).rank(prepared, Cloud(pts, nrm), seed=0)
-    assert {tuple(x) for x in plain.sets.tolist()} == {tuple(x) for x in r.sets.tolist()}
-    keep = fits(prepared.hand, pts, nrm, plain.sets)
-    assert np.array_equal(np.concatenate([plain.sets[keep], plain.sets[~keep]]), r.sets)
+    keep = fits(prepared.hand, pts, nrm, r.sets)
+    ordered = dataclasses.replace(ranker, shape_order=True, drop_misfits=False).rank(prepared, Cloud(pts, nrm), seed=0)
+    assert np.array_equal(ordered.sets, np.concatenate([r.sets[keep], r.sets[~keep]]))
+    dropped = dataclasses.replace(ranker, shape_order=True).rank(prepared, Cloud(pts, nrm), seed=0)
+    covered = coverage(prepared.hand) >= DROP_COVERAGE
+    assert np.array_equal(dropped.sets, r.sets[keep] if covered else ordered.sets)
     small = Cloud(pts[:40], nrm[:40])  # fewer points than K1 = 64: padded, indices stay in the cloud
     rs = ranker.rank(prepared, small, seed=0)
     assert len(rs.sets) == 0 or rs.sets.max() < 40
