@@ -104,6 +104,12 @@ class Tally:
     def add(self, key: str, hit: bool) -> None:
         self.hits[key] = self.hits.get(key, 0) + int(hit)
 
+    def case(self, n: int, hit: np.ndarray) -> None:
+        """One more case whose last-stage (stage n) top sets the oracle judged ``hit`` (best first)."""
+        self.cases += 1
+        self.add(f"s{n}_top1", bool(hit[:1].any()))
+        self.add(f"s{n}_top10", bool(hit.any()))
+
     def rate(self, key: str) -> float | None:
         return self.hits[key] / self.cases if self.cases and key in self.hits else None
 
@@ -205,12 +211,9 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                     row.add(f"s{st}_top1", bool(hit[:1].any()))
                     row.add(f"s{st}_top10", bool(hit.any()))
                 if args.shape_order and n in SHAPE_FINGERS:
-                    so = rows.setdefault(f"{n}|{split}|{kind}+shape {ref.hand}", Tally())
                     last = ranked[-1]
-                    hit = oracle(hand, cloud, last[shape_order(hand, cloud.points, cloud.normals, last)][:TOP])
-                    so.cases += 1
-                    so.add(f"s{n}_top1", bool(hit[:1].any()))
-                    so.add(f"s{n}_top10", bool(hit.any()))
+                    rows.setdefault(f"{n}|{split}|{kind}+shape {ref.hand}", Tally()).case(
+                        n, oracle(hand, cloud, last[shape_order(hand, cloud.points, cloud.normals, last)][:TOP]))
                 if len(ranked[-1]):
                     nb = neighbour_sets(s.points, ranked[-1][0], args.neighbors, rng)
                     row.neighbor.append(float(oracle(hand, cloud, nb).mean()))
@@ -233,20 +236,14 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                     b.add(f"s{n}_label_top1", bool(lab[:1].any()))
                     b.add(f"s{n}_label_top10", bool(lab.any()))
                     if args.shape_order and n in SHAPE_FINGERS:
-                        bs = rows.setdefault(f"{n}|{split}|B+shape {ref.hand}", Tally())
                         head = rk.sets[rk.fc][:SHAPE_LIST]
-                        hit = oracle(hand, cloud, head[shape_order(hand, cloud.points, cloud.normals, head)][:TOP])
-                        bs.cases += 1
-                        bs.add(f"s{n}_top1", bool(hit[:1].any()))
-                        bs.add(f"s{n}_top10", bool(hit.any()))
+                        rows.setdefault(f"{n}|{split}|B+shape {ref.hand}", Tally()).case(
+                            n, oracle(hand, cloud, head[shape_order(hand, cloud.points, cloud.normals, head)][:TOP]))
                 for g1, g2 in swaps:
                     if split != "test" or ref.hand != g2:  # G1 may have another finger count: a feature is a feature
                         continue
-                    sw = rows.setdefault(f"{n}|{split}|swap {g1}/{g2}", Tally())
-                    hit = oracle(hand, cloud, net.stages(s.points, s.normals, feature(g1))[-1][:TOP])
-                    sw.cases += 1
-                    sw.add(f"s{n}_top1", bool(hit[:1].any()))
-                    sw.add(f"s{n}_top10", bool(hit.any()))
+                    rows.setdefault(f"{n}|{split}|swap {g1}/{g2}", Tally()).case(
+                        n, oracle(hand, cloud, net.stages(s.points, s.normals, feature(g1))[-1][:TOP]))
     return {"rows": {k: v.as_dict() for k, v in rows.items()}}
 
 

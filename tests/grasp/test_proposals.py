@@ -13,10 +13,10 @@ from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import (
     COS_TOL,
     _canonical,
-    _edge_cosines,
     _finger_columns,
     _mixed,
     dist_tol,
+    edge_cosines,
     hand_shapes,
     propose,
 )
@@ -32,7 +32,7 @@ def cloud() -> Cloud:
 
 def _fits(hand, cloud: Cloud, sets: np.ndarray) -> np.ndarray:
     """(M,) True where every side and every normal-edge cosine of a set agree with one shape of the hand."""
-    D, E = _edge_cosines(cloud.points[sets], -cloud.normals[sets])  # (M, k, k)
+    D, E = edge_cosines(cloud.points[sets], -cloud.normals[sets])  # (M, k, k)
     Dh, Eh = hand_shapes(hand)
     return ((np.abs(D[:, None] - Dh[None]) < dist_tol(hand.n_fingers) + 1e-6).all(axis=(2, 3)) & (
         np.abs(E[:, None] - Eh[None]) < COS_TOL + 1e-6).all(axis=(2, 3))).any(axis=1)
@@ -93,7 +93,7 @@ def test_fingers_on_their_own_joints_mix_into_real_configurations() -> None:
     np.testing.assert_allclose(pm, q, atol=1e-9)
     np.testing.assert_allclose(padm, qad, atol=1e-9)
     off = ~np.eye(5, dtype=bool)
-    facing = [(_edge_cosines(a, b)[1][:, off].min(axis=1) > -COS_TOL).mean() for a, b in ((p, pad), (pm, padm))]
+    facing = [(edge_cosines(a, b)[1][:, off].min(axis=1) > -COS_TOL).mean() for a, b in ((p, pad), (pm, padm))]
     assert facing[1] > 5 * facing[0] and facing[1] > 0.2, facing
     panda = load_catalog_hand("panda-hand")
     assert _finger_columns(panda, panda.configurations()) is None  # one joint moves both jaws

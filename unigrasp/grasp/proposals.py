@@ -85,7 +85,7 @@ TABLE_SLACK_M = 0.01
 MIN_FINGERS, MAX_FINGERS = 2, 5
 
 
-def _edge_cosines(p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def edge_cosines(p: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairwise distances D (..., L, L) and cosines E[i, j] = n_i . (p_j - p_i) / D_ij of points p, normals n."""
     diff = p[..., None, :, :] - p[..., :, None, :]  # [i, j] = p_j - p_i
     D = np.linalg.norm(diff, axis=-1)
@@ -158,7 +158,7 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     if cols is not None and k >= 3:  # fingers on joints of their own: mix them, facing each other
         Xm, pm, padm = _mixed(X, p, pad, cols, pool, rng)
         X, p, pad = np.vstack([X, Xm]), np.concatenate([p, pm]), np.concatenate([pad, padm])
-    D, E = _edge_cosines(p, pad)
+    D, E = edge_cosines(p, pad)
     Op = _out_of_plane(p, pad)
     iu = np.triu_indices(k, 1)
     off = ~np.eye(k, dtype=bool)
@@ -359,7 +359,7 @@ def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 
         return np.zeros((0, k), dtype=np.int64)
     sub = farthest_point_sample(pts, min(search_points, len(pts)))
     P, N = pts[sub], -nrm[sub]  # a pad at i presses along -m_i
-    D, E = _edge_cosines(P, N)
+    D, E = edge_cosines(P, N)
     D, E = D.astype(np.float32), E.astype(np.float32)
     ET = np.ascontiguousarray(E.T)
     shape = _shapes(hand, n=configs, seed=seed)

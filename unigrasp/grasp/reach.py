@@ -31,12 +31,11 @@ from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.baseline import Ranking
 from unigrasp.grasp.ik import assignments
 from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.proposals import COS_TOL, edge_cosines  # pad-edge cosines match within the proposals' tolerance
 from unigrasp.hands.model.hand import Hand
 
 #: Side lengths match within this (each contact may be CONTACT_TOL_M off, so a side up to twice that).
 DIST_TOL_M = 2 * CONTACT_TOL_M
-#: Pad-edge cosines match within this (the proposals' tolerance).
-COS_TOL = 0.3
 #: Configurations sampled per hand. At 65 536, a fresh uniform
 #: configuration of allegro-3f fits one of them 75 % of the time (16 384: 42 %), jaco-3f and robotiq-3f
 #: 100 %, shadow-3f 95 %. Building the index costs 0.3-0.8 s per hand, once, and it holds about 10 MB.
@@ -60,9 +59,7 @@ _LOCK = threading.Lock()
 def _features(p: np.ndarray, n: np.ndarray) -> np.ndarray:
     """(B, k(k-1)/2 + k(k-1)) scaled sides and cosines of B sets of k points p with pad normals n (B, k, 3)."""
     k = p.shape[1]
-    diff = p[:, None, :, :] - p[:, :, None, :]  # [a, b] = p_b - p_a
-    D = np.linalg.norm(diff, axis=-1)
-    E = np.einsum("bad,bacd->bac", n, diff) / np.maximum(D, 1e-9)
+    D, E = edge_cosines(p, n)
     iu = np.triu_indices(k, 1)
     off = ~np.eye(k, dtype=bool)
     return np.concatenate([D[:, iu[0], iu[1]] / DIST_TOL_M, E[:, off] / COS_TOL], axis=1)
@@ -116,9 +113,14 @@ def fits(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.ndarray) 
     return out
 
 
-def shape_order(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.ndarray) -> np.ndarray:
-    """(B,) a stable order of the ranked sets: those that fit (:func:`fits`) first, each part in its rank order."""
+def shape_order(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.ndarray, *,
+                drop: bool = False) -> np.ndarray:
+    """A stable order of the ranked sets (indices into them): those that fit (:func:`fits`) first, then the
+    others, each part in its rank order. ``drop``: where the hand's :func:`coverage` is at least DROP_COVERAGE,
+    the others are left out."""
     ok = fits(hand, points, normals, sets)
+    if drop and coverage(hand) >= DROP_COVERAGE:
+        return np.flatnonzero(ok)
     return np.concatenate([np.flatnonzero(ok), np.flatnonzero(~ok)])
 
 
@@ -130,8 +132,7 @@ def in_shape_order(hand: Hand, cloud: Cloud, ranking: Ranking, head: int | None 
     if hand.n_fingers not in FINGERS or not len(ranking.sets):
         return ranking
     n = len(ranking.sets) if head is None else min(head, len(ranking.sets))
-    ok = fits(hand, cloud.points, cloud.normals, ranking.sets[:n])
-    misfits = np.flatnonzero(~ok) if not (drop and coverage(hand) >= DROP_COVERAGE) else np.zeros(0, np.int64)
-    order = np.concatenate([np.flatnonzero(ok), misfits, np.arange(n, len(ranking.sets))])
+    order = np.concatenate([shape_order(hand, cloud.points, cloud.normals, ranking.sets[:n], drop=drop),
+                            np.arange(n, len(ranking.sets))])
     return Ranking(ranking.sets[order], np.minimum.accumulate(ranking.scores[order]), ranking.fc[order],
                    ranking.quality[order], ranking.enumerated, ranking.source)

@@ -64,8 +64,7 @@ def prepare_hand(hand: Hand, embedder: HandEmbedder | None = None) -> PreparedHa
     _ = hand.approach
     distal_hand(hand)
     clearance_table(hand)
-    if embedder is not None:  # a network deployment: the fingertip shapes its sets are ordered by (3 fingers)
-        shape_index(hand)
+    shape_index(hand)  # 3 fingers: the fingertip shapes both rankers' sets are ordered by (unigrasp.grasp.reach)
     t2 = time.perf_counter()
     timing = {"clouds": (t1 - t0) * 1e3, "tables": (t2 - t1) * 1e3}
     emb = None
