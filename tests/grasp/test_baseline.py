@@ -17,9 +17,17 @@ from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.baseline import plan_baseline
 from unigrasp.grasp.proposals import propose
 from unigrasp.grasp.response import pose_from_json
+from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+
+def _touching(hand: Hand, x: np.ndarray, pads: np.ndarray) -> np.ndarray:
+    """(k, 3) the points ``pads`` (k, 3) of the tip links (their frames) at joints x, in the hand's root frame."""
+    R, p = hand.tree.link_poses(np.atleast_2d(x), hand.tip_links)
+    out: np.ndarray = np.einsum("kij,kj->ki", R[0], pads) + p[0]
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -41,9 +49,9 @@ def test_baseline_finds_valid_grasps_best_quality_first(name: str, box_cloud: tu
         assert q == sorted(q, reverse=True)
     scores = [g.score for g in res.grasps]
     assert scores == sorted(scores, reverse=True)
-    for g in res.grasps:
-        p, _ = hand.tip_frames(g.x)
-        err = np.linalg.norm(p[0] @ g.R.T + g.t - pts[g.indices], axis=1)
+    for g in res.grasps:  # the points that touch: the grasp's pads (contact offsets, distal or rolled points)
+        assert g.pads is not None
+        err = np.linalg.norm(_touching(hand, g.x, g.pads) @ g.R.T + g.t - pts[g.indices], axis=1)
         assert err.max() < CONTACT_TOL_M
 
 
@@ -76,8 +84,8 @@ def test_plan_cli_writes_the_api_response_form(tmp_path: Path, box_cloud: tuple[
         # Outside check: put the hand where the JSON says and look at its fingertips.
         R, t = pose_from_json(g["hand_pose"])
         x = np.array([g["joint_positions"][j] for j in hand.tree.independent])
-        p, _ = hand.tip_frames(x)
-        for c, tip in zip(g["contacts"], p[0] @ R.T + t, strict=True):
+        p = _touching(hand, x, np.array([c["pad_offset"] for c in g["contacts"]]))
+        for c, tip in zip(g["contacts"], p @ R.T + t, strict=True):
             assert np.linalg.norm(tip - np.array(c["point"])) < CONTACT_TOL_M
             assert np.allclose(c["point"], pts[c["index"]])
     png = tmp_path / "grasps.png"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from unigrasp.constants import CONTACT_TOL_M
-from unigrasp.grasp.ik import _exp_so3, assignments, solve_ik
+from unigrasp.grasp.ik import _exp_so3, assignments, pad_variant, solve_ik
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
@@ -32,8 +32,9 @@ def test_reachable_targets_are_solved(name: str) -> None:
     res = solve_ik(hand, c, m)
     assert res.success.mean() >= 0.99, f"{name}: {res.success.mean():.3f} solved"
     assert np.median(res.residual) < 0.001
-    # The reported pose and joints really put the tips on the contacts.
-    p, _n = hand.tip_frames(res.x)
+    # The reported pose and joints really put the tips on the contacts (the points ``pad`` names).
+    p = np.concatenate([pad_variant(hand, int(pad)).tip_frames(x[None])[0] for x, pad in zip(res.x, res.pad,
+                                                                                              strict=True)])
     pw = np.einsum("bij,bkj->bki", res.R, p) + res.t[:, None]
     assigned = np.take_along_axis(c, res.assignment[..., None], 1)
     err = np.linalg.norm(pw - assigned, axis=-1)
@@ -93,3 +94,39 @@ def test_bad_shapes() -> None:
     hand = load_catalog_hand("panda-hand")
     with pytest.raises(ValueError, match="must be"):
         solve_ik(hand, np.zeros((4, 3, 3)), np.zeros((4, 3, 3)))
+
+
+def test_round_tips_roll_onto_contacts_their_pad_centres_do_not_face() -> None:
+    """Contacts made by the forward kinematics of a sphere-padded gripper touching with its tips rolled
+    (Hand.rolled_frames) at random configurations and root poses: the IK solves them (it tries the rolled
+    tips after the pad centres), where with the pad centres alone it solves few; every solution touches
+    with the points its ``pad`` names, within the oracle's 5 mm and 30 degrees."""
+    import unigrasp.hands.model.loader as loader
+    from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
+    from unigrasp.grasp.ik import PAD_ROLLED, rolled_hand
+    from unigrasp.hands.sources.procedural import generate_gripper
+
+    name, urdf = generate_gripper(3)  # 3 curling fingers, sphere pads
+    hand = loader.load_hand(urdf.encode(), filename=f"{name}.urdf")
+    turned = rolled_hand(hand)
+    assert turned is not None
+    rng = np.random.default_rng(0)
+    B = 60
+    x = rng.uniform(hand.lower, hand.upper, (B, hand.dof))
+    p, n = turned.tip_frames(x)
+    R = _exp_so3(rng.normal(size=(B, 3)))
+    t = rng.normal(size=(B, 3)) * 0.1
+    c = np.einsum("bij,bkj->bki", R, p) + t[:, None]
+    m = -np.einsum("bij,bkj->bki", R, n)
+    res = solve_ik(hand, c, m)
+    centres = solve_ik(hand, c, m, rolled=False)
+    assert res.success.mean() >= 0.95 and centres.success.mean() <= 0.5, (res.success.mean(), centres.success.mean())
+    assert (res.pad[res.success] == PAD_ROLLED).any()
+    for b in np.flatnonzero(res.success):
+        tp, tn = pad_variant(hand, int(res.pad[b])).tip_frames(res.x[b][None])
+        world = res.R[b] @ tp[0].T + res.t[b][:, None]
+        normals = res.R[b] @ tn[0].T
+        target, outward = c[b][res.assignment[b]], m[b][res.assignment[b]]
+        assert np.linalg.norm(world.T - target, axis=1).max() < CONTACT_TOL_M
+        cos = np.einsum("ki,ki->k", normals.T, -outward)
+        assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < NORMAL_TOL_DEG

@@ -10,7 +10,7 @@ import trimesh
 
 from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
 from unigrasp.grasp.collision import CONTACT_REGION_M, LINK_TOL_M, TIP_TOL_M, distal_links
-from unigrasp.grasp.ik import pad_offsets
+from unigrasp.grasp.ik import pad_variant
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
@@ -58,8 +58,9 @@ def test_accepted_grasps_are_sound(hand_name: str, kind: str) -> None:
         R, t, x, assign, residual, pad = sol
         # The touching points, from the link poses and the pad offsets (not from hand.tip_frames).
         Rl, pl = hand.tree.link_poses(x[None], hand.tip_links)
-        p = np.einsum("kij,kj->ki", Rl[0], pad_offsets(hand, pad)) + pl[0]
-        n = np.einsum("kij,kj->ki", Rl[0], hand.tip_normals)
+        touching = pad_variant(hand, pad)  # its pad points and normals: centres, distal or rolled
+        p = np.einsum("kij,kj->ki", Rl[0], touching.tip_offsets) + pl[0]
+        n = np.einsum("kij,kj->ki", Rl[0], touching.tip_normals)
         pw, nw = p @ R.T + t, n @ R.T
         c, m = cloud.points[sets[b][assign]], cloud.normals[sets[b][assign]]
         assert np.all(np.linalg.norm(pw - c, axis=1) < CONTACT_TOL_M) and residual < CONTACT_TOL_M

@@ -10,7 +10,9 @@ import pytest
 from boxes import box_on_table
 
 import unigrasp.grasp.verify as verify
+from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.baseline import rank_baseline
+from unigrasp.grasp.collision import hand_collides
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
@@ -67,12 +69,21 @@ def test_the_full_search_runs_only_on_what_the_quick_pass_rejected(box: Cloud,
     assert all(c["ik_retry_seeds"] == verify.FULL_EFFORT.ik_retry_seeds for c in full)
     rejected = np.concatenate([c["sets"] for c in full]) if full else np.zeros((0, 3), dtype=int)
     returned = {tuple(sorted(r.sets[i])) for i in done.order}
-    assert {tuple(sorted(s)) for s in checked} == returned | {tuple(sorted(s)) for s in rejected}
-    assert not returned & {tuple(sorted(s)) for s in rejected}
+    again_checked = {tuple(sorted(s)) for s in rejected}
+    passed_quick = {tuple(sorted(s)) for s in checked} - again_checked
+    assert again_checked <= {tuple(sorted(s)) for s in checked}  # the full search only on the quick pass's sets
+    assert passed_quick <= returned <= passed_quick | again_checked  # what it found valid is returned, nothing else
     assert done.order == sorted(done.order) and done.stats.collision_free == len(done.grasps)
     assert len(done.grasps) > 0 and done.stats.ik_solved <= done.evaluated
-    again = validate(hand, box, r.sets[done.order], support_plane=TABLE)
-    assert again.valid.all()
+    # Each grasp is what the oracle accepts: its pads on its contacts, nothing in the box or the table. (Not
+    # validate() again: the full search's retries are seeded per batch, and another seed may miss a set.)
+    for g in done.grasps:
+        assert g.R is not None and g.t is not None and g.x is not None and g.pads is not None
+        Rl, pl = hand.tree.link_poses(g.x[None], hand.tip_links)
+        tips = (np.einsum("kij,kj->ki", Rl[0], g.pads) + pl[0]) @ g.R.T + g.t
+        assert np.linalg.norm(tips - box.points[g.indices], axis=1).max() < CONTACT_TOL_M
+        assert not hand_collides(hand, g.R[None], g.t[None], g.x[None], box.points, TABLE,
+                                 contacts=box.points[g.indices][None])[0]
 
 
 def test_the_quick_pass_alone_when_it_finds_enough(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:

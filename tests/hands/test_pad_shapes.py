@@ -108,3 +108,36 @@ def test_a_given_contact_frame_gets_the_distal_point_of_its_face() -> None:
     hand = loader.load_hand(URDF.encode(), filename="padded.urdf", options=spec)
     assert np.allclose(hand.tip_offsets[:, 2], 0.045)
     assert np.allclose(hand.distal_offsets, auto.distal_offsets, atol=pads.DISTAL_STEP_M)
+
+
+def test_a_sphere_pad_rolls_towards_the_fingertip() -> None:
+    """A procedural gripper with sphere pads: each rolled frame is the pad normal turned ROLL_DEG towards the
+    fingertip's end (in the plane of the pad normal and that direction), at a point of the tip's surface
+    (a trimesh query, no code shared) that faces that way, a few mm from the contact towards the end."""
+    import trimesh
+
+    seed = 3
+    assert sample_spec(seed).pad_shape == "sphere"
+    name, urdf = generate_gripper(seed)
+    hand = loader.load_hand(urdf.encode(), filename=f"{name}.urdf")
+    p, n = hand.rolled_frames
+    tips = [f.tip_link for f in hand.fingers]
+    ends = pads.end_directions(hand.tree, tips, hand.tip_offsets, hand.tip_normals, hand.central)
+    for k, tip in enumerate(tips):
+        n0 = hand.tip_normals[k]
+        assert np.degrees(np.arccos(np.clip(n[k] @ n0, -1, 1))) == pytest.approx(pads.ROLL_DEG, abs=1e-6)
+        assert abs(n[k] @ np.cross(n0, ends[k])) < 1e-9  # turned within the plane of n0 and the end direction
+        assert n[k] @ ends[k] > 0
+        _, dist, face = trimesh.proximity.closest_point(hand.link_meshes[tip], p[k][None])
+        assert dist[0] < 1e-6
+        assert hand.link_meshes[tip].face_normals[face[0]] @ n[k] > np.cos(np.radians(pads.ROLL_NORMAL_DEG + 5.0))
+        shift = p[k] - hand.tip_offsets[k]
+        assert 1e-3 < np.linalg.norm(shift) < pads.ROLL_MAX_SHIFT_M and shift @ ends[k] > 0
+
+
+def test_a_flat_pad_does_not_roll() -> None:
+    """The pad box of the padded gripper is flat where its normal would turn (its edge): its rolled frames
+    are its contact frames."""
+    hand = loader.load_hand(URDF.encode(), filename="padded.urdf")
+    p, n = hand.rolled_frames
+    assert np.allclose(p, hand.tip_offsets) and np.allclose(n, hand.tip_normals)

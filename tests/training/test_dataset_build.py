@@ -29,6 +29,7 @@ from training.data.samples import candidate_sets, index_samples, load_sample
 from training.data.shards import SCHEMA_VERSION, read_shard, shard_problem
 from unigrasp.constants import CONTACT_TOL_M, N_POINTS
 from unigrasp.grasp.force_closure import force_closure
+from unigrasp.grasp.ik import pad_offsets
 from unigrasp.grasp.oracle import Cloud, validate
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -151,10 +152,10 @@ def test_every_stored_valid_set_passes_the_oracle_again(ray_built):
                 continue
             verdict = validate(hand, cloud, v["sets"], support_plane=TABLE, seed=h["oracle_seed"])
             assert verdict.valid.all(), (inst["instance_id"], name)
-            # the stored IK solution itself puts finger i's touching pad point (the contact offset, or with
-            # pad 1 the distal one) within 5 mm of contact assignment[i]
+            # the stored IK solution itself puts finger i's touching pad point (the contact offset, with
+            # pad 1 the distal one, with pad 2 the rolled tip's) within 5 mm of contact assignment[i]
             Rl, pl = hand.tree.link_poses(v["x"], hand.tip_links)
-            offsets = np.where(v["pad"][:, None, None] == 1, hand.distal_offsets[None], hand.tip_offsets[None])
+            offsets = np.stack([pad_offsets(hand, int(pad)) for pad in v["pad"]]).reshape(-1, hand.n_fingers, 3)
             p = np.einsum("bkij,bkj->bki", Rl, offsets) + pl
             tips = np.einsum("bij,bkj->bki", v["R"], p) + v["t"][:, None]
             contacts = cloud.points[np.take_along_axis(v["sets"], v["assignment"], axis=1)]

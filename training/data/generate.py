@@ -48,7 +48,8 @@ _PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pa
 #: 4: the closing sweeps' sets among the hand's own candidates (3 to 5 fingers, origin 3).
 #: 5: IK tries the reversed finger orders too (3 to 5 fingers): sets reachable only from the other side of
 #: their contacts' plane, above the table, are found.
-LABELS_REVISION = 5
+#: 6: IK may touch with round tips rolled (sphere pads, rounded fingertips: Hand.rolled_frames, valid/pad 2).
+LABELS_REVISION = 6
 
 
 def stable_seed(*parts: object) -> int:
@@ -159,7 +160,7 @@ def _ranges(name: str, n: int, margin: float) -> np.ndarray:
 def _check(hand: Any, cloud: Cloud, sets: np.ndarray, batch: int, seed: int
            ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Oracle verdicts (B,) of sets (B, k) in batches, and IK solutions (R, t, x, assignment, residual, pad),
-    (B, ...); ``pad`` 1 where the pads' distal points touch (unigrasp.grasp.ik.IKResult.pad)."""
+    (B, ...); ``pad`` which pad points touch (unigrasp.grasp.ik.IKResult.pad: 1 distal, 2 rolled)."""
     B, d, k = len(sets), hand.dof, hand.n_fingers
     valid = np.zeros(B, dtype=bool)
     sol = {"R": np.zeros((B, 3, 3)), "t": np.zeros((B, 3)), "x": np.zeros((B, d)),

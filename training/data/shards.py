@@ -35,6 +35,7 @@ Pair shard ``pairs/<split>/<object>@<scale>/<group>.h5`` (one instance, a group 
     <hand>/valid/{rows (S,) i4, sets (S, k) i4, R (S, 3, 3) f8, t (S, 3) f8, x (S, d) f8,
                   assignment (S, k) i4, residual (S,) f8, pad (S,) u1}   the stored (spread, capped) valid
                                  sets + IK; pad 1 = the pads' distal points touch (Hand.distal_offsets),
+                                 2 = the round tips rolled (Hand.rolled_frames, labels revision 6),
                                  0 = the contact offsets (absent before labels revision 3: all 0)
     <hand>/relaxed_positive/{rows (R,) i4, witness (R,) i4}   the relaxation's positives (verified 0) and
                                  for each the index into valid/ of the stored set within 5 mm that labelled

@@ -31,7 +31,7 @@ import numpy as np
 from unigrasp.constants import NORMAL_TOL_DEG
 from unigrasp.geometry import unit_plane
 from unigrasp.grasp.collision import LINK_TOL_M, collision_model
-from unigrasp.grasp.ik import distal_hand
+from unigrasp.grasp.ik import distal_hand, rolled_hand
 from unigrasp.hands.model.hand import Hand
 
 #: Grid of the contact normal's elevation above the plane (radians, -pi/2 .. pi/2), and of roll angles.
@@ -69,16 +69,17 @@ def phalanx_vertices(hand: Hand, f: int) -> np.ndarray:
 
 def clearance_table(hand: Hand) -> np.ndarray:
     """need : (k, ELEVATIONS) metres, finger f's least contact height at each outward-normal elevation, the
-    least of :func:`exact_need` within NORMAL_TOL_DEG (the IK's tilt) of it, with the contact offset or the
-    distal pad point (:func:`unigrasp.grasp.ik.distal_hand`) touching. Cached on the hand."""
+    least of :func:`exact_need` within NORMAL_TOL_DEG (the IK's tilt) of it, with the contact offset, the
+    distal pad point (:func:`unigrasp.grasp.ik.distal_hand`) or the rolled tip (:func:`unigrasp.grasp.ik.
+    rolled_hand`) touching. Cached on the hand."""
     cached = hand.info.get("clearance_table")
     if isinstance(cached, np.ndarray):
         return cached
     el = elevations()
     need = exact_need(hand)
-    low = distal_hand(hand)  # the IK may touch with the pads' distal points instead (unigrasp.grasp.ik)
-    if low is not None:
-        need = np.minimum(need, exact_need(low))
+    for variant in (distal_hand(hand), rolled_hand(hand)):  # the other points the IK may touch with
+        if variant is not None:
+            need = np.minimum(need, exact_need(variant))
     # The IK may tilt the pad by up to NORMAL_TOL_DEG: the least need within that angle of each elevation.
     reach = np.abs(el[:, None] - el[None]) <= np.radians(NORMAL_TOL_DEG)  # (E, E)
     need = np.where(reach[None], need[:, None, :], np.inf).min(axis=2)

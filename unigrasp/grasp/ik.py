@@ -20,7 +20,10 @@ fingers the contact axis is matched and the free rotation about it is sampled.
 
 With a support plane, a candidate solved only through it is solved again touching with each pad's
 distal point (:attr:`Hand.distal_offsets`, the same pad face nearer the fingertip's end: a gripper picks a
-low object off a table with the ends of its pads); ``IKResult.pad`` says which point touches.
+low object off a table with the ends of its pads). A candidate still unsolved (or solved only through the
+plane) is solved again with round tips rolled (:attr:`Hand.rolled_frames`: the point of a sphere pad or a
+rounded fingertip that touches with the pad normal turned towards the fingertip's end, as a curling finger
+meets the side of an object). ``IKResult.pad`` says which point touches.
 
 The LM itself runs compiled (:mod:`unigrasp.grasp.ik_kernel`, numba), problem by problem; the plain
 numpy version over the whole batch, :func:`lm_reference`, is kept as its reference (``backend=
@@ -77,8 +80,9 @@ class IKResult:
     success : (B,) bool; pos_err : (B, k) metres; ang_err : (B, k) degrees; residual : (B,) max pos_err.
     R : (B, 3, 3), t : (B, 3) root pose in the contacts' frame; x : (B, d) independent joint values;
     assignment : (B, k) contact index assigned to each finger (finger i touches contact assignment[b, i]).
-    pad : (B,) int8, which point of each pad touches: 0 the contact offsets (``hand.tip_offsets``), 1 the
-    distal pad points (``hand.distal_offsets``); see :func:`pad_offsets`.
+    pad : (B,) int8, which point of each pad touches: PAD_CENTRE (0) the contact offsets (``hand.tip_offsets``),
+    PAD_DISTAL (1) the distal pad points (``hand.distal_offsets``), PAD_ROLLED (2) the rolled tips
+    (``hand.rolled_frames``); see :func:`pad_variant`.
     clear : (B,) bool, the solution keeps every link above the support plane (None when none was given).
     """
 
@@ -103,9 +107,37 @@ class IKResult:
 SOLUTION_FIELDS = ("success", "pos_err", "ang_err", "residual", "R", "t", "x", "assignment", "pad")
 
 
+#: ``IKResult.pad`` values: which point of each pad touches.
+PAD_CENTRE, PAD_DISTAL, PAD_ROLLED = 0, 1, 2
+
+
+def pad_variant(hand: Hand, pad: int) -> Hand:
+    """The hand as the IK solved it for ``IKResult.pad`` value ``pad``: itself, :func:`distal_hand` or
+    :func:`rolled_hand` (the hand itself where that variant does not exist)."""
+    variant = distal_hand(hand) if pad == PAD_DISTAL else rolled_hand(hand) if pad == PAD_ROLLED else None
+    return hand if variant is None else variant
+
+
 def pad_offsets(hand: Hand, pad: int) -> np.ndarray:
     """(k, 3) the points of the pads that touch, in the tip link frames, for ``IKResult.pad`` value ``pad``."""
-    return np.asarray(hand.distal_offsets if pad else hand.tip_offsets)
+    return np.asarray(pad_variant(hand, pad).tip_offsets)
+
+
+def rolled_hand(hand: Hand) -> Hand | None:
+    """The hand touching with its round tips rolled (``tip_offsets, tip_normals = hand.rolled_frames``), or
+    None when no finger's tip is round there. Built once and cached on the hand; it shares the hand's
+    collision model."""
+    cached = hand.info.get("rolled_hand")
+    if isinstance(cached, Hand) or cached is False:
+        return cached or None
+    offsets, normals = hand.rolled_frames
+    if np.allclose(offsets, hand.tip_offsets) and np.allclose(normals, hand.tip_normals):
+        hand.info["rolled_hand"] = False
+        return None
+    variant = dataclasses.replace(hand, tip_offsets=np.array(offsets), tip_normals=np.array(normals),
+                                  info={"collision_model": collision_model(hand)})
+    hand.info["rolled_hand"] = variant
+    return variant
 
 
 def distal_hand(hand: Hand) -> Hand | None:
@@ -475,6 +507,7 @@ def solve_ik(
     backend: str = "compiled",
     support_plane: tuple[np.ndarray, float] | None = None,
     distal: bool = True,
+    rolled: bool = True,
 ) -> IKResult:
     """IK for B candidate contact sets at once.
 
@@ -489,7 +522,8 @@ def solve_ik(
     backend : "compiled" (the numba kernel) or "reference" (the same LM in plain numpy), see LM_BACKENDS.
     distal : with a ``support_plane``, candidates solved only through it are solved again, the same way,
     touching with the pads' distal points (:func:`distal_hand`); where that stays above the plane it is
-    taken, with ``pad`` 1.
+    taken, with ``pad`` PAD_DISTAL. rolled : candidates still unsolved, or solved only through the plane,
+    are solved again the same way with the round tips rolled (:func:`rolled_hand`), ``pad`` PAD_ROLLED.
     """
     if backend not in LM_BACKENDS:
         raise ValueError(f"backend must be one of {sorted(LM_BACKENDS)}, got {backend!r}")
@@ -533,8 +567,17 @@ def solve_ik(
         if len(rows):
             again = solve_ik(low, c[rows], m[rows], x_seeds=x_seeds, retry_seeds=retry_seeds, iterations=iterations,
                              rolls=rolls, seed=seed, prefer=None if pref is None else pref[rows], backend=backend,
-                             support_plane=support_plane, distal=False)
-            again.pad[:] = 1
+                             support_plane=support_plane, distal=False, rolled=False)
+            again.pad[:] = PAD_DISTAL
+            _merge(res, again, rows)
+    turned = rolled_hand(hand) if rolled else None
+    if turned is not None:
+        rows = np.flatnonzero(~res.good)  # unsolved, or solved only through the table
+        if len(rows):
+            again = solve_ik(turned, c[rows], m[rows], x_seeds=x_seeds, retry_seeds=retry_seeds,
+                             iterations=iterations, rolls=rolls, seed=seed, prefer=None if pref is None else pref[rows],
+                             backend=backend, support_plane=support_plane, distal=False, rolled=False)
+            again.pad[:] = PAD_ROLLED
             _merge(res, again, rows)
     return res
 

@@ -316,10 +316,10 @@ def _above(hand: Hand, shape: dict[str, np.ndarray], s: int, c: np.ndarray, m: n
     """(R,) bool: sets with contacts c and outward normals m (R, k, 3) where the hand, at the configuration
     s it matched and posed onto them as the IK's seed would pose it (two fingers: at one of its rolls about
     the contact axis), stays within TABLE_SLACK_M of the support plane -- touching with the pad centres, or
-    (where those enter the table) with the pads' distal points, as the IK may (:func:`unigrasp.grasp.ik.
-    distal_hand`)."""
+    (where those enter the table) with the pads' distal points or the rolled tips, as the IK may
+    (:func:`unigrasp.grasp.ik.distal_hand`, :func:`unigrasp.grasp.ik.rolled_hand`)."""
     from unigrasp.grasp.collision import reaches_below
-    from unigrasp.grasp.ik import distal_hand, seed_poses
+    from unigrasp.grasp.ik import distal_hand, rolled_hand, seed_poses
 
     x = np.broadcast_to(shape["X"][s], (len(c), hand.dof))
 
@@ -333,11 +333,11 @@ def _above(hand: Hand, shape: dict[str, np.ndarray], s: int, c: np.ndarray, m: n
         return out
 
     keep = clear(np.arange(len(c)), shape["tips"][s], shape["pads"][s])
-    variant = distal_hand(hand)
-    if variant is not None and not keep.all():
-        rows = np.flatnonzero(~keep)
-        tips, pads = variant.tip_frames(shape["X"][s][None])
-        keep[rows] = clear(rows, tips[0], pads[0])
+    for variant in (distal_hand(hand), rolled_hand(hand)):
+        if variant is not None and not keep.all():
+            rows = np.flatnonzero(~keep)
+            tips, pads = variant.tip_frames(shape["X"][s][None])
+            keep[rows] = clear(rows, tips[0], pads[0])
     return keep
 
 

@@ -21,7 +21,8 @@ class Grasp:
     indices : (k,) cloud indices of the contacts, in finger order (finger i touches indices[i]);
     R : (3, 3), t : (3,) hand root pose; x : (d,) independent joint values; ik_error_m : the IK residual;
     pads : (k, 3) the point of each finger's tip link (its frame) that touches its contact: the contact
-    offset, or the pad's distal point (:attr:`Hand.distal_offsets`); None without IK, or when unknown
+    offset, the pad's distal point (:attr:`Hand.distal_offsets`) or the rolled tip's point
+    (:attr:`Hand.rolled_frames`); None without IK, or when unknown
     (then the contact offsets). source : the ranker whose set it is ("pssn", "baseline"; "" when not told).
     """
 

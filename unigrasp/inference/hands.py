@@ -14,7 +14,7 @@ import numpy as np
 
 from unigrasp.grasp.clearance import clearance_table
 from unigrasp.grasp.collision import collision_model
-from unigrasp.grasp.ik import distal_hand
+from unigrasp.grasp.ik import distal_hand, rolled_hand
 from unigrasp.grasp.reach import shape_index
 from unigrasp.hands.model.hand import Hand
 
@@ -58,11 +58,13 @@ def prepare_hand(hand: Hand, embedder: HandEmbedder | None = None) -> PreparedHa
     t1 = time.perf_counter()
     # Tables that IK and collision build on first use: the collision pieces, the tree's cached arrays
     # (touched by one Jacobian evaluation), the approach direction, the hand touching with its distal pad
-    # points and the support-plane clearance table (both used whenever a request gives a table).
+    # points and with its round tips rolled, and the support-plane clearance table (used whenever a request
+    # gives a table).
     collision_model(hand)
     hand.tip_jacobians(hand.central[None])
     _ = hand.approach
     distal_hand(hand)
+    rolled_hand(hand)
     clearance_table(hand)
     shape_index(hand)  # 3 fingers: the fingertip shapes both rankers' sets are ordered by (unigrasp.grasp.reach)
     t2 = time.perf_counter()

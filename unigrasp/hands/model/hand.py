@@ -204,6 +204,19 @@ class Hand:
         return out
 
     @cached_property
+    def rolled_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """(k, 3) offsets and (k, 3) normals, in the tip link frames: where each finger's tip touches with its
+        pad normal turned towards the fingertip's end (:func:`unigrasp.hands.model.pads.rolled_pad_frames`);
+        the contact offset and pad normal themselves for a finger whose tip is flat there."""
+        from unigrasp.hands.model.pads import rolled_pad_frames
+
+        tips = [self.tree.link_names[int(i)] for i in self.tip_links]
+        p, n = rolled_pad_frames(self.tree, self.link_meshes, tips, self.tip_offsets, self.tip_normals, self.central)
+        p.flags.writeable = False
+        n.flags.writeable = False
+        return p, n
+
+    @cached_property
     def approach(self) -> np.ndarray:
         """(3,) unit direction in the root frame along which the hand moves in to close: from the root
         origin to the centroid of the contact points at the central configuration."""

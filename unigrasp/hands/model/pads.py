@@ -251,6 +251,27 @@ DISTAL_FLAT_M, DISTAL_NORMAL_DEG = 0.0015, 15.0
 DISTAL_EDGE_M, DISTAL_MIN_SHIFT_M = 0.003, 0.003
 
 
+def end_directions(tree: KinematicTree, tips: list[str], offsets: np.ndarray, normals: np.ndarray,
+                   x0: np.ndarray) -> np.ndarray:
+    """(k, 3) unit directions, in the tip link frames, from each contact ``offsets`` towards its fingertip's end:
+    away from the joint that moves the tip, along the pad's plane (normals (k, 3)), at x0; zero rows where
+    there is none (a tip no joint moves, a contact on the joint's line)."""
+    out = np.zeros((len(tips), 3))
+    idx = np.array([tree.link_index(t) for t in tips])
+    R, p = tree.link_poses(x0[None], idx)
+    _, pj = tree.joint_poses(x0[None])
+    for f in range(len(tips)):  # fingers
+        j = int(tree.link_joint[idx[f]])
+        if j < 0:
+            continue
+        n = normals[f] / max(float(np.linalg.norm(normals[f])), 1e-12)
+        e = offsets[f] - R[0, f].T @ (pj[0, j] - p[0, f])  # from the moving joint's origin, in the tip frame
+        e = e - (e @ n) * n
+        if np.linalg.norm(e) >= 1e-6:
+            out[f] = e / np.linalg.norm(e)
+    return out
+
+
 def distal_pad_offsets(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
                        offsets: np.ndarray, normals: np.ndarray, x0: np.ndarray) -> np.ndarray:
     """(k, 3) a second contact point per finger, in its tip link frame: on the same pad face as the contact
@@ -262,23 +283,13 @@ def distal_pad_offsets(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], 
     Cost is bounded: a ray per step (at most DISTAL_MAX_M / DISTAL_STEP_M), cast by
     :func:`unigrasp.clouds.render.cast_rays` on the tip mesh of at most PAD_MAX_FACES faces (:func:`pad_mesh`)."""
     out = np.array(offsets, dtype=float)
-    idx = np.array([tree.link_index(t) for t in tips])
-    R, p = tree.link_poses(x0[None], idx)
-    _, pj = tree.joint_poses(x0[None])
+    ends = end_directions(tree, tips, offsets, normals, x0)
     steps = np.arange(0.0, DISTAL_MAX_M + 1e-12, DISTAL_STEP_M)
     for f, tip in enumerate(tips):
-        if tip not in meshes:
+        if tip not in meshes or not ends[f].any():
             continue
         n = normals[f] / max(float(np.linalg.norm(normals[f])), 1e-12)
-        j = int(tree.link_joint[idx[f]])
-        if j < 0:
-            continue
-        joint = R[0, f].T @ (pj[0, j] - p[0, f])  # the moving joint's origin in the tip frame
-        e = offsets[f] - joint
-        e -= (e @ n) * n
-        if np.linalg.norm(e) < 1e-6:
-            continue
-        e /= np.linalg.norm(e)
+        e = ends[f]
         mesh = pad_mesh(meshes[tip])
         lift = 0.02  # rays start this far out of the pad's plane and look back into it
         origins = offsets[f] + steps[:, None] * e + lift * n
@@ -296,3 +307,41 @@ def distal_pad_offsets(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], 
         i = int(np.argmin(np.abs(steps - shift)))
         out[f] = offsets[f] + steps[i] * e + height[i] * n
     return out
+
+
+#: The rolled pad frame (:func:`rolled_pad_frames`): the pad normal turned ROLL_DEG towards the fingertip's end;
+#: the tip's surface point that faces that way is kept where the surface there faces within ROLL_NORMAL_DEG of
+#: it (a round tip) and lies within ROLL_MAX_SHIFT_M of the contact.
+ROLL_DEG = 30.0
+ROLL_NORMAL_DEG = 15.0
+ROLL_MAX_SHIFT_M = 0.02
+
+
+def rolled_pad_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
+                      offsets: np.ndarray, normals: np.ndarray, x0: np.ndarray, angle_deg: float = ROLL_DEG
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """(k, 3) offsets and (k, 3) normals, in the tip link frames: per finger, the point where its tip touches
+    with the pad normal turned ``angle_deg`` towards the fingertip's end (:func:`end_directions`) -- a round
+    tip (a sphere pad, a rounded fingertip) rolls on the surface, and a curling finger that meets the side of
+    an object does so with its pad turned that way. The point is the tip mesh's (:func:`pad_mesh`) vertex
+    farthest along the turned normal, kept only where the mesh's normal there is within ROLL_NORMAL_DEG of it
+    and it lies within ROLL_MAX_SHIFT_M of the contact; a finger whose tip is flat there (a box pad's edge)
+    keeps its contact offset and normal. Cost: one product over the tip mesh's vertices per finger."""
+    out_p = np.array(offsets, dtype=float)
+    out_n = np.array(normals, dtype=float)
+    ends = end_directions(tree, tips, offsets, normals, x0)
+    a = np.radians(angle_deg)
+    for f, tip in enumerate(tips):
+        if tip not in meshes or not ends[f].any():
+            continue
+        n = normals[f] / max(float(np.linalg.norm(normals[f])), 1e-12)
+        turned = np.cos(a) * n + np.sin(a) * ends[f]
+        turned /= np.linalg.norm(turned)
+        mesh = pad_mesh(meshes[tip])
+        i = int(np.argmax(mesh.vertices @ turned))
+        point = np.asarray(mesh.vertices[i], dtype=float)
+        if (mesh.vertex_normals[i] @ turned < np.cos(np.radians(ROLL_NORMAL_DEG))
+                or np.linalg.norm(point - offsets[f]) > ROLL_MAX_SHIFT_M):
+            continue
+        out_p[f], out_n[f] = point, turned
+    return out_p, out_n
