@@ -170,8 +170,9 @@ def test_relaxed_labels_agree_with_the_oracle(ray_built):
     A floor, not a target: the relaxation's negatives are its weak labels (a set far from every stored valid
     set may still be valid), and since the IK may touch with the pads' distal points (labels revision 3) the
     oracle accepts many more sets near the table: on this tiny build every disagreement is a relaxation
-    negative the oracle finds valid (65 % agreement; 72 % before; the cpu build's audit: 81.7 %, card).
-    Training keeps the oracle's labels only for that reason."""
+    negative the oracle finds valid (65 % agreement; 72 % before; the cpu build's audit: 81.7 %, card). Since
+    round tips may roll (labels revision 6) it accepts more again: 57 % here. Training keeps the oracle's
+    labels only for that reason."""
     cfg, _ = ray_built
     rng = np.random.default_rng(7)
     agree = total = 0
@@ -188,7 +189,7 @@ def test_relaxed_labels_agree_with_the_oracle(ray_built):
             agree += int((v.valid == h["label"][rows].astype(bool)).sum())
             total += len(rows)
     print(f"\nrelaxation vs oracle on {total} unchecked candidates: {100 * agree / total:.1f} % agree")
-    assert total >= 40 and agree / total >= 0.6
+    assert total >= 40 and agree / total >= 0.5
 
 
 def test_schema_2_round_trip(ray_built):
