@@ -7,8 +7,11 @@ the pad normal pressing at contact a (minus the surface's outward normal); rigid
 configuration has every side within DIST_TOL_M and every cosine within COS_TOL of the set's: a nearest-neighbour
 query in the L-infinity norm, the features scaled by the tolerances, against POOL configurations (uniform in
 the joint limits, plus the hand's own central and corner ones). The query is approximate (SEARCH_EPS): it may
-miss a fitting shape, never report a shape that is not within the tolerances. (The pads' distal points, where
-the IK may touch instead, :func:`unigrasp.grasp.ik.distal_hand`, changed no fit fraction measured: left out.)
+miss a fitting shape, never report a shape that is not within the tolerances. A hand with round tips also
+has its shapes touching with the tips rolled (:func:`unigrasp.grasp.ik.rolled_hand`: the pad normals turned
+30 degrees, which moves the cosines by up to about 0.5) at the same configurations, since the IK may touch that
+way. (The pads' distal points, :func:`unigrasp.grasp.ik.distal_hand`, changed no fit fraction measured: left
+out.)
 
 It is a necessary condition only up to the sampling: a set may fit and still fail the IK (the tolerances are
 the IK's, a little wider) or collide. On the shipped 3-finger network's top 64 sets of the test cases
@@ -29,7 +32,7 @@ from scipy.spatial import cKDTree
 
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.baseline import Ranking
-from unigrasp.grasp.ik import assignments
+from unigrasp.grasp.ik import assignments, rolled_hand
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.proposals import COS_TOL, edge_cosines  # pad-edge cosines match within the proposals' tolerance
 from unigrasp.hands.model.hand import Hand
@@ -78,8 +81,11 @@ def shape_index(hand: Hand) -> cKDTree | None:
             return cached
         rng = np.random.default_rng(0)
         X = np.vstack([hand.configurations(), rng.uniform(hand.lower, hand.upper, (POOL, hand.dof))])
-        p, pad = hand.tip_frames(X)
-        tree = cKDTree(_features(p, pad))
+        features = [_features(*hand.tip_frames(X))]
+        turned = rolled_hand(hand)
+        if turned is not None:  # the shapes it takes touching with its round tips rolled, as the IK may
+            features.append(_features(*turned.tip_frames(X)))
+        tree = cKDTree(np.vstack(features))
         # How densely the samples cover the hand's shapes: the share of fresh uniform configurations that fit
         Y = np.random.default_rng(1).uniform(hand.lower, hand.upper, (COVERAGE_SAMPLES, hand.dof))
         d, _ = tree.query(_features(*hand.tip_frames(Y)), k=1, p=np.inf, distance_upper_bound=1.0, eps=SEARCH_EPS)
