@@ -491,8 +491,9 @@ components:
           - type: 'null'
           title: Pad Offset
           description: 'the point of the finger''s tip link, in that link''s frame, that touches the contact:
-            its contact frame offset, or the distal end of the same pad (a low object near a table is
-            taken with the pads'' ends); null when ik is false'
+            its contact frame offset, the distal end of the same pad (a low object near a table is taken
+            with the pads'' ends), or on a round tip the point that touches with the pad rolled towards
+            the fingertip''s end; null when ik is false'
       type: object
       required:
       - finger

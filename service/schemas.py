@@ -121,8 +121,9 @@ class Contact(BaseModel):
     normal: Vec3
     pad_offset: Vec3 | None = Field(
         None, description="the point of the finger's tip link, in that link's frame, that touches the contact: "
-                          "its contact frame offset, or the distal end of the same pad (a low object near a "
-                          "table is taken with the pads' ends); null when ik is false")
+                          "its contact frame offset, the distal end of the same pad (a low object near a "
+                          "table is taken with the pads' ends), or on a round tip the point that touches with "
+                          "the pad rolled towards the fingertip's end; null when ik is false")
 
 
 class Pose(BaseModel):
