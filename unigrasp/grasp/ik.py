@@ -71,6 +71,11 @@ NORMAL_AXIS_M = 0.01
 RANK_NORMAL_M = 0.05
 #: Rotations about the contact axis tried for two-finger seeds.
 TWO_FINGER_ROLLS = 4
+#: The rolled tips (:func:`rolled_hand`) are tried on the sets still not solved whose best attempt left every tip
+#: within this of its contact. On the first 256 sets of 9 (hand, object) baseline cases (procedural sphere pads,
+#: kinova-2f, allegro-3f, jaco-3f; 2026-12-22) the rolled tips solved 135 sets, all of them within 7.5 mm;
+#: this gate keeps 69 % of the unsolved sets (the others are misses by centimetres).
+ROLL_GATE_M = 2 * CONTACT_TOL_M
 
 
 @dataclass
@@ -522,8 +527,9 @@ def solve_ik(
     backend : "compiled" (the numba kernel) or "reference" (the same LM in plain numpy), see LM_BACKENDS.
     distal : with a ``support_plane``, candidates solved only through it are solved again, the same way,
     touching with the pads' distal points (:func:`distal_hand`); where that stays above the plane it is
-    taken, with ``pad`` PAD_DISTAL. rolled : candidates still unsolved, or solved only through the plane,
-    are solved again the same way with the round tips rolled (:func:`rolled_hand`), ``pad`` PAD_ROLLED.
+    taken, with ``pad`` PAD_DISTAL. rolled : candidates still unsolved, or solved only through the plane, whose
+    best attempt has every tip within ROLL_GATE_M of its contact, are solved again the same way with the round
+    tips rolled (:func:`rolled_hand`), ``pad`` PAD_ROLLED.
     """
     if backend not in LM_BACKENDS:
         raise ValueError(f"backend must be one of {sorted(LM_BACKENDS)}, got {backend!r}")
@@ -572,7 +578,9 @@ def solve_ik(
             _merge(res, again, rows)
     turned = rolled_hand(hand) if rolled else None
     if turned is not None:
-        rows = np.flatnonzero(~res.good)  # unsolved, or solved only through the table
+        # unsolved or solved only through the table, with every tip already near its contact: the rolled point
+        # is a few mm from the pad's, so a set the pads miss by more is not one the rolled tips reach
+        rows = np.flatnonzero(~res.good & (res.pos_err.max(axis=1) < ROLL_GATE_M))
         if len(rows):
             again = solve_ik(turned, c[rows], m[rows], x_seeds=x_seeds, retry_seeds=retry_seeds,
                              iterations=iterations, rolls=rolls, seed=seed, prefer=None if pref is None else pref[rows],
