@@ -72,6 +72,7 @@ def _plan(job: tuple[str, str, int]) -> dict[str, Any]:
             "candidates_ms": res.timing_ms["candidates"], "timed_out": bool(res.timed_out),
             "force_closure": int(s.force_closure), "ik_solved": int(s.ik_solved),
             "collision_free": int(s.collision_free),
+            # grasps touching with other points than the pad centres (distal or rolled; the key predates the rolled)
             "distal": sum(int(g.pads is not None and not np.allclose(g.pads, hand.tip_offsets)) for g in res.grasps)}
 
 
@@ -203,12 +204,13 @@ def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_obj
              "'No grasp exists' (2 fingers): failed plans where no pair of the cloud's points within the hand's "
              "opening (+ 5 mm) is in force closure, checked over every pair, so no 2-finger grasp of that cloud "
              "exists under the oracle's friction; 'success where one can' leaves them out. "
-             "'Distal pads': successful plans with a grasp that touches with the pads' distal points (the pad "
-             "centres would enter the table)."
+             "'Other pad points': successful plans with a grasp that touches with other points than the pad "
+             "centres: the pads' distal points (the pad centres would enter the table) or, on round tips, the "
+             "rolled ones (the pad normal turned towards the fingertip's end)."
              + (f" 'Before': success and median of {before_name} on the same plans." if before else ""), "",
              "| hand | fingers | plans | success | target | objects that fit: plans, success | no grasp exists: "
              "plans, success where one can | median (s) | p90 (s) "
-             "| median when found (s) | budget spent | failed: t / fc / ik / col | distal pads | meets both |"
+             "| median when found (s) | budget spent | failed: t / fc / ik / col | other pad points | meets both |"
              + (" before: success, median (s) |" if before else ""),
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|" + ("---:|" if before else "")]
     for r in summary:
