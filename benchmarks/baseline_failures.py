@@ -34,7 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from training.data.hands import load_dataset_hand  # noqa: I001  (before benchmarks.*: see benchmarks/baseline.py)
+from training.data.hands import load_dataset_hand, procedural_id  # noqa: I001  (before benchmarks.*: see benchmarks/baseline.py)
 
 from benchmarks.common import RESULTS, write_json, write_section
 from benchmarks.grasp import TABLE
@@ -43,7 +43,7 @@ from unigrasp.clouds.normals import estimate_normals
 from unigrasp.clouds.objects.instances import object_instance
 from unigrasp.constants import NORMAL_TOL_DEG
 from unigrasp.grasp import ik
-from unigrasp.grasp.baseline import FIRST_HEURISTICS, rank_baseline
+from unigrasp.grasp.baseline import FIRST_HEURISTICS, MAX_CANDIDATES, rank_baseline
 from unigrasp.grasp.clearance import clears_support
 from unigrasp.grasp.closing import closing_sets
 from unigrasp.grasp.collision import below_plane, hand_collides
@@ -72,8 +72,8 @@ def diagnose(hand_name: str, obj: str, scale: int, n_sets: int) -> dict[str, Any
     pts = object_instance(obj, scale).cloud().points
     cloud = Cloud(pts, estimate_normals(pts))
     k = hand.n_fingers
-    first = rank_baseline(hand, cloud, max_candidates=FIRST_HEURISTICS if k == 3 else 20_000, support_plane=TABLE,
-                          heuristics=k <= 3)
+    first = rank_baseline(hand, cloud, max_candidates=FIRST_HEURISTICS if k == 3 else MAX_CANDIDATES,
+                          support_plane=TABLE, heuristics=k <= 3)  # the first ranking, as plan_baseline makes it
     sets = first.sets[:n_sets]
     sets = sets[clears_support(hand, cloud.points, cloud.normals, sets, TABLE)]
     out: dict[str, Any] = {"hand": hand_name, "object": obj, "scale": scale, "height_m": float(np.ptp(pts[:, 2])),
@@ -108,9 +108,10 @@ def by_kind(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Success of the procedural grippers' plans by family and by pad shape."""
     groups: dict[str, list[bool]] = defaultdict(list)
     for r in rows:
-        if not str(r["hand"]).startswith("proc"):
+        procedural = procedural_id(str(r["hand"]))
+        if procedural is None:  # a catalog hand
             continue
-        spec = sample_spec(int(str(r["hand"]).split("_")[1]), int(str(r["hand"])[4:str(r["hand"]).index("_")]))
+        spec = sample_spec(*procedural)
         for key in (f"family {spec.family}", f"pads {spec.pad_shape}"):
             groups[key].append(int(r["found"]) > 0)
     return [{"kind": key, "plans": len(v), "success": float(np.mean(v))} for key, v in sorted(groups.items())]

@@ -28,15 +28,21 @@ def procedural_names(count: int, stream: int = 0) -> list[str]:
     return [gripper_name(i, stream) for i in range(count)]
 
 
+def procedural_id(name: str) -> tuple[int, int] | None:
+    """(seed, stream) of a procedural gripper's name (``proc_00042``: 42, 0; ``proc9_00042``: 42, 9), else None."""
+    m = _PROCEDURAL.match(name)
+    return None if m is None else (int(m.group(2)), int(m.group(1) or 0))
+
+
 @lru_cache(maxsize=64)
 def load_dataset_hand(name: str) -> Hand:
     """A catalog hand (``panda-hand``) or a procedural gripper (``proc_00042``, ``proc7_00042``), cached per process."""
-    m = _PROCEDURAL.match(name)
-    if m:
+    procedural = procedural_id(name)
+    if procedural is not None:
         from unigrasp.hands.model.loader import load_hand
         from unigrasp.hands.sources.procedural import generate_gripper
 
-        stream, seed = int(m.group(1) or 0), int(m.group(2))
+        seed, stream = procedural
         gname, urdf = generate_gripper(seed, stream)
         hand = load_hand(urdf.encode(), filename=gname + ".urdf")
     else:

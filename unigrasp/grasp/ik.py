@@ -33,6 +33,7 @@ numpy version over the whole batch, :func:`lm_reference`, is kept as its referen
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,31 +133,28 @@ def rolled_hand(hand: Hand) -> Hand | None:
     """The hand touching with its round tips rolled (``tip_offsets, tip_normals = hand.rolled_frames``), or
     None when no finger's tip is round there. Built once and cached on the hand; it shares the hand's
     collision model."""
-    cached = hand.info.get("rolled_hand")
-    if isinstance(cached, Hand) or cached is False:
-        return cached or None
-    offsets, normals = hand.rolled_frames
-    if np.allclose(offsets, hand.tip_offsets) and np.allclose(normals, hand.tip_normals):
-        hand.info["rolled_hand"] = False
-        return None
-    variant = dataclasses.replace(hand, tip_offsets=np.array(offsets), tip_normals=np.array(normals),
-                                  info={"collision_model": collision_model(hand)})
-    hand.info["rolled_hand"] = variant
-    return variant
+    return _touching_with(hand, "rolled_hand", lambda: hand.rolled_frames)
 
 
 def distal_hand(hand: Hand) -> Hand | None:
     """The hand touching with its distal pad points (``tip_offsets = hand.distal_offsets``), or None when no
     finger has one. Built once and cached on the hand; it shares the hand's collision model."""
-    cached = hand.info.get("distal_hand")
+    return _touching_with(hand, "distal_hand", lambda: (hand.distal_offsets, hand.tip_normals))
+
+
+def _touching_with(hand: Hand, key: str, frames: Callable[[], tuple[np.ndarray, np.ndarray]]) -> Hand | None:
+    """The hand touching with other pad points and normals, ``frames()`` -> (k, 3), (k, 3), cached in
+    ``hand.info[key]`` (False: they are the hand's own); the variant shares the hand's collision model."""
+    cached = hand.info.get(key)
     if isinstance(cached, Hand) or cached is False:
         return cached or None
-    if np.allclose(hand.distal_offsets, hand.tip_offsets):
-        hand.info["distal_hand"] = False
+    offsets, normals = frames()
+    if np.allclose(offsets, hand.tip_offsets) and np.allclose(normals, hand.tip_normals):
+        hand.info[key] = False
         return None
-    variant = dataclasses.replace(hand, tip_offsets=np.array(hand.distal_offsets),
+    variant = dataclasses.replace(hand, tip_offsets=np.array(offsets), tip_normals=np.array(normals),
                                   info={"collision_model": collision_model(hand)})
-    hand.info["distal_hand"] = variant
+    hand.info[key] = variant
     return variant
 
 
@@ -567,26 +565,25 @@ def solve_ik(
         again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail],
                              retry_assign, backend, support_plane)
         _merge(res, again, fail)
+
+    def again_with(variant: Hand, rows: np.ndarray, pad: int) -> None:
+        """Solve ``rows`` again, the same way, touching with ``variant``'s pad points; keep what is better."""
+        if len(rows):
+            again = solve_ik(variant, c[rows], m[rows], x_seeds=x_seeds, retry_seeds=retry_seeds,
+                             iterations=iterations, rolls=rolls, seed=seed, prefer=None if pref is None else pref[rows],
+                             backend=backend, support_plane=support_plane, distal=False, rolled=False)
+            again.pad[:] = pad
+            _merge(res, again, rows)
+
     low = distal_hand(hand) if distal and support_plane is not None else None
     if low is not None and res.clear is not None:
         rows = np.flatnonzero(res.success & ~res.clear)  # solved, but only through the table
-        if len(rows):
-            again = solve_ik(low, c[rows], m[rows], x_seeds=x_seeds, retry_seeds=retry_seeds, iterations=iterations,
-                             rolls=rolls, seed=seed, prefer=None if pref is None else pref[rows], backend=backend,
-                             support_plane=support_plane, distal=False, rolled=False)
-            again.pad[:] = PAD_DISTAL
-            _merge(res, again, rows)
+        again_with(low, rows, PAD_DISTAL)
     turned = rolled_hand(hand) if rolled else None
     if turned is not None:
         # unsolved or solved only through the table, with every tip already near its contact: the rolled point
         # is a few mm from the pad's, so a set the pads miss by more is not one the rolled tips reach
-        rows = np.flatnonzero(~res.good & (res.pos_err.max(axis=1) < ROLL_GATE_M))
-        if len(rows):
-            again = solve_ik(turned, c[rows], m[rows], x_seeds=x_seeds, retry_seeds=retry_seeds,
-                             iterations=iterations, rolls=rolls, seed=seed, prefer=None if pref is None else pref[rows],
-                             backend=backend, support_plane=support_plane, distal=False, rolled=False)
-            again.pad[:] = PAD_ROLLED
-            _merge(res, again, rows)
+        again_with(turned, np.flatnonzero(~res.good & (res.pos_err.max(axis=1) < ROLL_GATE_M)), PAD_ROLLED)
     return res
 
 
