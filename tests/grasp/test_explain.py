@@ -105,17 +105,19 @@ def test_support_plane_above_the_object(panda: Hand) -> None:
     assert res.stats.below_support == 0 and len(res.grasps) == 1 and _codes(panda, res, 1, pts, TABLE) == []
 
 
-def test_object_too_flat_for_the_fingers(panda: Hand) -> None:
-    """A 1 mm plate: every pair in force closure has a contact too low for the Panda's fingers (unigrasp.grasp.
-    clearance, with the pads' distal points too: 3 mm short of the pads' ends, so a 2 mm plate is taken with
-    them within the IK's 5 mm), none goes to the oracle and the hint says why; a 1 cm plate gets a grasp."""
+def test_object_too_flat_for_the_fingers() -> None:
+    """A 1 mm plate: every pair in force closure has a contact too low for the Robotiq 2F-140's fingers
+    (unigrasp.grasp.clearance, with the pads' distal points too: its pads are long and flat, so they neither
+    roll nor tip onto an edge), none goes to the oracle and the hint says why; a 1 cm plate gets a grasp.
+    (The Panda's pads tip onto their end edges, which reach a 1 mm plate's sides within the tolerances.)"""
+    hand = load_catalog_hand("robotiq-2f-140")
     pts, nrm = _box((0.05, 0.04, 0.001))
-    res = plan_baseline(panda, pts, nrm, top_k=1, support_plane=TABLE, timeout_s=5.0, max_candidates=300)
+    res = plan_baseline(hand, pts, nrm, top_k=1, support_plane=TABLE, timeout_s=5.0, max_candidates=300)
     assert res.stats.force_closure > 0 and res.stats.too_low == res.stats.force_closure
     assert res.candidates_evaluated == 0 and not res.grasps
-    assert _codes(panda, res, 1, pts, TABLE) == ["too-close-to-support"]
+    assert _codes(hand, res, 1, pts, TABLE) == ["too-close-to-support"]
     pts, nrm = _box((0.05, 0.04, 0.01))
-    res = plan_baseline(panda, pts, nrm, top_k=1, support_plane=TABLE, timeout_s=5.0, max_candidates=300)
+    res = plan_baseline(hand, pts, nrm, top_k=1, support_plane=TABLE, timeout_s=5.0, max_candidates=300)
     assert 0 < res.stats.too_low < res.stats.force_closure and len(res.grasps) == 1
 
 

@@ -135,9 +135,38 @@ def test_a_sphere_pad_rolls_towards_the_fingertip() -> None:
         assert 1e-3 < np.linalg.norm(shift) < pads.ROLL_MAX_SHIFT_M and shift @ ends[k] > 0
 
 
-def test_a_flat_pad_does_not_roll() -> None:
-    """The pad box of the padded gripper is flat where its normal would turn (its edge): its rolled frames
-    are its contact frames."""
+def test_a_box_pad_tips_onto_its_end_edge() -> None:
+    """The pad box of the padded gripper has no round end: turned towards the fingertip's end, it touches with
+    the edge where its pad face meets its end face (trimesh: the point is on both faces' planes, at the pad's
+    centre line), and the turned normal lies between those faces' normals (an edge touches with any normal
+    between them)."""
     hand = loader.load_hand(URDF.encode(), filename="padded.urdf")
     p, n = hand.rolled_frames
+    box_top = 0.05 + 0.01  # the box's centre height + half its length: its end face (the tip's end is +z)
+    for k in range(2):
+        assert p[k] == pytest.approx([R + PAD, 0.0, box_top], abs=1e-6)
+        assert n[k] @ [1.0, 0.0, 0.0] == pytest.approx(np.cos(np.radians(pads.ROLL_DEG)), abs=1e-6)
+        assert n[k] @ [0.0, 0.0, 1.0] == pytest.approx(np.sin(np.radians(pads.ROLL_DEG)), abs=1e-6)
+        v = np.asarray(hand.link_meshes[hand.fingers[k].tip_link].vertices)
+        assert (v @ n[k]).max() <= p[k] @ n[k] + 1e-9  # nothing of the tip is past the plane it touches
+
+
+def test_a_long_flat_pad_and_a_corner_do_not_roll(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A pad whose end edge is farther than ROLL_MAX_SHIFT_M from the contact (4 cm) keeps its contact frame,
+    and so does a tip that meets the turned plane with one corner only (a pyramid's apex, not an edge)."""
+    long_tip = TIP.replace('length="0.06"', 'length="0.12"').replace('0.012 0.02', '0.012 0.08')
+    long_tip = long_tip.replace('0.05"/><geometry><box', '0.08"/><geometry><box')
+    hand = loader.load_hand(URDF.replace(TIP, long_tip).encode(), filename="long.urdf")
+    p, n = hand.rolled_frames
     assert np.allclose(p, hand.tip_offsets) and np.allclose(n, hand.tip_normals)
+    monkeypatch.setattr(pads, "ROLL_MAX_SHIFT_M", 0.05)  # the same pad does tip onto its edge, 4 cm away
+    p = pads.rolled_pad_frames(hand.tree, hand.link_meshes, [f.tip_link for f in hand.fingers], hand.tip_offsets,
+                               hand.tip_normals, hand.central)[0]
+    assert np.allclose(np.linalg.norm(p - hand.tip_offsets, axis=1), 0.04, atol=1e-6)
+    import trimesh
+
+    apex = trimesh.Trimesh([[0, -0.01, 0], [0, 0.01, 0], [0.01, 0, 0.01], [0, 0, 0.02]],
+                           [[0, 1, 2], [0, 2, 3], [1, 3, 2], [0, 3, 1]])
+    turned = np.array([np.cos(np.radians(30)), 0.0, np.sin(np.radians(30))])
+    h = apex.vertices @ turned
+    assert pads._edge_point(apex, apex.vertices[h >= h.max() - pads.ROLL_TIE_M], np.zeros(3), turned) is None

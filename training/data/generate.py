@@ -49,7 +49,8 @@ _PAIR_FIELDS = (*_INSTANCE_FIELDS, "checks_per_pair", "valid_cap", "audit_per_pa
 #: 5: IK tries the reversed finger orders too (3 to 5 fingers): sets reachable only from the other side of
 #: their contacts' plane, above the table, are found.
 #: 6: IK may touch with round tips rolled (sphere pads, rounded fingertips: Hand.rolled_frames, valid/pad 2).
-LABELS_REVISION = 6
+#: 7: box pads and edged fingertips tip onto their end edge the same way (pads.rolled_pad_frames' edges).
+LABELS_REVISION = 7
 
 
 def stable_seed(*parts: object) -> int:

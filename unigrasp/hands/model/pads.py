@@ -311,10 +311,43 @@ def distal_pad_offsets(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], 
 
 #: The rolled pad frame (:func:`rolled_pad_frames`): the pad normal turned ROLL_DEG towards the fingertip's end;
 #: the tip's surface point that faces that way is kept where the surface there faces within ROLL_NORMAL_DEG of
-#: it (a round tip) and lies within ROLL_MAX_SHIFT_M of the contact.
+#: it (a round tip) or is an edge at least ROLL_EDGE_MIN_M long (a box pad's end), and lies within
+#: ROLL_MAX_SHIFT_M of the contact.
 ROLL_DEG = 30.0
 ROLL_NORMAL_DEG = 15.0
 ROLL_MAX_SHIFT_M = 0.02
+#: The vertices within ROLL_TIE_M of the farthest one along the turned normal are where the tip touches a plane
+#: of that normal (at most ROLL_TIE_MAX of them); they make an edge where they lie in a band at least
+#: ROLL_EDGE_MIN_M long and at most ROLL_EDGE_WIDTH_M wide (a rounded, tessellated edge is a few mm wide),
+#: and the point found on it must lie within ROLL_TIE_M of the tip's surface and of that plane.
+ROLL_TIE_M = 1e-3
+ROLL_TIE_MAX = 512
+ROLL_EDGE_MIN_M = 3e-3
+ROLL_EDGE_WIDTH_M = 4e-3
+
+
+def _edge_point(mesh: trimesh.Trimesh, tied: np.ndarray, target: np.ndarray, turned: np.ndarray
+                ) -> np.ndarray | None:
+    """The point nearest ``target`` of the edge that the vertices ``tied`` (T, 3) make (the segment between the
+    two farthest apart, every other within ROLL_EDGE_WIDTH_M of it), or None where they make no edge: a
+    corner, a band shorter than ROLL_EDGE_MIN_M, a face, or a point off the surface or below the plane of
+    normal ``turned`` the vertices touch (two bumps)."""
+    if not 2 <= len(tied) <= ROLL_TIE_MAX:
+        return None  # a corner; or so many vertices on one plane that they make a face, not an edge
+    d = np.linalg.norm(tied[:, None] - tied[None], axis=-1)
+    i, j = np.unravel_index(int(np.argmax(d)), d.shape)
+    a, length = tied[i], float(d[i, j])
+    if length < ROLL_EDGE_MIN_M:
+        return None
+    u = (tied[j] - a) / length
+    off_line = tied - a - ((tied - a) @ u)[:, None] * u
+    if np.linalg.norm(off_line, axis=1).max() > ROLL_EDGE_WIDTH_M:
+        return None
+    point = a + np.clip((target - a) @ u, 0.0, length) * u
+    if (np.linalg.norm(nearest_surface_point(mesh, point)[0] - point) > ROLL_TIE_M
+            or point @ turned < (tied @ turned).max() - ROLL_TIE_M):
+        return None
+    return np.asarray(point, dtype=float)
 
 
 def rolled_pad_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], tips: list[str],
@@ -322,11 +355,15 @@ def rolled_pad_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], t
                       ) -> tuple[np.ndarray, np.ndarray]:
     """(k, 3) offsets and (k, 3) normals, in the tip link frames: per finger, the point where its tip touches
     with the pad normal turned ``angle_deg`` towards the fingertip's end (:func:`end_directions`) -- a round
-    tip (a sphere pad, a rounded fingertip) rolls on the surface, and a curling finger that meets the side of
-    an object does so with its pad turned that way. The point is the tip mesh's (:func:`pad_mesh`) vertex
-    farthest along the turned normal, kept only where the mesh's normal there is within ROLL_NORMAL_DEG of it
-    and it lies within ROLL_MAX_SHIFT_M of the contact; a finger whose tip is flat there (a box pad's edge)
-    keeps its contact offset and normal. Cost: one product over the tip mesh's vertices per finger."""
+    tip (a sphere pad, a rounded fingertip) rolls on the surface, a box pad tips onto its end edge, and a
+    curling finger that meets the side of an object does so with its pad turned that way.
+
+    The point is where the tip mesh (:func:`pad_mesh`) touches a plane of the turned normal: its vertex
+    farthest along it, kept where the mesh's normal there is within ROLL_NORMAL_DEG of it (round), or else
+    the point nearest the contact of the edge the farthest vertices make (an edge's normals span its two
+    faces', so it touches with any normal between them). A finger whose tip meets that plane at a corner
+    only, or farther than ROLL_MAX_SHIFT_M from the contact (a long flat pad), keeps its contact offset and
+    normal. Cost: one product over the tip mesh's vertices and one closest-point query per finger."""
     out_p = np.array(offsets, dtype=float)
     out_n = np.array(normals, dtype=float)
     ends = end_directions(tree, tips, offsets, normals, x0)
@@ -338,10 +375,13 @@ def rolled_pad_frames(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], t
         turned = np.cos(a) * n + np.sin(a) * ends[f]
         turned /= np.linalg.norm(turned)
         mesh = pad_mesh(meshes[tip])
-        i = int(np.argmax(mesh.vertices @ turned))
-        point = np.asarray(mesh.vertices[i], dtype=float)
-        if (mesh.vertex_normals[i] @ turned < np.cos(np.radians(ROLL_NORMAL_DEG))
-                or np.linalg.norm(point - offsets[f]) > ROLL_MAX_SHIFT_M):
+        v = np.asarray(mesh.vertices, dtype=float)
+        height = v @ turned
+        i = int(np.argmax(height))
+        point: np.ndarray | None = v[i]
+        if mesh.vertex_normals[i] @ turned < np.cos(np.radians(ROLL_NORMAL_DEG)):
+            point = _edge_point(mesh, v[height >= height[i] - ROLL_TIE_M], offsets[f], turned)
+        if point is None or np.linalg.norm(point - offsets[f]) > ROLL_MAX_SHIFT_M:
             continue
         out_p[f], out_n[f] = point, turned
     return out_p, out_n
