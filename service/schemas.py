@@ -122,8 +122,8 @@ class Contact(BaseModel):
     pad_offset: Vec3 | None = Field(
         None, description="the point of the finger's tip link, in that link's frame, that touches the contact: "
                           "its contact frame offset, the distal end of the same pad (a low object near a "
-                          "table is taken with the pads' ends), or on a round tip the point that touches with "
-                          "the pad rolled towards the fingertip's end; null when ik is false")
+                          "table is taken with the pads' ends), or on a round tip or a pad's end edge the point "
+                          "that touches with the pad rolled towards the fingertip's end; null when ik is false")
 
 
 class Pose(BaseModel):

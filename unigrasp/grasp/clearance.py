@@ -27,6 +27,7 @@ and cached on it; the test itself is a table lookup per contact, vectorised over
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from unigrasp.constants import NORMAL_TOL_DEG
 from unigrasp.geometry import unit_plane
@@ -88,27 +89,42 @@ def clearance_table(hand: Hand) -> np.ndarray:
     return need
 
 
+def hull_vertices(V: np.ndarray) -> np.ndarray:
+    """The vertices of the convex hull of the points ``V`` (N, 3): a support function's largest value over V is
+    the same over them (V itself where qhull finds no volume: fewer than 5 points, or all in a plane)."""
+    if len(V) < 5:
+        return V
+    try:
+        return V[ConvexHull(V).vertices]
+    except QhullError:
+        return V
+
+
 def exact_need(hand: Hand) -> np.ndarray:
     """(k, ELEVATIONS) metres: need(m_u) of the module docstring per finger, the pad exactly against the
-    surface, at the elevations ``arcsin(m_u)`` of :func:`elevations` (0 for a finger without geometry)."""
+    surface, at the elevations ``arcsin(m_u)`` of :func:`elevations` (0 for a finger without geometry).
+
+    The depth of vertex v at (m_u, roll th) is w . d with d = m_u n - s (cos th a + sin th b) (a, b the pad
+    plane's axes), so its largest over the vertices is a support function: one product of the (E x ROLLS, 3)
+    directions with the vertices of the phalanx's hull (:func:`hull_vertices`), minus the pad point's own
+    term."""
     k = hand.n_fingers
     el = elevations()
     mu, s = np.sin(el), np.cos(el)  # m . u and the tangential share
     th = np.linspace(0.0, 2 * np.pi, ROLLS, endpoint=False)
     need = np.zeros((k, ELEVATIONS))
-    for f in range(k):  # fingers (a handful), each vectorised over vertices, rolls and elevations
-        V = phalanx_vertices(hand, f)
+    for f in range(k):  # fingers (a handful), each one product over elevations x rolls and vertices
+        V = hull_vertices(phalanx_vertices(hand, f))
         if not len(V):
             continue
         n = hand.tip_normals[f] / np.linalg.norm(hand.tip_normals[f])
         a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
         a /= np.linalg.norm(a)
         b = np.cross(n, a)
-        w = V - hand.tip_offsets[f]
-        wn, wa, wb = w @ n, w @ a, w @ b  # (V,)
-        tang = np.cos(th)[:, None] * wa + np.sin(th)[:, None] * wb  # (ROLLS, V)
-        depth = mu[:, None, None] * wn[None, None] - s[:, None, None] * tang[None]  # (E, ROLLS, V)
-        need[f] = depth.max(axis=2).min(axis=1)
+        tang = np.cos(th)[:, None] * a + np.sin(th)[:, None] * b  # (ROLLS, 3)
+        d = mu[:, None, None] * n - s[:, None, None] * tang[None]  # (E, ROLLS, 3)
+        depth = (d.reshape(-1, 3) @ V.T).max(axis=1).reshape(ELEVATIONS, ROLLS) - d @ hand.tip_offsets[f]
+        need[f] = depth.min(axis=1)
     return need
 
 

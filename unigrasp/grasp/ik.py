@@ -21,9 +21,9 @@ fingers the contact axis is matched and the free rotation about it is sampled.
 With a support plane, a candidate solved only through it is solved again touching with each pad's
 distal point (:attr:`Hand.distal_offsets`, the same pad face nearer the fingertip's end: a gripper picks a
 low object off a table with the ends of its pads). A candidate still unsolved (or solved only through the
-plane) is solved again with round tips rolled (:attr:`Hand.rolled_frames`: the point of a sphere pad or a
-rounded fingertip that touches with the pad normal turned towards the fingertip's end, as a curling finger
-meets the side of an object). ``IKResult.pad`` says which point touches.
+plane) is solved again with the tips rolled (:attr:`Hand.rolled_frames`: the point of a sphere pad, a
+rounded fingertip or a pad's end edge that touches with the pad normal turned towards the fingertip's end,
+as a curling finger meets the side of an object). ``IKResult.pad`` says which point touches.
 
 The LM itself runs compiled (:mod:`unigrasp.grasp.ik_kernel`, numba), problem by problem; the plain
 numpy version over the whole batch, :func:`lm_reference`, is kept as its reference (``backend=
@@ -130,8 +130,8 @@ def pad_offsets(hand: Hand, pad: int) -> np.ndarray:
 
 
 def rolled_hand(hand: Hand) -> Hand | None:
-    """The hand touching with its round tips rolled (``tip_offsets, tip_normals = hand.rolled_frames``), or
-    None when no finger's tip is round there. Built once and cached on the hand; it shares the hand's
+    """The hand touching with its tips rolled (``tip_offsets, tip_normals = hand.rolled_frames``), or
+    None when no finger's tip is round or edged there. Built once and cached on the hand; it shares the hand's
     collision model."""
     return _touching_with(hand, "rolled_hand", lambda: hand.rolled_frames)
 
