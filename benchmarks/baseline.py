@@ -205,8 +205,8 @@ def section(summary: list[dict[str, Any]], n_objects: int, n_proc: int, proc_obj
              "opening (+ 5 mm) is in force closure, checked over every pair, so no 2-finger grasp of that cloud "
              "exists under the oracle's friction; 'success where one can' leaves them out. "
              "'Other pad points': successful plans with a grasp that touches with other points than the pad "
-             "centres: the pads' distal points (the pad centres would enter the table) or, on round tips, the "
-             "rolled ones (the pad normal turned towards the fingertip's end)."
+             "centres: the pads' distal points (the pad centres would enter the table) or, on round tips and "
+             "pads' end edges, the rolled ones (the pad normal turned towards the fingertip's end)."
              + (f" 'Before': success and median of {before_name} on the same plans." if before else ""), "",
              "| hand | fingers | plans | success | target | objects that fit: plans, success | no grasp exists: "
              "plans, success where one can | median (s) | p90 (s) "

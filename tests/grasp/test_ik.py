@@ -96,17 +96,21 @@ def test_bad_shapes() -> None:
         solve_ik(hand, np.zeros((4, 3, 3)), np.zeros((4, 3, 3)))
 
 
-def test_round_tips_roll_onto_contacts_their_pad_centres_do_not_face() -> None:
-    """Contacts made by the forward kinematics of a sphere-padded gripper touching with its tips rolled
-    (Hand.rolled_frames) at random configurations and root poses: the IK solves them (it tries the rolled
-    tips after the pad centres), where with the pad centres alone it solves few; every solution touches
-    with the points its ``pad`` names, within the oracle's 5 mm and 30 degrees."""
+@pytest.mark.parametrize("seed", [3, 16], ids=["sphere-pads", "box-pads"])
+def test_tips_roll_onto_contacts_their_pad_centres_do_not_face(seed: int) -> None:
+    """Contacts made by the forward kinematics of a procedural gripper with curling fingers touching with its
+    tips rolled (Hand.rolled_frames: sphere pads roll, box pads tip onto their end edge) at random
+    configurations and root poses: the IK solves them (it tries the rolled tips after the pad centres), where
+    with the pad centres alone it solves few; every solution touches with the points its ``pad`` names,
+    within the oracle's 5 mm and 30 degrees."""
     import unigrasp.hands.model.loader as loader
     from unigrasp.constants import CONTACT_TOL_M, NORMAL_TOL_DEG
     from unigrasp.grasp.ik import PAD_ROLLED, rolled_hand
-    from unigrasp.hands.sources.procedural import generate_gripper
+    from unigrasp.hands.sources.procedural import generate_gripper, sample_spec
 
-    name, urdf = generate_gripper(3)  # 3 curling fingers, sphere pads
+    spec = sample_spec(seed)
+    assert (spec.n_fingers, spec.family, spec.pad_shape) == (3, "revolute", "sphere" if seed == 3 else "box")
+    name, urdf = generate_gripper(seed)
     hand = loader.load_hand(urdf.encode(), filename=f"{name}.urdf")
     turned = rolled_hand(hand)
     assert turned is not None
