@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import multiprocessing
-import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -29,19 +28,12 @@ import numpy as np
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from benchmarks.baseline_ab import _init  # a spawned worker on a given checkout's code
 from benchmarks.common import ROOT, write_json, write_section
 
 NEAR_M = 0.01  # the collision test's contact region (unigrasp.grasp.collision.CONTACT_REGION_M)
 DEEP_M = 0.003  # "deeper than 3 mm": issue 9's audit threshold
 SAMPLES = 400
-
-
-def _init(root: str) -> None:
-    """A spawned worker that imports the code of the checkout at ``root``."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    for name in [m for m in sys.modules if m.split(".")[0] in ("benchmarks", "unigrasp", "training")]:
-        del sys.modules[name]
-    sys.path.insert(0, root)
 
 
 def _audit(job: tuple[str, str, int]) -> dict[str, Any]:
