@@ -40,12 +40,18 @@ def _init(root: str) -> None:
     sys.path.insert(0, root)
 
 
-def _plan(job: tuple[str, str, int]) -> dict[str, Any]:
-    from benchmarks.baseline import _plan as plan  # the checkout's own benchmark and code
+def code_root() -> str:
+    """The checkout whose code this worker imported (to tell the two sides' rows apart)."""
     from unigrasp.grasp import ik
 
+    return str(Path(ik.__file__).resolve().parents[2])
+
+
+def _plan(job: tuple[str, str, int]) -> dict[str, Any]:
+    from benchmarks.baseline import _plan as plan  # the checkout's own benchmark and code
+
     row: dict[str, Any] = plan(job)
-    row["code"] = str(Path(ik.__file__).resolve().parents[2])
+    row["code"] = code_root()
     return row
 
 
@@ -53,7 +59,6 @@ def _plan_cloud(job: tuple[str, str, np.ndarray, np.ndarray, int, float]) -> dic
     """One plan on a given cloud with normals (the service benchmark's form), with the checkout's code."""
     from training.data.hands import load_dataset_hand  # noqa: I001 (before benchmarks.grasp, which shadows it)
     from benchmarks.grasp import TABLE
-    from unigrasp.grasp import ik
     from unigrasp.grasp.baseline import plan_baseline
 
     hand_name, instance, points, normals, top_k, timeout_s = job
@@ -61,7 +66,7 @@ def _plan_cloud(job: tuple[str, str, np.ndarray, np.ndarray, int, float]) -> dic
                         timeout_s=timeout_s)
     return {"hand": hand_name, "instance": instance, "found": len(res.grasps), "all_found": len(res.grasps) >= top_k,
             "total_ms": res.timing_ms["total"], "ik_ms": res.timing_ms["ik"],
-            "candidates_ms": res.timing_ms["candidates"], "code": str(Path(ik.__file__).resolve().parents[2])}
+            "candidates_ms": res.timing_ms["candidates"], "code": code_root()}
 
 
 def main() -> None:

@@ -28,7 +28,7 @@ import numpy as np
 from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from benchmarks.baseline_ab import _init  # a spawned worker on a given checkout's code
+from benchmarks.baseline_ab import _init, code_root  # a spawned worker on a given checkout's code
 from benchmarks.common import ROOT, write_json, write_section
 
 NEAR_M = 0.01  # the collision test's contact region (unigrasp.grasp.collision.CONTACT_REGION_M)
@@ -67,10 +67,7 @@ def _audit(job: tuple[str, str, int]) -> dict[str, Any]:
         other = g.pads is not None and not np.allclose(g.pads, hand.tip_offsets)
         grasps.append({"near_mm": near_d * 1e3, "far_mm": far_d * 1e3, "lowest_mm": lowest * 1e3,
                        "other_pads": bool(other)})
-    from unigrasp.grasp import ik
-
-    return {"hand": hand_name, "object": obj, "scale": scale, "grasps": grasps,
-            "code": str(Path(ik.__file__).resolve().parents[2])}
+    return {"hand": hand_name, "object": obj, "scale": scale, "grasps": grasps, "code": code_root()}
 
 
 def summarise(rows: list[dict[str, Any]], hands: list[str]) -> list[dict[str, Any]]:

@@ -77,10 +77,11 @@ def clearance_table(hand: Hand) -> np.ndarray:
     if isinstance(cached, np.ndarray):
         return cached
     el = elevations()
-    need = exact_need(hand)
+    hulls = phalanx_hulls(hand)  # the same phalanx for every variant: only the pad point and normal differ
+    need = exact_need(hand, hulls)
     for variant in (distal_hand(hand), rolled_hand(hand)):  # the other points the IK may touch with
         if variant is not None:
-            need = np.minimum(need, exact_need(variant))
+            need = np.minimum(need, exact_need(variant, hulls))
     # The IK may tilt the pad by up to NORMAL_TOL_DEG: the least need within that angle of each elevation.
     reach = np.abs(el[:, None] - el[None]) <= np.radians(NORMAL_TOL_DEG)  # (E, E)
     need = np.where(reach[None], need[:, None, :], np.inf).min(axis=2)
@@ -100,21 +101,28 @@ def hull_vertices(V: np.ndarray) -> np.ndarray:
         return V
 
 
-def exact_need(hand: Hand) -> np.ndarray:
+def phalanx_hulls(hand: Hand) -> list[np.ndarray]:
+    """Per finger, the hull vertices (:func:`hull_vertices`) of :func:`phalanx_vertices`, tip link frame."""
+    return [hull_vertices(phalanx_vertices(hand, f)) for f in range(hand.n_fingers)]
+
+
+def exact_need(hand: Hand, hulls: list[np.ndarray] | None = None) -> np.ndarray:
     """(k, ELEVATIONS) metres: need(m_u) of the module docstring per finger, the pad exactly against the
     surface, at the elevations ``arcsin(m_u)`` of :func:`elevations` (0 for a finger without geometry).
 
     The depth of vertex v at (m_u, roll th) is w . d with d = m_u n - s (cos th a + sin th b) (a, b the pad
     plane's axes), so its largest over the vertices is a support function: one product of the (E x ROLLS, 3)
     directions with the vertices of the phalanx's hull (:func:`hull_vertices`), minus the pad point's own
-    term."""
+    term. ``hulls``: :func:`phalanx_hulls` of the hand (or of a variant sharing its collision model), when
+    already computed."""
     k = hand.n_fingers
     el = elevations()
     mu, s = np.sin(el), np.cos(el)  # m . u and the tangential share
     th = np.linspace(0.0, 2 * np.pi, ROLLS, endpoint=False)
     need = np.zeros((k, ELEVATIONS))
+    hulls = phalanx_hulls(hand) if hulls is None else hulls
     for f in range(k):  # fingers (a handful), each one product over elevations x rolls and vertices
-        V = hull_vertices(phalanx_vertices(hand, f))
+        V = hulls[f]
         if not len(V):
             continue
         n = hand.tip_normals[f] / np.linalg.norm(hand.tip_normals[f])
