@@ -24,7 +24,7 @@ from training.data.generate import (
     instance_key,
     pair_key,
 )
-from training.data.hands import load_dataset_hand
+from training.data.hands import load_dataset_hand, procedural_fingers
 from training.data.samples import candidate_sets, index_samples, load_sample
 from training.data.shards import SCHEMA_VERSION, read_shard, shard_problem
 from unigrasp.constants import CONTACT_TOL_M, N_POINTS
@@ -83,6 +83,21 @@ def test_plan_holds_held_out_hands_to_test_objects():
                                                                         if i.split == "test"}
     procedural = {h for p in pairs for h in p.hands if h.startswith("proc")}
     assert len(procedural) == 200  # every procedural gripper is used
+
+
+def test_plan_keeps_the_procedural_grippers_of_the_finger_counts_asked():
+    cfg = load_config(CONFIGS / "cpu-3f-wide.yaml")
+    _, pairs = plan(cfg)
+    procedural = {h for p in pairs for h in p.hands if h.startswith("proc")}
+    counts = {len(load_dataset_hand(h).fingers) for h in sorted(procedural)[:6]}  # built from their URDFs
+    assert counts == {3}
+    assert {procedural_fingers(h) for h in procedural} == {3}
+    everyone = {h for p in plan(dataclasses.replace(cfg, procedural_fingers=None))[1] for h in p.hands
+                if h.startswith("proc")}
+    assert procedural < everyone and {procedural_fingers(h) for h in everyone} == {2, 3}
+    assert {p.split for p in pairs} == {"train"}  # test_objects: 0 builds no test instances
+    with pytest.raises(ValueError, match="procedural_fingers"):
+        dataclasses.replace(cfg, procedural_fingers=[])
 
 
 def test_tiny_through_ray(ray_built):

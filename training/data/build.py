@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 from training.data.config import DatasetConfig
 from training.data.generate import InstanceUnit, PairUnit, instance_key, pair_key, run_instance, run_pairs
-from training.data.hands import procedural_names
+from training.data.hands import procedural_fingers, procedural_names
 from training.data.shards import shard_problem, stale_temporaries
 
 log = logging.getLogger(__name__)
@@ -46,6 +46,8 @@ def plan(cfg: DatasetConfig) -> tuple[list[InstanceUnit], list[PairUnit]]:
 
     out = Path(cfg.out)
     procedural = procedural_names(cfg.procedural_count, cfg.procedural_stream)
+    if cfg.procedural_fingers is not None:
+        procedural = [p for p in procedural if procedural_fingers(p) in cfg.procedural_fingers]
     m = len(procedural) if cfg.procedural_per_instance is None else min(cfg.procedural_per_instance, len(procedural))
     instances: list[InstanceUnit] = []
     pairs: list[PairUnit] = []

@@ -23,7 +23,8 @@ class DatasetConfig:
     Sizes: ``train_objects`` / ``test_objects`` evenly spaced ids of each side of the committed split
     (None = all) x ``scales`` (indices into OBJECT_SCALES_M) instances; every train instance gets every
     ``train_hands`` hand plus ``procedural_per_instance`` of the ``procedural_count`` procedural grippers
-    (rotating, so each gripper sees about the same number of instances; None = all of them); every test
+    (rotating, so each gripper sees about the same number of instances; None = all of them), of those with
+    ``procedural_fingers`` fingers when given (a build for one chain: ``[3]``); every test
     instance gets ``held_out_hands`` (and ``train_hands`` when ``test_with_train_hands``).
     Per (instance, hand) the oracle checks ``checks_per_pair`` candidates that pass the tip-distance
     filter, keeps at most ``valid_cap`` valid sets (spread out), and audits ``audit_per_pair`` unchecked
@@ -45,6 +46,7 @@ class DatasetConfig:
     procedural_count: int = 0
     procedural_stream: int = 0
     procedural_per_instance: int | None = None
+    procedural_fingers: list[int] | None = None
     test_with_train_hands: bool = True
     max_pairs: int = 20_000
     max_triplets: int = 20_000
@@ -79,6 +81,8 @@ class DatasetConfig:
             raise ValueError(f"proposal_check_share must be in [0, 1], got {self.proposal_check_share}")
         if self.workers is not None and self.workers < 0:
             raise ValueError(f"workers must be >= 0 (0 = serial, no Ray), got {self.workers}")
+        if self.procedural_fingers is not None and not self.procedural_fingers:
+            raise ValueError("procedural_fingers must name at least one finger count (or be left out: all)")
         dup = set(self.train_hands) & set(self.held_out_hands)
         if dup:
             raise ValueError(f"hands both trained on and held out: {sorted(dup)}")

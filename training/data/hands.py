@@ -28,6 +28,16 @@ def procedural_names(count: int, stream: int = 0) -> list[str]:
     return [gripper_name(i, stream) for i in range(count)]
 
 
+def procedural_fingers(name: str) -> int:
+    """The finger count of a procedural gripper by its name, from its drawn spec (no URDF, no meshes)."""
+    from unigrasp.hands.sources.procedural import sample_spec
+
+    ident = procedural_id(name)
+    if ident is None:
+        raise ValueError(f"{name!r} is not a procedural gripper's name")
+    return len(sample_spec(*ident).fingers)
+
+
 def procedural_id(name: str) -> tuple[int, int] | None:
     """(seed, stream) of a procedural gripper's name (``proc_00042``: 42, 0; ``proc9_00042``: 42, 9), else None."""
     m = _PROCEDURAL.match(name)
