@@ -64,6 +64,9 @@ class PSSNTrainConfig:
     #: Later stages train on lists that hold the labelled positives: the frozen earlier stages keep them
     #: (training.train_pssn.positive_marks). Off, most stage-2 and 3 lists held none (docs/design-notes.md).
     teacher_forcing: bool = False
+    #: With teacher_forcing, the earlier stages keep the parts of at most this many of a sample's positives
+    #: of the stage trained (drawn afresh each step; training.train_pssn.forced_subset); null keeps all.
+    forced_sets: int | None = None
     #: Each sample is turned about the vertical through its centroid by a fresh random angle whenever it is
     #: drawn. The labels stay true (the table is the plane z = 0 and the hand may turn with the object), and
     #: the encoder sees coordinates, so it is not invariant to that turn by itself.
@@ -72,6 +75,10 @@ class PSSNTrainConfig:
     #: often (with replacement; an epoch is still len(samples) draws). Off, a hand is drawn in proportion to
     #: its samples: the 3-finger procedural grippers are 474 of 812 (labels revision 5).
     balance_hands: bool = False
+    #: The positives kept, by the pad kind each verified set was found valid with (valid/pad: 0 the contact
+    #: offsets, 1 the pads' distal points, 2 the round tips rolled); null keeps every kind. Needs
+    #: verified_only. A set filtered out is a negative of its list, like any set not found valid.
+    positive_pads: list[int] | None = None
     eval_every: int = 500
     checkpoint_every: int = 500
     model: PSSNConfig = field(default_factory=PSSNConfig)

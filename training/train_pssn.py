@@ -16,6 +16,7 @@ import torch
 from torch.utils.data import DataLoader, WeightedRandomSampler
 
 from training.config import PSSNTrainConfig, config_dict
+from training.data.labels import sub_sets
 from training.data.pssn_dataset import PSSNDataset, collate
 from training.loop import Checkpoint, load_checkpoint, load_weights, plot_curves, record, resume, write_metrics
 from training.losses import listnet, normal_loss, stage_labels
@@ -24,7 +25,7 @@ from training.models.pssn import PSSN, Forcing, extension_sets
 
 KIND = "pssn"
 #: Settings stage 1 does not use (they shape the later stages only): a stage-1 run resumes across them.
-STAGE1_INERT = ("teacher_forcing", "model.set_geometry", "model.masks")
+STAGE1_INERT = ("teacher_forcing", "forced_sets", "model.set_geometry", "model.masks")
 
 
 def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
@@ -81,17 +82,40 @@ def positive_marks(positives: list[list[torch.Tensor]], L: int, before: int) -> 
     return lambda n, sets: None if n >= before else list_labels(positives, L, n, sets)
 
 
+def forced_subset(positives: list[list[torch.Tensor]], stage: int, cap: int,
+                  generator: torch.Generator | None = None) -> list[list[torch.Tensor]]:
+    """Per sample, the positives of stages 1 .. stage - 1 that belong to at most ``cap`` of its stage-``stage``
+    positives, drawn at random: what teacher forcing keeps when it keeps only some positives.
+
+    Forcing every positive fills the earlier lists with them (at labels revision 7 an allegro-3f sample has
+    ~120 positive points and ~136 positive pairs for K = 256), so the trained stage sees lists unlike the
+    ones it gets at serve time, where the frozen stages pick; a cap leaves the rest of each list to them."""
+    out = []
+    for pos in positives:
+        last = pos[stage - 1]
+        if len(last) > cap:
+            last = last[torch.randperm(len(last), generator=generator)[:cap]]
+        subs = [torch.from_numpy(sub_sets(last.numpy(), n)) for n in range(1, stage)]
+        out.append(subs + pos[stage - 1:])
+    return out
+
+
 def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: float,
-               teacher_forcing: bool = False) -> dict[str, torch.Tensor]:
+               teacher_forcing: bool = False, forced_sets: int | None = None,
+               generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
     """The losses of ``stage`` on a collated batch: {"rank": ListNet, "normal": (stage 1), "total"}.
 
     teacher_forcing: the earlier stages keep the labelled positives (:func:`positive_marks`). Without it
     a positive is in stage n's list only if the frozen stages happened to keep its parts, and most lists
-    hold none (no gradient)."""
+    hold none (no gradient). forced_sets: they keep the parts of at most that many of the stage's
+    positives (:func:`forced_subset`, drawn from ``generator``); the stage's labels are all its positives."""
     points, centres, hand = batch["points"], batch["centres"], batch["hand"]
     L = points.shape[1]
     positives = batch["positives"]
-    force = positive_marks(positives, L, stage) if teacher_forcing and stage > 1 else None
+    force = None
+    if teacher_forcing and stage > 1:
+        kept = positives if forced_sets is None else forced_subset(positives, stage, forced_sets, generator)
+        force = positive_marks(kept, L, stage)
     out = model(points, centres, hand, stages=stage, normals=batch["normals"], force=force)
     if stage == 1:
         every = torch.arange(L).reshape(1, L, 1).expand(len(positives), -1, -1)
@@ -143,7 +167,8 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
                            stage_parameters(model, 2) if first else ())
     stream = cfg.seed * 1_000_003 + step  # the shuffle and the turns, resumed from the step reached
     data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder),
-                       verified_only=cfg.verified_only, rotate_z=cfg.rotate_z, seed=stream)
+                       verified_only=cfg.verified_only, rotate_z=cfg.rotate_z, seed=stream,
+                       pads=None if cfg.positive_pads is None else tuple(cfg.positive_pads))
     gen = torch.Generator().manual_seed(stream)
     if cfg.balance_hands:
         sampler = WeightedRandomSampler(data.balanced_weights().tolist(), len(data), generator=gen)
@@ -160,7 +185,8 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     bar = tqdm(total=cfg.steps, initial=step, desc=f"{cfg.name} stage {cfg.stage}", disable=not progress)
     while step < cfg.steps:
         for batch in loader:
-            losses = stage_loss(model, batch, cfg.stage, cfg.normal_weight, cfg.teacher_forcing)
+            losses = stage_loss(model, batch, cfg.stage, cfg.normal_weight, cfg.teacher_forcing,
+                                cfg.forced_sets, gen)
             optim.zero_grad()
             losses["total"].backward()
             optim.step()

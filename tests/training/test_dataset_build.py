@@ -268,6 +268,23 @@ def test_schema_2_round_trip(ray_built):
     assert strict_refs and set(strict_refs) <= set(refs)  # samples with a checked positive, for training
     for ref in strict_refs[:4]:
         assert len(load_sample(ref, verified_only=True).positives[-1])
+    # positive_pads: the verified positives of the pad kinds asked, read from the shard's valid/pad
+    for ref in strict_refs[:6]:
+        with h5py.File(ref.pair_path, "r") as f, h5py.File(ref.instance_path, "r") as fi:
+            g = f[ref.hand]
+            sets = candidate_sets(fi[f"fc/k{ref.n_fingers}/sets"][()], g, ref.n_fingers)
+            rows = np.flatnonzero((g["label"][()] == 1) & (g["verified"][()] == 1))
+            stored = dict(zip(g["valid"]["rows"][()].tolist(), g["valid"]["pad"][()].tolist(), strict=True))
+        strict = load_sample(ref, verified_only=True).positives[-1]
+        for pads in [(0,), (1, 2), (0, 1, 2)]:
+            kept = load_sample(ref, verified_only=True, pads=pads).positives[-1]
+            want = {tuple(sorted(sets[r])) for r in rows if stored.get(int(r), -1) in pads}
+            assert {tuple(sorted(r)) for r in kept} == want
+            assert {tuple(r) for r in kept} <= {tuple(r) for r in strict}
+        assert (ref in index_samples(Path(cfg.out), "train", verified_only=True, pads=(2,))) == any(
+            stored.get(int(r), -1) == 2 for r in rows)
+    with pytest.raises(ValueError, match="verified_only"):
+        load_sample(strict_refs[0], pads=(0,))
 
 
 def test_four_fingers_get_proposals_and_drawn_sets(ray_built, tmp_path, monkeypatch):

@@ -78,3 +78,19 @@ def test_schema_1_is_refused_with_what_to_do(tmp_path):
         index_samples(tmp_path, "train")
     with pytest.raises(ValueError, match=r"schema version 1.*Rebuild"):
         load_sample(SampleRef(str(pair), "h", str(inst), "o@1", 2))
+
+
+def test_pad_kinds_reads_each_rows_stored_kind(tmp_path):
+    """valid/rows names the candidate rows stored, in pick order (not sorted); a row not stored has no kind."""
+    from training.data.samples import pad_kinds
+
+    with h5py.File(tmp_path / "p.h5", "w") as f:
+        g = f.create_group("h")
+        g.create_dataset("valid/rows", data=np.array([9, 2, 5], np.int32))
+        g.create_dataset("valid/pad", data=np.array([1, 2, 0], np.uint8))
+        assert pad_kinds(g, np.array([2, 5, 7, 9, 0])).tolist() == [2, 0, -1, 1, -1]
+        assert pad_kinds(f.create_group("empty"), np.array([3])).tolist() == [-1]
+        e = f.create_group("none_stored")
+        e.create_dataset("valid/rows", data=np.zeros(0, np.int32))
+        e.create_dataset("valid/pad", data=np.zeros(0, np.uint8))
+        assert pad_kinds(e, np.array([0, 4])).tolist() == [-1, -1]

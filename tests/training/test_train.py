@@ -20,7 +20,7 @@ from training.data.pssn_dataset import PSSNDataset  # noqa: E402
 from training.data.samples import SampleRef, index_samples, load_sample  # noqa: E402
 from training.data.shards import write_shard  # noqa: E402
 from training.loop import load_checkpoint  # noqa: E402
-from training.train_pssn import train_pssn  # noqa: E402
+from training.train_pssn import forced_subset, train_pssn  # noqa: E402
 from unigrasp.cli import app  # noqa: E402
 
 
@@ -181,6 +181,10 @@ def test_pssn_later_stage_with_teacher_forcing_and_set_geometry(tmp_path: Path) 
         assert f"stages.{stage - 2}.w_geo.weight" in ck.model
         ranks = [v for _, v in ck.history["rank"]]
         assert len(ranks) == 4 and all(v > 0 for v in ranks), (stage, ranks)  # forced positives: no empty list
+    capped = {**geo, "stage": "3", "init": str(prev), "forced_sets": "1", "out": str(tmp_path / "c")}
+    train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", capped), progress=False)
+    ranks = [v for _, v in load_checkpoint(tmp_path / "c" / "stage3" / "last.pt", "pssn").history["rank"]]
+    assert len(ranks) == 4 and all(v > 0 for v in ranks), ranks  # one forced positive is a signal too
     unforced = {**geo, "stage": "3", "init": str(prev), "teacher_forcing": "false", "out": str(tmp_path / "u")}
     train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", unforced), progress=False)
     ranks = [v for _, v in load_checkpoint(tmp_path / "u" / "stage3" / "last.pt", "pssn").history["rank"]]
@@ -193,3 +197,24 @@ def test_pssn_later_stage_with_teacher_forcing_and_set_geometry(tmp_path: Path) 
         train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**geo, "stage": "3", "out": str(tmp_path / "g3"),
                                                               "init": str(plain / "stage2" / "last.pt")}),
                    progress=False)
+
+
+def test_forced_subset_keeps_the_parts_of_at_most_cap_positives() -> None:
+    """The earlier stages' forced positives are the members and pairs of the drawn sets; the trained
+    stage's own positives (its labels) stay whole; a cap above the count keeps every set's parts."""
+    from training.data.labels import sub_sets
+
+    triplets = torch.tensor([[0, 1, 2], [0, 3, 4], [5, 6, 7], [1, 6, 8]])
+    whole = [torch.from_numpy(sub_sets(triplets.numpy(), 1)), torch.from_numpy(sub_sets(triplets.numpy(), 2)),
+             triplets]
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(10):
+        (kept,) = forced_subset([whole], 3, 2, gen)
+        assert kept[2] is triplets
+        drawn = {tuple(t) for t in triplets.tolist() if set(t) <= set(kept[0].ravel().tolist())}
+        assert 1 <= len(drawn) and len(kept[0]) <= 6 and len(kept[1]) <= 6
+        pairs = {tuple(p) for p in kept[1].tolist()}
+        assert pairs <= {tuple(p) for p in whole[1].tolist()}
+        assert all(any(set(p) <= set(t) for t in drawn) for p in pairs)
+    (every,) = forced_subset([whole], 3, 9, gen)
+    assert all(torch.equal(a, b) for a, b in zip(every, whole, strict=True))

@@ -21,14 +21,18 @@ class PSSNDataset(Dataset[dict[str, object]]):
     positives are the sets the oracle checked (no relaxation labels), and samples without one are left out.
     rotate_z : each item is the sample turned about the vertical through its centroid by an angle drawn
     from ``seed``'s stream (points and normals; the positives, sets of point indices, stay as they are).
+    pads : with ``verified_only``, only the positives of these pad kinds (training.data.samples.pad_kinds),
+    and only the samples that have one.
     """
 
     def __init__(self, root: str | Path, split: str, n_fingers: int, npoints: list[int],
                  hand_feature: Callable[[str], np.ndarray], verified_only: bool = False,
-                 rotate_z: bool = False, seed: int = 0) -> None:
-        self.refs: list[SampleRef] = index_samples(root, split, n_fingers, verified_only=verified_only)
+                 rotate_z: bool = False, seed: int = 0, pads: tuple[int, ...] | None = None) -> None:
+        self.refs: list[SampleRef] = index_samples(root, split, n_fingers, verified_only=verified_only, pads=pads)
         if not self.refs:
-            raise ValueError(f"no {n_fingers}-finger samples with positives in {root} ({split})")
+            raise ValueError(f"no {n_fingers}-finger samples with positives in {root} ({split})"
+                             + (f" of pad kinds {list(pads)}" if pads is not None else ""))
+        self.pads = pads
         self.npoints = npoints
         self.hand_feature = hand_feature
         self.verified_only = verified_only
@@ -46,7 +50,7 @@ class PSSNDataset(Dataset[dict[str, object]]):
         return 1.0 / (len(names) * counts[index])
 
     def __getitem__(self, i: int) -> dict[str, object]:
-        s = load_sample(self.refs[i], verified_only=self.verified_only)
+        s = load_sample(self.refs[i], verified_only=self.verified_only, pads=self.pads)
         points, normals = s.points, s.normals
         if self.rotate_z:
             points, normals = turn_about_z(points, normals, float(self.rng.uniform(0.0, 2.0 * np.pi)))

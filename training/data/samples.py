@@ -60,10 +60,11 @@ def _check_schema(f: Any, path: Path) -> int:
 
 
 def index_samples(root: str | Path, split: str = "train", n_fingers: int | None = None, *,
-                  verified_only: bool = False) -> list[SampleRef]:
+                  verified_only: bool = False, pads: tuple[int, ...] | None = None) -> list[SampleRef]:
     """Every (instance, hand) sample of ``split`` under the dataset folder ``root`` (sorted), optionally
     only the hands with ``n_fingers`` fingers; hands without positive sets are skipped (with
-    ``verified_only``, hands without a positive the oracle checked)."""
+    ``verified_only``, hands without a positive the oracle checked; with ``pads`` too, without one of
+    those pad kinds)."""
     h5py = _h5py()
     root = Path(root)
     refs = []
@@ -77,7 +78,8 @@ def index_samples(root: str | Path, split: str = "train", n_fingers: int | None 
                 g = f[hand]
                 k = int(_attr(g.attrs["k"]))
                 if verified_only:
-                    has = bool(np.any((g["label"][()] == 1) & (g["verified"][()] == 1)))
+                    rows = np.flatnonzero((g["label"][()] == 1) & (g["verified"][()] == 1))
+                    has = bool(len(rows)) and (pads is None or bool(np.isin(pad_kinds(g, rows), pads).any()))
                 else:
                     has = bool(np.count_nonzero(g["stage1_points"][()]))
                 if (n_fingers is None or k == n_fingers) and has:
@@ -93,12 +95,32 @@ def candidate_sets(instance_sets: np.ndarray, g: Any, k: int) -> np.ndarray:
     return np.concatenate([heur, extra])
 
 
-def _read_positives(g: Any, version: int, k: int, sets: np.ndarray | None = None) -> list[np.ndarray]:
+def pad_kinds(g: Any, rows: np.ndarray) -> np.ndarray:
+    """(len(rows),) int: the pad kind of each candidate row of hand group ``g`` (``valid/pad``: 0 contact
+    offsets, 1 distal points, 2 rolled tips), -1 for a row the shard did not store among its valid sets."""
+    out = np.full(len(rows), -1, dtype=np.int64)
+    if "valid" not in g or "pad" not in g["valid"]:
+        return out
+    stored = np.asarray(g["valid"]["rows"][()], dtype=np.int64)
+    pad = np.asarray(g["valid"]["pad"][()], dtype=np.int64)
+    order = np.argsort(stored)
+    at = np.clip(np.searchsorted(stored[order], rows), 0, max(len(stored) - 1, 0))
+    hit = (stored[order][at] == rows) if len(stored) else np.zeros(len(rows), bool)
+    out[hit] = pad[order][at[hit]]
+    return out
+
+
+def _read_positives(g: Any, version: int, k: int, sets: np.ndarray | None = None,
+                    pads: tuple[int, ...] | None = None) -> list[np.ndarray]:
     """The positive sets per stage from a hand group of a pair shard (schema ``version``). With ``sets`` (the
-    hand's candidate rows), only the oracle-verified positives, with the stage arrays made from them."""
+    hand's candidate rows), only the oracle-verified positives, with the stage arrays made from them; with
+    ``pads`` too, only those whose stored pad kind is one of ``pads`` (:func:`pad_kinds`; a verified set
+    the shard did not store has no known kind and is left out)."""
     valid: np.ndarray | None
     if sets is not None:
         rows = np.flatnonzero((g["label"][()] == 1) & (g["verified"][()] == 1))
+        if pads is not None:
+            rows = rows[np.isin(pad_kinds(g, rows), pads)]
         st = stage_labels(sets[rows].reshape(-1, k), len(g["stage1_points"]))
         stage1, stage2 = st["stage1_points"], st["stage2_pairs"]
         stage3 = st.get("stage3_triplets", np.zeros((0, 3), np.int32))
@@ -118,11 +140,16 @@ def _read_positives(g: Any, version: int, k: int, sets: np.ndarray | None = None
     return pos
 
 
-def load_sample(ref: SampleRef, *, verified_only: bool = False) -> GraspSample:
+def load_sample(ref: SampleRef, *, verified_only: bool = False,
+                pads: tuple[int, ...] | None = None) -> GraspSample:
     """Read one sample (points and ground-truth normals from the instance shard, labels from the pair shard).
 
     ``verified_only``: the positives are the sets the oracle checked and found valid (no relaxation labels).
+    ``pads`` (with ``verified_only`` only): of those, the sets whose pad kind is one of these
+    (:func:`pad_kinds`).
     """
+    if pads is not None and not verified_only:
+        raise ValueError("pads filters the oracle-verified positives: it needs verified_only")
     h5py = _h5py()
     with h5py.File(ref.instance_path, "r") as f:
         _check_schema(f, Path(ref.instance_path))
@@ -134,5 +161,5 @@ def load_sample(ref: SampleRef, *, verified_only: bool = False) -> GraspSample:
         version = _check_schema(f, Path(ref.pair_path))
         g = f[ref.hand]
         sets = candidate_sets(instance_sets, g, ref.n_fingers) if verified_only else None
-        positives = _read_positives(g, version, ref.n_fingers, sets)
+        positives = _read_positives(g, version, ref.n_fingers, sets, pads)
     return GraspSample(ref, points, normals, positives)
