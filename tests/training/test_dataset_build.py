@@ -100,6 +100,19 @@ def test_plan_keeps_the_procedural_grippers_of_the_finger_counts_asked():
         dataclasses.replace(cfg, procedural_fingers=[])
 
 
+def test_the_3_finger_test_build_holds_cpus_test_objects_and_more():
+    """cpu-3f-test: only test instances, each with the 3-finger hands of `cpu`, on objects that include
+    `cpu`'s own test objects (its cases are among the wider build's)."""
+    wide = load_config(CONFIGS / "cpu-3f-test.yaml")
+    cpu = load_config(CONFIGS / "cpu.yaml")
+    instances, pairs = plan(wide)
+    assert {i.split for i in instances} == {"test"} and len(instances) == 3 * wide.test_objects
+    three = {h for h in [*cpu.train_hands, *cpu.held_out_hands] if len(load_dataset_hand(h).fingers) == 3}
+    assert all(set(p.hands) == three for p in pairs)
+    mine = {i.object_id for i in instances}
+    assert {i.object_id for i in plan(cpu)[0] if i.split == "test"} <= mine
+
+
 def test_tiny_through_ray(ray_built):
     cfg, report = ray_built
     assert report.workers.startswith("ray local") and not report.failed and not report.stopped_early
