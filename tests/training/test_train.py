@@ -199,6 +199,12 @@ def test_pssn_later_stage_with_teacher_forcing_and_set_geometry(tmp_path: Path) 
                    progress=False)
 
 
+def test_positive_pads_needs_the_verified_positives(tmp_path: Path) -> None:
+    _synthetic_dataset(tmp_path / "data")
+    with pytest.raises(ValueError, match="verified_only"):
+        PSSNDataset(tmp_path / "data", "train", 3, [512, 128], lambda name: np.ones(768, np.float32), pads=(0,))
+
+
 def test_forced_subset_keeps_the_parts_of_at_most_cap_positives() -> None:
     """The earlier stages' forced positives are the members and pairs of the drawn sets; the trained
     stage's own positives (its labels) stay whole; a cap above the count keeps every set's parts."""
@@ -212,7 +218,7 @@ def test_forced_subset_keeps_the_parts_of_at_most_cap_positives() -> None:
         (kept,) = forced_subset([whole], 3, 2, gen)
         assert kept[2] is triplets
         drawn = {tuple(t) for t in triplets.tolist() if set(t) <= set(kept[0].ravel().tolist())}
-        assert 1 <= len(drawn) and len(kept[0]) <= 6 and len(kept[1]) <= 6
+        assert len(drawn) >= 1 and len(kept[0]) <= 6 and len(kept[1]) <= 6
         pairs = {tuple(p) for p in kept[1].tolist()}
         assert pairs <= {tuple(p) for p in whole[1].tolist()}
         assert all(any(set(p) <= set(t) for t in drawn) for p in pairs)

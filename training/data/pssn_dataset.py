@@ -28,6 +28,8 @@ class PSSNDataset(Dataset[dict[str, object]]):
     def __init__(self, root: str | Path, split: str, n_fingers: int, npoints: list[int],
                  hand_feature: Callable[[str], np.ndarray], verified_only: bool = False,
                  rotate_z: bool = False, seed: int = 0, pads: tuple[int, ...] | None = None) -> None:
+        if pads is not None and not verified_only:
+            raise ValueError("positive_pads filters the oracle-verified positives: set verified_only too")
         self.refs: list[SampleRef] = index_samples(root, split, n_fingers, verified_only=verified_only, pads=pads)
         if not self.refs:
             raise ValueError(f"no {n_fingers}-finger samples with positives in {root} ({split})"
