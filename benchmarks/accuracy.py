@@ -152,6 +152,12 @@ class Network:
         return ranked
 
 
+def pick_cases(refs: list[Any], max_cases: int) -> list[Any]:
+    """At most ``max_cases`` of one hand's samples, the same ones for every model measured (seeded, in order)."""
+    pick = np.random.default_rng(0).permutation(len(refs))[:max_cases]
+    return [refs[i] for i in sorted(pick)]
+
+
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from training.data.generate import TABLE
     from training.data.hands import load_dataset_hand
@@ -187,8 +193,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
             for hand_name, rs in sorted(by_hand.items()):
                 if split == "train" and hand_name not in train_hands:
                     continue  # procedural grippers: the train split's T rows are the catalog hands
-                pick = np.random.default_rng(0).permutation(len(rs))[: args.max_cases]
-                chosen += [rs[i] for i in sorted(pick)]
+                chosen += pick_cases(rs, args.max_cases)
             for ref in tqdm(chosen, desc=f"{n} fingers, {split}"):
                 s = load_sample(ref, verified_only=True)
                 hand = load_dataset_hand(ref.hand)

@@ -80,3 +80,10 @@ def write_section(name: str, command: str, table_md: str) -> None:
     pattern = re.compile(rf"^## {re.escape(name)}\n.*?(?=^## |\Z)", re.S | re.M)
     text = pattern.sub(section + "\n", text) if pattern.search(text) else text.rstrip() + "\n\n" + section
     RESULTS_MD.write_text(text.rstrip() + "\n")
+
+
+def publish(name: str, section: str, payload: dict[str, object], table_md: str) -> None:
+    """results/<name>.json from ``payload`` and the section ``## section`` of docs/RESULTS.md with ``table_md``,
+    under the command line this process was started with."""
+    write_json(name, payload)
+    write_section(section, "python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]), table_md)

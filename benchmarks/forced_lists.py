@@ -23,24 +23,15 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.common import write_json, write_section
+from benchmarks.accuracy import Network
+from benchmarks.common import publish
 from training.data.pssn_dataset import PSSNDataset, collate, hand_group
-from training.loop import load_checkpoint
-from training.models.config import PSSNConfig
-from training.models.pssn import PSSN
 from training.train_pssn import forced_subset, hand_features, list_labels, positive_marks
-
-
-def _model(path: str) -> PSSN:
-    ck = load_checkpoint(path, "pssn")
-    model = PSSN(PSSNConfig(**ck.config["model"]))
-    model.load_state_dict(ck.model)
-    return model.eval()
 
 
 def measure(pssn: str, dataset: str, split: str, stage: int, caps: list[int], samples: int,
             autoencoder: str) -> dict[str, object]:
-    model = _model(pssn)
+    model = Network(Path(pssn)).model
     n = model.cfg.n_fingers
     if not 2 <= stage <= n:
         raise ValueError(f"--stage must be 2..{n}: the stage whose input lists are counted")
@@ -91,8 +82,7 @@ def main() -> None:
     table = "\n".join(lines)
     print(table)
     if args.results:
-        write_json("forced_lists", r)
-        write_section("Forced lists", "python benchmarks/" + " ".join([Path(__file__).name, *sys.argv[1:]]), table)
+        publish("forced_lists", "Forced lists", r, table)
 
 
 if __name__ == "__main__":

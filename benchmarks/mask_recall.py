@@ -21,7 +21,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.common import write_json, write_section
+from benchmarks.common import publish
 from training.data.samples import index_samples, load_sample
 from training.models.config import PSSNConfig
 from training.models.masks import stage_mask
@@ -79,8 +79,7 @@ def main() -> None:
     table = "\n".join(lines)
     print(table)
     if args.results:
-        write_json("mask_recall", {"dataset": args.dataset, "rows": rows})
-        write_section("Mask recall", "python benchmarks/" + " ".join([Path(__file__).name, *sys.argv[1:]]), table)
+        publish("mask_recall", "Mask recall", {"dataset": args.dataset, "rows": rows}, table)
 
 
 if __name__ == "__main__":

@@ -17,8 +17,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.accuracy import Network
-from benchmarks.common import write_json, write_section
+from benchmarks.accuracy import Network, pick_cases
+from benchmarks.common import publish
 
 
 def measure(pssn: str, dataset: str, split: str, hands: list[str], top: int, max_cases: int,
@@ -34,8 +34,7 @@ def measure(pssn: str, dataset: str, split: str, hands: list[str], top: int, max
     refs = index_samples(dataset, split, net.n, verified_only=True)
     rows = []
     for name in hands:
-        mine = [r for r in refs if r.hand == name]
-        mine = [mine[i] for i in sorted(np.random.default_rng(0).permutation(len(mine))[:max_cases])]
+        mine = pick_cases([r for r in refs if r.hand == name], max_cases)
         if not mine:
             raise ValueError(f"no {net.n}-finger {split} case of {name} in {dataset}")
         hand = load_dataset_hand(name)
@@ -73,8 +72,7 @@ def main() -> None:
     table = "\n".join(lines)
     print(table)
     if args.results:
-        write_json("top_verdicts", r)
-        write_section("Top verdicts", "python benchmarks/" + " ".join([Path(__file__).name, *sys.argv[1:]]), table)
+        publish("top_verdicts", "Top verdicts", r, table)
 
 
 if __name__ == "__main__":
