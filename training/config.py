@@ -67,6 +67,11 @@ class PSSNTrainConfig:
     #: With teacher_forcing, the earlier stages keep the parts of at most this many of a sample's positives
     #: of the stage trained (drawn afresh each step; training.train_pssn.forced_subset); null keeps all.
     forced_sets: int | None = None
+    #: With teacher_forcing, the earlier stages also keep the parts of at most this many of a sample's
+    #: oracle-checked negatives (sets in force closure by the filters that the hand cannot reach or that
+    #: collide; drawn afresh each step; training.train_pssn.with_negatives), so that the trained stage's
+    #: list holds the failures a serve-time list is full of beside its positives. Needs verified_only.
+    forced_negatives: int | None = None
     #: Each sample is turned about the vertical through its centroid by a fresh random angle whenever it is
     #: drawn. The labels stay true (the table is the plane z = 0 and the hand may turn with the object), and
     #: the encoder sees coordinates, so it is not invariant to that turn by itself.
@@ -79,6 +84,10 @@ class PSSNTrainConfig:
     #: offsets, 1 the pads' distal points, 2 the round tips rolled); null keeps every kind. Needs
     #: verified_only. A set filtered out is a negative of its list, like any set not found valid.
     positive_pads: list[int] | None = None
+    #: From this step on, the trained stage's weights are averaged uniformly over every later step
+    #: (training.loop.WeightAverage), and the run writes them as ``average.pt`` beside ``last.pt`` (the
+    #: file to export or to start the next stage from). null keeps no average.
+    average_from: int | None = None
     eval_every: int = 500
     checkpoint_every: int = 500
     model: PSSNConfig = field(default_factory=PSSNConfig)

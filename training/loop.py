@@ -1,8 +1,10 @@
 """What every training run shares: its folder, checkpoints (atomic, resumable), history and curves.
 
-A run folder holds ``last.pt`` (model, optimiser, step, history, config), ``curves.png`` and
-``metrics.json``. Starting a run whose folder has a ``last.pt`` of the same config resumes it; a
-different config refuses (a resumed run must be the run that was started).
+A run folder holds ``last.pt`` (model, optimiser, step, history, config, and the running weight average
+of a run that keeps one), ``curves.png`` and ``metrics.json``; such a run also writes ``average.pt``, a
+checkpoint whose model is the averaged weights (:class:`WeightAverage`). Starting a run whose folder has
+a ``last.pt`` of the same config resumes it; a different config refuses (a resumed run must be the run
+that was started).
 """
 
 from __future__ import annotations
@@ -31,12 +33,15 @@ class Checkpoint:
     optim: dict[str, Any] | None = None
     step: int = 0
     history: History = field(default_factory=dict)
+    #: The running weight average (WeightAverage.state) of a run that keeps one.
+    average: dict[str, Any] | None = None
 
     def save(self, path: Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
         torch.save({"kind": self.kind, "config": self.config, "model": self.model, "optim": self.optim,
-                    "step": self.step, "history": self.history, "torch": str(torch.__version__)}, tmp)
+                    "step": self.step, "history": self.history, "average": self.average,
+                    "torch": str(torch.__version__)}, tmp)
         os.replace(tmp, path)
         return path
 
@@ -47,7 +52,48 @@ def load_checkpoint(path: str | Path, kind: str | None = None) -> Checkpoint:
     if kind is not None and d.get("kind") != kind:
         raise ValueError(f"{path}: a {d.get('kind')!r} checkpoint, expected {kind!r}")
     return Checkpoint(d["kind"], d["config"], d["model"], d.get("optim"), int(d.get("step", 0)),
-                      {k: [(int(s), float(v)) for s, v in pts] for k, pts in (d.get("history") or {}).items()})
+                      {k: [(int(s), float(v)) for s, v in pts] for k, pts in (d.get("history") or {}).items()},
+                      d.get("average"))
+
+
+class WeightAverage:
+    """The uniform average of some parameters over the steps after ``start`` (a tail average, as SWA takes
+    at a constant learning rate): one short stage's last weights move with its last few batches, and
+    between seeds that moved 3-finger Top1 by 13-17 points (docs/design-notes.md, "Known gaps").
+
+    ``update(step)`` after each optimiser step; ``weights(model)`` is the model's state with the averaged
+    parameters in place (their current values until the first averaged step). The parameters are few
+    tensors (one stage's modules), so the loop over them is per step, not per candidate."""
+
+    def __init__(self, params: dict[str, torch.Tensor], start: int) -> None:
+        self.params = params
+        self.start = start
+        self.count = 0
+        self.mean = {k: p.detach().clone() for k, p in params.items()}
+
+    def update(self, step: int) -> None:
+        if step <= self.start:
+            return
+        self.count += 1
+        with torch.no_grad():
+            for k, p in self.params.items():
+                self.mean[k].add_(p.detach() - self.mean[k], alpha=1.0 / self.count)
+
+    def weights(self, model: nn.Module) -> dict[str, Any]:
+        state = model.state_dict()
+        if self.count:
+            state.update({k: v.clone() for k, v in self.mean.items()})
+        return state
+
+    def state(self) -> dict[str, Any]:
+        return {"start": self.start, "count": self.count, "mean": self.mean}
+
+    def load(self, state: dict[str, Any] | None, where: str | Path) -> None:
+        """Continue a resumed run's average; a checkpoint without one is refused (it is another run)."""
+        if state is None or set(state["mean"]) != set(self.mean) or int(state["start"]) != self.start:
+            raise ValueError(f"{where} holds no weight average of these parameters from step {self.start}")
+        self.count = int(state["count"])
+        self.mean = {k: v.clone() for k, v in state["mean"].items()}
 
 
 def _without(d: dict[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
@@ -79,10 +125,11 @@ def load_weights(model: nn.Module, state: dict[str, Any], where: str | Path,
 
 def resume(out: Path, kind: str, config: dict[str, Any], model: nn.Module,
            optim: torch.optim.Optimizer, inert: tuple[str, ...] = (),
-           missing_ok: Collection[str] = ()) -> tuple[int, History]:
-    """Load ``out/last.pt`` into model and optimiser if it is this run's; (0, {}) when there is none.
-    inert : dotted config keys that this run does not use (a checkpoint may differ in them, or lack them);
-    missing_ok : names of parameters this run does not train, which such a checkpoint may lack."""
+           missing_ok: Collection[str] = (), average: WeightAverage | None = None) -> tuple[int, History]:
+    """Load ``out/last.pt`` into model and optimiser (and ``average``) if it is this run's; (0, {}) when
+    there is none. inert : dotted config keys that this run does not use (a checkpoint may differ in them,
+    or lack them); missing_ok : names of parameters this run does not train, which such a checkpoint may
+    lack."""
     path = out / "last.pt"
     if not path.is_file():
         return 0, {}
@@ -92,6 +139,8 @@ def resume(out: Path, kind: str, config: dict[str, Any], model: nn.Module,
     load_weights(model, ck.model, path, missing_ok)
     if ck.optim is not None:
         optim.load_state_dict(ck.optim)
+    if average is not None:
+        average.load(ck.average, path)
     return ck.step, ck.history
 
 

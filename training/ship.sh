@@ -27,13 +27,17 @@ EXTRA=()
 for kv in $PSSN_SET; do EXTRA+=(--set "$kv"); done
 ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
 
+weights() {  # the weights a finished stage folder gives: its average.pt (average_from set), else last.pt
+    if [ -f "$1/average.pt" ]; then echo "$1/average.pt"; else echo "$1/last.pt"; fi
+}
+
 pssn() {  # pssn N STEPS_LATER_STAGES [DATA FEATURES INIT] (stage 1 trains for the config's steps, from INIT if given)
     local n=$1 later=$2 data=${3:-$DATA} features=${4:-$AE} init=${5:-} out="$RUNS/pssn-$1"
     unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" \
         ${init:+--init "$init"} "${EXTRA[@]}" --quiet
     for s in $(seq 2 "$n"); do
         unigrasp train pssn --config "pssn-$n" --set dataset="$data" --set autoencoder="$features" --out "$out" \
-            --stage "$s" --init "$out/stage$((s - 1))/last.pt" --steps "$later" "${EXTRA[@]}" --quiet
+            --stage "$s" --init "$(weights "$out/stage$((s - 1))")" --steps "$later" "${EXTRA[@]}" --quiet
     done
 }
 
@@ -63,13 +67,13 @@ for step in $STEPS; do
         pssn "$n" "${!later}" > "$RUNS/pssn-$n.log" 2>&1
         ;;
     accuracy)
-        python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$RUNS/pssn-2/stage2/last.pt"
-        python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$RUNS/pssn-3/stage3/last.pt" \
+        python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$(weights "$RUNS/pssn-2/stage2")"
+        python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$(weights "$RUNS/pssn-3/stage3")" \
             --merge --results
         ;;
     export)
         unigrasp export --out models --autoencoder "$AE" \
-            --pssn "$RUNS/pssn-2/stage2/last.pt" --pssn "$RUNS/pssn-3/stage3/last.pt" --k 256 \
+            --pssn "$(weights "$RUNS/pssn-2/stage2")" --pssn "$(weights "$RUNS/pssn-3/stage3")" --k 256 \
             --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
@@ -89,10 +93,10 @@ for step in $STEPS; do
         ;;
     accuracy-many)  # rows added to results/accuracy.json beside the 2- and 3-finger ones
         python benchmarks/accuracy.py --dataset "$DATA_MANY" --autoencoder "$ENCODER" \
-            --pssn "$RUNS/pssn-4/stage4/last.pt" --pssn "$RUNS/pssn-5/stage5/last.pt" --merge --results
+            --pssn "$(weights "$RUNS/pssn-4/stage4")" --pssn "$(weights "$RUNS/pssn-5/stage5")" --merge --results
         ;;
     export-many)
-        unigrasp export --out models --add --pssn "$RUNS/pssn-4/stage4/last.pt" --pssn "$RUNS/pssn-5/stage5/last.pt" \
+        unigrasp export --out models --add --pssn "$(weights "$RUNS/pssn-4/stage4")" --pssn "$(weights "$RUNS/pssn-5/stage5")" \
             --k 256 --dataset-card "$DATA_MANY/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;

@@ -18,14 +18,23 @@ from torch.utils.data import DataLoader, WeightedRandomSampler
 from training.config import PSSNTrainConfig, config_dict
 from training.data.labels import sub_sets
 from training.data.pssn_dataset import PSSNDataset, collate
-from training.loop import Checkpoint, load_checkpoint, load_weights, plot_curves, record, resume, write_metrics
+from training.loop import (
+    Checkpoint,
+    WeightAverage,
+    load_checkpoint,
+    load_weights,
+    plot_curves,
+    record,
+    resume,
+    write_metrics,
+)
 from training.losses import listnet, normal_loss, stage_labels
 from training.models.config import HAND_FEATURE_DIM, AutoencoderConfig
 from training.models.pssn import PSSN, Forcing, extension_sets
 
 KIND = "pssn"
 #: Settings stage 1 does not use (they shape the later stages only): a stage-1 run resumes across them.
-STAGE1_INERT = ("teacher_forcing", "forced_sets", "model.set_geometry", "model.masks")
+STAGE1_INERT = ("teacher_forcing", "forced_sets", "forced_negatives", "model.set_geometry", "model.masks")
 
 
 def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
@@ -100,21 +109,45 @@ def forced_subset(positives: list[list[torch.Tensor]], stage: int, cap: int,
     return out
 
 
+def with_negatives(kept: list[list[torch.Tensor]], negatives: list[torch.Tensor], stage: int, cap: int,
+                   generator: torch.Generator | None = None) -> list[list[torch.Tensor]]:
+    """``kept`` (per sample, per stage, the sets teacher forcing keeps) with, in each stage before ``stage``,
+    the parts of at most ``cap`` of the sample's negatives (M, k) too, drawn at random; the stages from
+    ``stage`` on (the labels) stay as they are.
+
+    A serve-time list of the last stage is mostly sets in force closure that the oracle rejects (the shipped
+    3-finger network's first 10 sets: 95-100 % in force closure, 36 % valid for robotiq-3f, 1 % for jaco-3f,
+    benchmarks/top_verdicts.py); forcing only positives fills the trained stage's list with them and with
+    sets the frozen stages picked, and seldom with a near miss of that kind."""
+    out = []
+    for pos, neg in zip(kept, negatives, strict=True):
+        if len(neg) > cap:
+            neg = neg[torch.randperm(len(neg), generator=generator)[:cap]]
+        subs = [torch.cat([pos[n - 1], torch.from_numpy(sub_sets(neg.numpy(), n))]) for n in range(1, stage)]
+        out.append(subs + pos[stage - 1:])
+    return out
+
+
 def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: float,
                teacher_forcing: bool = False, forced_sets: int | None = None,
-               generator: torch.Generator | None = None) -> dict[str, torch.Tensor]:
+               generator: torch.Generator | None = None,
+               forced_negatives: int | None = None) -> dict[str, torch.Tensor]:
     """The losses of ``stage`` on a collated batch: {"rank": ListNet, "normal": (stage 1), "total"}.
 
     teacher_forcing: the earlier stages keep the labelled positives (:func:`positive_marks`). Without it
     a positive is in stage n's list only if the frozen stages happened to keep its parts, and most lists
     hold none (no gradient). forced_sets: they keep the parts of at most that many of the stage's
-    positives (:func:`forced_subset`, drawn from ``generator``); the stage's labels are all its positives."""
+    positives (:func:`forced_subset`, drawn from ``generator``); the stage's labels are all its positives.
+    forced_negatives: they keep the parts of at most that many of its oracle-checked negatives too
+    (:func:`with_negatives`), which stay negatives of the trained stage's list."""
     points, centres, hand = batch["points"], batch["centres"], batch["hand"]
     L = points.shape[1]
     positives = batch["positives"]
     force = None
     if teacher_forcing and stage > 1:
         kept = positives if forced_sets is None else forced_subset(positives, stage, forced_sets, generator)
+        if forced_negatives:
+            kept = with_negatives(kept, batch["negatives"], stage, forced_negatives, generator)
         force = positive_marks(kept, L, stage)
     out = model(points, centres, hand, stages=stage, normals=batch["normals"], force=force)
     if stage == 1:
@@ -163,9 +196,16 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     optim = torch.optim.Adam(groups)
     conf = config_dict(cfg)
     first = cfg.stage == 1
+    average = None
+    if cfg.average_from is not None:
+        if not 0 <= cfg.average_from < cfg.steps:
+            raise ValueError(f"average_from must be in 0..steps-1 ({cfg.steps - 1}), got {cfg.average_from}")
+        average = WeightAverage({k: p for k, p in model.named_parameters() if p.requires_grad}, cfg.average_from)
     step, history = resume(out, KIND, conf, model, optim, STAGE1_INERT if first else (),
-                           stage_parameters(model, 2) if first else ())
+                           stage_parameters(model, 2) if first else (), average)
     stream = cfg.seed * 1_000_003 + step  # the shuffle and the turns, resumed from the step reached
+    if cfg.forced_negatives is not None and not cfg.verified_only:
+        raise ValueError("forced_negatives forces the oracle-checked negatives: it needs verified_only")
     data = PSSNDataset(cfg.dataset, cfg.split, n, cfg.model.encoder.npoints, hand_features(cfg.autoencoder),
                        verified_only=cfg.verified_only, rotate_z=cfg.rotate_z, seed=stream,
                        pads=None if cfg.positive_pads is None else tuple(cfg.positive_pads))
@@ -178,7 +218,10 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
                             drop_last=False)
 
     def checkpoint() -> None:
-        Checkpoint(KIND, conf, model.state_dict(), optim.state_dict(), step, history).save(out / "last.pt")
+        Checkpoint(KIND, conf, model.state_dict(), optim.state_dict(), step, history,
+                   None if average is None else average.state()).save(out / "last.pt")
+        if average is not None:
+            Checkpoint(KIND, conf, average.weights(model), None, step, history).save(out / "average.pt")
         plot_curves(history, out / "curves.png", f"{cfg.name} stage {cfg.stage}")
 
     model.train()
@@ -186,11 +229,13 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     while step < cfg.steps:
         for batch in loader:
             losses = stage_loss(model, batch, cfg.stage, cfg.normal_weight, cfg.teacher_forcing,
-                                cfg.forced_sets, gen)
+                                cfg.forced_sets, gen, cfg.forced_negatives)
             optim.zero_grad()
             losses["total"].backward()
             optim.step()
             step += 1
+            if average is not None:
+                average.update(step)
             for k, v in losses.items():
                 record(history, k, step, v.item())
             bar.update(1)
@@ -204,6 +249,7 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
         checkpoint()
     metrics = {"stage": cfg.stage, "step": step, "samples": len(data),
                "last_loss": history["total"][-1][1] if history.get("total") else None,
-               "parameters": sum(p.numel() for p in model.parameters())}
+               "parameters": sum(p.numel() for p in model.parameters()),
+               "averaged_steps": None if average is None else average.count}
     write_metrics(out, metrics)
     return metrics

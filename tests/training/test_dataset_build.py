@@ -287,8 +287,15 @@ def test_schema_2_round_trip(ray_built):
             g = f[ref.hand]
             sets = candidate_sets(fi[f"fc/k{ref.n_fingers}/sets"][()], g, ref.n_fingers)
             rows = np.flatnonzero((g["label"][()] == 1) & (g["verified"][()] == 1))
+            failed = np.flatnonzero((g["label"][()] == 0) & (g["verified"][()] == 1))
             stored = dict(zip(g["valid"]["rows"][()].tolist(), g["valid"]["pad"][()].tolist(), strict=True))
-        strict = load_sample(ref, verified_only=True).positives[-1]
+        whole = load_sample(ref, verified_only=True)
+        strict = whole.positives[-1]
+        # the negatives: the candidate rows the oracle checked and found invalid, none of them a positive
+        assert whole.negatives is not None
+        assert {tuple(r) for r in whole.negatives.tolist()} == {tuple(r) for r in sets[failed].tolist()}
+        assert not {tuple(sorted(r)) for r in whole.negatives.tolist()} & {tuple(sorted(r)) for r in strict.tolist()}
+        assert load_sample(ref).negatives is not None and not len(load_sample(ref).negatives)  # type: ignore[arg-type]
         for pads in [(0,), (1, 2), (0, 1, 2)]:
             kept = load_sample(ref, verified_only=True, pads=pads).positives[-1]
             want = {tuple(sorted(sets[r])) for r in rows if stored.get(int(r), -1) in pads}

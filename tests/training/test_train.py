@@ -19,8 +19,8 @@ from training.config import AutoencoderTrainConfig, PSSNTrainConfig, load_config
 from training.data.pssn_dataset import PSSNDataset  # noqa: E402
 from training.data.samples import SampleRef, index_samples, load_sample  # noqa: E402
 from training.data.shards import write_shard  # noqa: E402
-from training.loop import load_checkpoint  # noqa: E402
-from training.train_pssn import forced_subset, train_pssn  # noqa: E402
+from training.loop import WeightAverage, load_checkpoint  # noqa: E402
+from training.train_pssn import forced_subset, train_pssn, with_negatives  # noqa: E402
 from unigrasp.cli import app  # noqa: E402
 
 
@@ -199,10 +199,14 @@ def test_pssn_later_stage_with_teacher_forcing_and_set_geometry(tmp_path: Path) 
                    progress=False)
 
 
-def test_positive_pads_needs_the_verified_positives(tmp_path: Path) -> None:
+def test_positive_pads_and_forced_negatives_need_the_verified_positives(tmp_path: Path) -> None:
     _synthetic_dataset(tmp_path / "data")
     with pytest.raises(ValueError, match="verified_only"):
         PSSNDataset(tmp_path / "data", "train", 3, [512, 128], lambda name: np.ones(768, np.float32), pads=(0,))
+    over = {"dataset": str(tmp_path / "data"), "out": str(tmp_path / "run"), "steps": "1", "batch": "1",
+            "verified_only": "false", "forced_negatives": "4"}
+    with pytest.raises(ValueError, match="verified_only"):
+        train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", over), progress=False)
 
 
 def test_forced_subset_keeps_the_parts_of_at_most_cap_positives() -> None:
@@ -224,3 +228,78 @@ def test_forced_subset_keeps_the_parts_of_at_most_cap_positives() -> None:
         assert all(any(set(p) <= set(t) for t in drawn) for p in pairs)
     (every,) = forced_subset([whole], 3, 9, gen)
     assert all(torch.equal(a, b) for a, b in zip(every, whole, strict=True))
+
+
+def test_weight_average_is_the_mean_of_the_steps_after_start() -> None:
+    lin = torch.nn.Linear(2, 1)
+    avg = WeightAverage(dict(lin.named_parameters()), start=2)
+    seen = []
+    for step in range(1, 6):
+        with torch.no_grad():
+            lin.weight.fill_(float(step))
+        avg.update(step)
+        if step > 2:
+            seen.append(float(step))
+    w = avg.weights(lin)
+    assert avg.count == 3
+    np.testing.assert_allclose(w["weight"].numpy(), np.mean(seen))  # (3 + 4 + 5) / 3
+    assert torch.equal(w["bias"], lin.bias.detach())  # never moved: its mean is itself
+    assert lin.weight[0, 0].item() == 5.0  # the model keeps its own weights
+    fresh = WeightAverage(dict(lin.named_parameters()), start=2)
+    fresh.load(avg.state(), "here")
+    assert fresh.count == 3 and torch.equal(fresh.weights(lin)["weight"], w["weight"])
+    with pytest.raises(ValueError, match="no weight average"):
+        WeightAverage(dict(lin.named_parameters()), start=1).load(avg.state(), "here")
+    with pytest.raises(ValueError, match="no weight average"):
+        fresh.load(None, "here")
+
+
+def test_pssn_average_from_writes_the_tail_average_and_resumes_it(tmp_path: Path) -> None:
+    """average.pt holds the trained parameters' mean over the steps after average_from, the frozen ones as
+    they are; a run stopped and resumed writes the same average as one run straight through."""
+    _synthetic_dataset(tmp_path / "data")
+    over = {"dataset": str(tmp_path / "data"), "steps": "6", "batch": "1", "lrs": "[0.003, 0.003, 0.003]",
+            "checkpoint_every": "1", "verified_only": "false", "average_from": "3"}
+    straight = tmp_path / "a"
+    metrics = train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(straight)}), progress=False)
+    assert metrics["averaged_steps"] == 3
+    last = load_checkpoint(straight / "stage1" / "last.pt", "pssn")
+    mean = load_checkpoint(straight / "stage1" / "average.pt", "pssn")
+    assert mean.optim is None and mean.step == 6 and set(mean.model) == set(last.model)
+    assert last.average is not None and last.average["count"] == 3
+    trained = set(last.average["mean"])
+    assert any(not torch.equal(mean.model[k], last.model[k]) for k in trained)  # the weights moved after step 3
+    assert all(torch.equal(mean.model[k], last.model[k]) for k in set(last.model) - trained)
+    # Stopped after step 4 and resumed to 6: the same average (the run is deterministic on one thread).
+    split = tmp_path / "b"
+    train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(split), "steps": "4"}), progress=False)
+    train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(split)}), progress=False)
+    again = load_checkpoint(split / "stage1" / "average.pt", "pssn")
+    for k in trained:
+        torch.testing.assert_close(again.model[k], mean.model[k], rtol=0, atol=1e-6)
+    with pytest.raises(ValueError, match="average_from"):
+        train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(tmp_path / "c"),
+                                                               "average_from": "6"}), progress=False)
+
+
+def test_with_negatives_forces_the_parts_of_at_most_cap_negatives_and_keeps_the_labels() -> None:
+    from training.data.labels import sub_sets
+
+    triplets = torch.tensor([[0, 1, 2], [0, 3, 4]])
+    kept = [torch.from_numpy(sub_sets(triplets.numpy(), 1)), torch.from_numpy(sub_sets(triplets.numpy(), 2)),
+            triplets]
+    negatives = torch.tensor([[10, 11, 12], [13, 14, 15], [16, 17, 18]])
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        (out,) = with_negatives([kept], [negatives], 3, 2, gen)
+        assert out[2] is triplets  # the trained stage's labels: the positives alone
+        extra_points = set(out[0].ravel().tolist()) - set(kept[0].ravel().tolist())
+        drawn = [t for t in negatives.tolist() if set(t) <= extra_points]
+        assert len(drawn) == 2 and extra_points == {i for t in drawn for i in t}
+        extra_pairs = {tuple(p) for p in out[1].tolist()} - {tuple(p) for p in kept[1].tolist()}
+        assert extra_pairs == {tuple(p) for p in sub_sets(np.array(drawn), 2).tolist()}
+    (none,) = with_negatives([kept], [torch.zeros((0, 3), dtype=torch.int64)], 3, 4, gen)
+    assert all(torch.equal(a, b) for a, b in zip(none, kept, strict=True))
+    # stage 2 of a 3-finger hand: only the points are forced; pairs and triplets stay
+    (two,) = with_negatives([kept], [negatives], 2, 9, gen)
+    assert set(two[0].ravel().tolist()) == set(range(5)) | set(range(10, 19)) and two[1] is kept[1]

@@ -15,7 +15,8 @@ from unigrasp.inference.network_io import sample_centres
 
 class PSSNDataset(Dataset[dict[str, object]]):
     """Items: points (L, 3), normals (L, 3), hand (768,), centres (list of (n_l,) int64), positives
-    (list per stage of (P, s) int64), and the sample's names.
+    (list per stage of (P, s) int64), negatives ((M, k) int64: the sets the oracle checked and found
+    invalid, with verified_only; none otherwise), and the sample's names.
 
     hand_feature : hand name -> (768,) float32 (computed once per hand by the caller). verified_only : the
     positives are the sets the oracle checked (no relaxation labels), and samples without one are left out.
@@ -60,6 +61,8 @@ class PSSNDataset(Dataset[dict[str, object]]):
                 "hand": torch.from_numpy(np.asarray(self.hand_feature(s.ref.hand), dtype=np.float32)),
                 "centres": [torch.from_numpy(c) for c in sample_centres(points, self.npoints)],
                 "positives": [torch.from_numpy(p) for p in s.positives],
+                "negatives": torch.from_numpy(np.zeros((0, len(s.positives)), np.int64) if s.negatives is None
+                                              else s.negatives),
                 "name": f"{s.ref.instance}/{s.ref.hand}"}
 
 
@@ -84,5 +87,6 @@ def collate(items: list[dict[str, object]]) -> dict[str, object]:
     levels = len(items[0]["centres"])  # type: ignore[arg-type]
     out["centres"] = [torch.stack([it["centres"][lv] for it in items]) for lv in range(levels)]  # type: ignore[index]
     out["positives"] = [it["positives"] for it in items]
+    out["negatives"] = [it["negatives"] for it in items]
     out["names"] = [it["name"] for it in items]
     return out

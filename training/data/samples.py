@@ -38,12 +38,16 @@ class SampleRef:
 
 @dataclass
 class GraspSample:
-    """points, normals : (L, 3) float32; positives[s] : (P_s, s + 1) int64 cloud indices of stage s + 1."""
+    """points, normals : (L, 3) float32; positives[s] : (P_s, s + 1) int64 cloud indices of stage s + 1;
+    negatives : (M, k) int64, the sets the oracle checked and found invalid (read with ``verified_only``;
+    empty otherwise): plausible sets, in force closure by the filters, that the hand cannot reach or that
+    collide."""
 
     ref: SampleRef
     points: np.ndarray
     normals: np.ndarray
     positives: list[np.ndarray]
+    negatives: np.ndarray | None = None
 
 
 def _check_schema(f: Any, path: Path) -> int:
@@ -162,4 +166,8 @@ def load_sample(ref: SampleRef, *, verified_only: bool = False,
         g = f[ref.hand]
         sets = candidate_sets(instance_sets, g, ref.n_fingers) if verified_only else None
         positives = _read_positives(g, version, ref.n_fingers, sets, pads)
-    return GraspSample(ref, points, normals, positives)
+        if sets is not None:
+            negatives = sets[np.flatnonzero((g["label"][()] == 0) & (g["verified"][()] == 1))]
+        else:
+            negatives = np.zeros((0, ref.n_fingers), np.int64)
+    return GraspSample(ref, points, normals, positives, negatives.reshape(-1, ref.n_fingers))
