@@ -84,10 +84,11 @@ class PSSNTrainConfig:
     #: offsets, 1 the pads' distal points, 2 the round tips rolled); null keeps every kind. Needs
     #: verified_only. A set filtered out is a negative of its list, like any set not found valid.
     positive_pads: list[int] | None = None
-    #: From this step on, the trained stage's weights are averaged uniformly over every later step
+    #: The trained stage's weights are averaged uniformly over its last this many steps
     #: (training.loop.WeightAverage), and the run writes them as ``average.pt`` beside ``last.pt`` (the
-    #: file to export or to start the next stage from). null keeps no average.
-    average_from: int | None = None
+    #: file to export or to start the next stage from). One value serves a whole chain (each stage averages
+    #: its own last steps). null keeps no average.
+    average_last: int | None = None
     eval_every: int = 500
     checkpoint_every: int = 500
     model: PSSNConfig = field(default_factory=PSSNConfig)

@@ -90,8 +90,11 @@ class WeightAverage:
 
     def load(self, state: dict[str, Any] | None, where: str | Path) -> None:
         """Continue a resumed run's average; a checkpoint without one is refused (it is another run)."""
-        if state is None or set(state["mean"]) != set(self.mean) or int(state["start"]) != self.start:
-            raise ValueError(f"{where} holds no weight average of these parameters from step {self.start}")
+        if state is None or set(state["mean"]) != set(self.mean):
+            raise ValueError(f"{where} holds no weight average of these parameters")
+        if int(state["start"]) != self.start:
+            raise ValueError(f"{where} averages the weights from step {int(state['start'])}, this run from step "
+                             f"{self.start}: resume it with the steps and average window it was started with")
         self.count = int(state["count"])
         self.mean = {k: v.clone() for k, v in state["mean"].items()}
 

@@ -27,7 +27,7 @@ EXTRA=()
 for kv in $PSSN_SET; do EXTRA+=(--set "$kv"); done
 ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
 
-weights() {  # the weights a finished stage folder gives: its average.pt (average_from set), else last.pt
+weights() {  # the weights a finished stage folder gives: its average.pt (average_last set), else last.pt
     if [ -f "$1/average.pt" ]; then echo "$1/average.pt"; else echo "$1/last.pt"; fi
 }
 

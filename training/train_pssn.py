@@ -197,10 +197,11 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     conf = config_dict(cfg)
     first = cfg.stage == 1
     average = None
-    if cfg.average_from is not None:
-        if not 0 <= cfg.average_from < cfg.steps:
-            raise ValueError(f"average_from must be in 0..steps-1 ({cfg.steps - 1}), got {cfg.average_from}")
-        average = WeightAverage({k: p for k, p in model.named_parameters() if p.requires_grad}, cfg.average_from)
+    if cfg.average_last is not None:
+        if not 1 <= cfg.average_last <= cfg.steps:
+            raise ValueError(f"average_last must be in 1..steps ({cfg.steps}), got {cfg.average_last}")
+        average = WeightAverage({k: p for k, p in model.named_parameters() if p.requires_grad},
+                                cfg.steps - cfg.average_last)
     step, history = resume(out, KIND, conf, model, optim, STAGE1_INERT if first else (),
                            stage_parameters(model, 2) if first else (), average)
     stream = cfg.seed * 1_000_003 + step  # the shuffle and the turns, resumed from the step reached

@@ -15,6 +15,7 @@ pytest.importorskip("h5py")
 
 from typer.testing import CliRunner  # noqa: E402
 
+import training.train_pssn as train_mod  # noqa: E402
 from training.config import AutoencoderTrainConfig, PSSNTrainConfig, load_config  # noqa: E402
 from training.data.pssn_dataset import PSSNDataset  # noqa: E402
 from training.data.samples import SampleRef, index_samples, load_sample  # noqa: E402
@@ -249,17 +250,21 @@ def test_weight_average_is_the_mean_of_the_steps_after_start() -> None:
     fresh.load(avg.state(), "here")
     assert fresh.count == 3 and torch.equal(fresh.weights(lin)["weight"], w["weight"])
     with pytest.raises(ValueError, match="no weight average"):
-        WeightAverage(dict(lin.named_parameters()), start=1).load(avg.state(), "here")
-    with pytest.raises(ValueError, match="no weight average"):
         fresh.load(None, "here")
+    with pytest.raises(ValueError, match="no weight average"):
+        WeightAverage(dict(torch.nn.Linear(3, 1).named_parameters()), start=2).load(
+            {**avg.state(), "mean": {"other": torch.zeros(1)}}, "here")
+    with pytest.raises(ValueError, match="from step 2"):
+        WeightAverage(dict(lin.named_parameters()), start=1).load(avg.state(), "here")
 
 
-def test_pssn_average_from_writes_the_tail_average_and_resumes_it(tmp_path: Path) -> None:
-    """average.pt holds the trained parameters' mean over the steps after average_from, the frozen ones as
+def test_pssn_average_last_writes_the_tail_average_and_resumes_it(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """average.pt holds the trained parameters' mean over the last average_last steps, the frozen ones as
     they are; a run stopped and resumed writes the same average as one run straight through."""
     _synthetic_dataset(tmp_path / "data")
     over = {"dataset": str(tmp_path / "data"), "steps": "6", "batch": "1", "lrs": "[0.003, 0.003, 0.003]",
-            "checkpoint_every": "1", "verified_only": "false", "average_from": "3"}
+            "checkpoint_every": "1", "verified_only": "false", "average_last": "3"}
     straight = tmp_path / "a"
     metrics = train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(straight)}), progress=False)
     assert metrics["averaged_steps"] == 3
@@ -270,16 +275,34 @@ def test_pssn_average_from_writes_the_tail_average_and_resumes_it(tmp_path: Path
     trained = set(last.average["mean"])
     assert any(not torch.equal(mean.model[k], last.model[k]) for k in trained)  # the weights moved after step 3
     assert all(torch.equal(mean.model[k], last.model[k]) for k in set(last.model) - trained)
-    # Stopped after step 4 and resumed to 6: the same average (the run is deterministic on one thread).
+    # Interrupted during step 5 and resumed from step 4's checkpoint: the same average (the run is
+    # deterministic on one thread, and the one sample makes every batch the same).
     split = tmp_path / "b"
-    train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(split), "steps": "4"}), progress=False)
+    real, calls = train_mod.stage_loss, []
+
+    def failing(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        if len(calls) == 5:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(train_mod, "stage_loss", failing)
+    with pytest.raises(KeyboardInterrupt):
+        train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(split)}), progress=False)
+    monkeypatch.setattr(train_mod, "stage_loss", real)
+    assert load_checkpoint(split / "stage1" / "last.pt", "pssn").step == 4
     train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(split)}), progress=False)
     again = load_checkpoint(split / "stage1" / "average.pt", "pssn")
     for k in trained:
         torch.testing.assert_close(again.model[k], mean.model[k], rtol=0, atol=1e-6)
-    with pytest.raises(ValueError, match="average_from"):
-        train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(tmp_path / "c"),
-                                                               "average_from": "6"}), progress=False)
+    # More steps move the window: refused, with what to do
+    with pytest.raises(ValueError, match="average window"):
+        train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(split), "steps": "8"}),
+                   progress=False)
+    for bad in ("0", "7"):
+        with pytest.raises(ValueError, match="average_last"):
+            train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**over, "out": str(tmp_path / "c"),
+                                                                   "average_last": bad}), progress=False)
 
 
 def test_with_negatives_forces_the_parts_of_at_most_cap_negatives_and_keeps_the_labels() -> None:
