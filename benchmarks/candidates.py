@@ -106,14 +106,14 @@ def plot(result: dict[str, object], path: Path) -> None:
     hands: list[str] = result["hands"]  # type: ignore[assignment]
     runs: list[dict] = result["runs"]  # type: ignore[assignment]
     width = 0.8 / len(runs)
-    fig, ax = plt.subplots(figsize=(max(7, 1.6 * len(hands) * len(runs) / 3), 4))
+    fig, ax = plt.subplots(figsize=(min(18, max(7, 0.35 * len(hands) * len(runs))), 4.5))
     x = np.arange(len(hands))
     for i, r in enumerate(runs):
         top1 = np.array([100 * r[h]["top1"] for h in hands])
         lo = np.array([100 * r[h]["top1_ci"][0] for h in hands])
         hi = np.array([100 * r[h]["top1_ci"][1] for h in hands])
         ax.bar(x + (i - (len(runs) - 1) / 2) * width, top1, width, yerr=[top1 - lo, hi - top1], capsize=2,
-               label=r["run"])
+               label=r["run"], color=plt.get_cmap("tab20")(i % 20))
     ax.set_xticks(x, hands)
     ax.set_ylabel("last stage Top1 (%), 95 % interval")
     ax.set_ylim(0, 100)

@@ -4,7 +4,8 @@
 # 2 CPU cores (README: the measured times); every step resumes where it stopped, so
 # running it again after an interruption continues. Run from the repository root with the train extra:
 #   pip install -e ".[data,train]" && bash training/ship.sh [data autoencoder pssn accuracy export]
-# (pssn-2 or pssn-3 in place of pssn trains one chain alone.)
+# (pssn-2 or pssn-3 in place of pssn trains one chain alone; pssn-3-last export-3 retrains the shipped 3-finger
+# model's last stage alone, from its own first two, as the shipped one was made on 2026-12-23.)
 # The 4- and 5-finger models come after, on their own data and the shipped gripper encoder's features:
 #   bash training/ship.sh many   (data-many pssn-many accuracy-many export-many: about 1.5 hours)
 # Their stage 1 and the stages 2 and 3 start from the shipped 3-finger network (model_export/recover.py).
@@ -66,6 +67,19 @@ for step in $STEPS; do
         later="LATER_$n"
         pssn "$n" "${!later}" > "$RUNS/pssn-$n.log" 2>&1
         ;;
+    pssn-3-last)  # the shipped 3-finger model's way (2026-12-23): its stages 1-2 as shipped, stage 3 retrained on
+        # $DATA for LATER_3 steps with its weights averaged over the last 500 (training/config.py average_last)
+        mkdir -p "$RUNS"
+        python -m model_export.recover models pssn_3f.onnx "$RUNS/recovered/pssn-3.pt"
+        unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
+            --set balance_hands=true --set average_last=500 --out "$RUNS/pssn-3-last" --stage 3 \
+            --init "$RUNS/recovered/pssn-3.pt" --steps "$LATER_3" "${EXTRA[@]}" --quiet > "$RUNS/pssn-3-last.log" 2>&1
+        ;;
+    export-3)  # the 3-finger model alone into models/, the other models kept byte for byte
+        unigrasp export --out models --add --pssn "$(weights "$RUNS/pssn-3-last/stage3")" --k 256 \
+            --dataset-card "$DATA/card.json" \
+            --command "bash training/ship.sh pssn-3-last export-3" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+        ;;
     accuracy)
         python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$(weights "$RUNS/pssn-2/stage2")"
         python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$(weights "$RUNS/pssn-3/stage3")" \
@@ -73,7 +87,7 @@ for step in $STEPS; do
         ;;
     export)
         unigrasp export --out models --autoencoder "$AE" \
-            --pssn "$(weights "$RUNS/pssn-2/stage2")" --pssn "$(weights "$RUNS/pssn-3/stage3")" --k 256 \
+            --pssn "$(weights "$RUNS/pssn-2/stage2")" --pssn "$(weights "$RUNS/pssn-3-last/stage3")" --k 256 \
             --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
@@ -100,6 +114,7 @@ for step in $STEPS; do
             --k 256 --dataset-card "$DATA_MANY/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 accuracy export many)" >&2; exit 2 ;;
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last accuracy export export-3 many)" >&2
+       exit 2 ;;
     esac
 done
