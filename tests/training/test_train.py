@@ -20,7 +20,7 @@ from training.config import AutoencoderTrainConfig, PSSNTrainConfig, load_config
 from training.data.pssn_dataset import PSSNDataset  # noqa: E402
 from training.data.samples import SampleRef, index_samples, load_sample  # noqa: E402
 from training.data.shards import write_shard  # noqa: E402
-from training.loop import WeightAverage, load_checkpoint  # noqa: E402
+from training.loop import WeightAverage, load_checkpoint, same_run  # noqa: E402
 from training.train_pssn import forced_subset, train_pssn, with_negatives  # noqa: E402
 from unigrasp.cli import app  # noqa: E402
 
@@ -326,3 +326,12 @@ def test_with_negatives_forces_the_parts_of_at_most_cap_negatives_and_keeps_the_
     # stage 2 of a 3-finger hand: only the points are forced; pairs and triplets stay
     (two,) = with_negatives([kept], [negatives], 2, 9, gen)
     assert set(two[0].ravel().tolist()) == set(range(5)) | set(range(10, 19)) and two[1] is kept[1]
+
+
+def test_a_run_resumes_across_optional_fields_added_after_it_started() -> None:
+    """A checkpoint's config lacks the fields added since (null, off, in today's config); any set value differs."""
+    old = {"steps": 10, "seed": 0, "model": {"ks": [256]}}
+    assert same_run(old, {**old, "average_last": None, "model": {"ks": [256], "extra": None}})
+    assert not same_run(old, {**old, "average_last": 500})
+    assert not same_run(old, {**old, "seed": 1})
+    assert same_run(old, {**old, "steps": 20})  # how long is resumable
