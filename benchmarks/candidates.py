@@ -37,13 +37,13 @@ def wilson(p: float, n: int) -> tuple[float, float]:
     return (max(0.0, mid - half), min(1.0, mid + half))
 
 
-def read_run(path: Path, stage: int | None = None) -> dict[str, dict[str, float | int]]:
-    """hand row ("T allegro-3f", "U shadow-3f", "swap a/b") -> cases, top1, top10 of the last stage (or ``stage``)."""
+def read_run(path: Path) -> dict[str, dict[str, float | int]]:
+    """hand row ("T allegro-3f", "U shadow-3f", "swap a/b") -> cases, top1, top10 of the last stage."""
     rows = json.loads(path.read_text())["rows"]
     out: dict[str, dict[str, float | int]] = {}
     for key, row in rows.items():
         n, _, name = key.split("|", 2)
-        last = stage or int(n)
+        last = int(n)
         kind = name.split(" ", 1)[0]
         if kind not in ("T", "U", "swap") or "+" in name:
             continue

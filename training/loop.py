@@ -111,16 +111,16 @@ def _without(d: dict[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
     return out
 
 
-def _set(d: dict[str, Any]) -> dict[str, Any]:
+def _non_null(d: dict[str, Any]) -> dict[str, Any]:
     """d without its null values, at every depth: an optional field added after a run started is null in
     the config that resumes it and absent from the run's checkpoint, and both mean "off"."""
-    return {k: _set(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+    return {k: _non_null(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
 
 
 def same_run(a: dict[str, Any], b: dict[str, Any], inert: tuple[str, ...] = ()) -> bool:
     """Whether two configurations train the same run: equal but for RESUMABLE and ``inert`` (dotted) keys,
     and for null fields the other lacks."""
-    return _set(_without(a, RESUMABLE + inert)) == _set(_without(b, RESUMABLE + inert))
+    return _non_null(_without(a, RESUMABLE + inert)) == _non_null(_without(b, RESUMABLE + inert))
 
 
 def load_weights(model: nn.Module, state: dict[str, Any], where: str | Path,

@@ -91,6 +91,11 @@ def positive_marks(positives: list[list[torch.Tensor]], L: int, before: int) -> 
     return lambda n, sets: None if n >= before else list_labels(positives, L, n, sets)
 
 
+def draw_at_most(sets: torch.Tensor, cap: int, generator: torch.Generator | None = None) -> torch.Tensor:
+    """At most ``cap`` of the rows of ``sets``, drawn at random without replacement (all of them if fewer)."""
+    return sets[torch.randperm(len(sets), generator=generator)[:cap]] if len(sets) > cap else sets
+
+
 def forced_subset(positives: list[list[torch.Tensor]], stage: int, cap: int,
                   generator: torch.Generator | None = None) -> list[list[torch.Tensor]]:
     """Per sample, the positives of stages 1 .. stage - 1 that belong to at most ``cap`` of its stage-``stage``
@@ -101,9 +106,7 @@ def forced_subset(positives: list[list[torch.Tensor]], stage: int, cap: int,
     ones it gets at serve time, where the frozen stages pick; a cap leaves the rest of each list to them."""
     out = []
     for pos in positives:
-        last = pos[stage - 1]
-        if len(last) > cap:
-            last = last[torch.randperm(len(last), generator=generator)[:cap]]
+        last = draw_at_most(pos[stage - 1], cap, generator)
         subs = [torch.from_numpy(sub_sets(last.numpy(), n)) for n in range(1, stage)]
         out.append(subs + pos[stage - 1:])
     return out
@@ -120,9 +123,8 @@ def with_negatives(kept: list[list[torch.Tensor]], negatives: list[torch.Tensor]
     benchmarks/top_verdicts.py); forcing only positives fills the trained stage's list with them and with
     sets the frozen stages picked, and seldom with a near miss of that kind."""
     out = []
-    for pos, neg in zip(kept, negatives, strict=True):
-        if len(neg) > cap:
-            neg = neg[torch.randperm(len(neg), generator=generator)[:cap]]
+    for pos, every in zip(kept, negatives, strict=True):
+        neg = draw_at_most(every, cap, generator)
         subs = [torch.cat([pos[n - 1], torch.from_numpy(sub_sets(neg.numpy(), n))]) for n in range(1, stage)]
         out.append(subs + pos[stage - 1:])
     return out

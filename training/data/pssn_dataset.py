@@ -61,8 +61,7 @@ class PSSNDataset(Dataset[dict[str, object]]):
                 "hand": torch.from_numpy(np.asarray(self.hand_feature(s.ref.hand), dtype=np.float32)),
                 "centres": [torch.from_numpy(c) for c in sample_centres(points, self.npoints)],
                 "positives": [torch.from_numpy(p) for p in s.positives],
-                "negatives": torch.from_numpy(np.zeros((0, len(s.positives)), np.int64) if s.negatives is None
-                                              else s.negatives),
+                "negatives": torch.from_numpy(s.negatives),
                 "name": f"{s.ref.instance}/{s.ref.hand}"}
 
 

@@ -47,7 +47,7 @@ class GraspSample:
     points: np.ndarray
     normals: np.ndarray
     positives: list[np.ndarray]
-    negatives: np.ndarray | None = None
+    negatives: np.ndarray
 
 
 def _check_schema(f: Any, path: Path) -> int:
