@@ -13,7 +13,7 @@ from unigrasp.grasp.collision import LINK_TOL_M, below_plane, collision_model, d
 from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.ik import solve_ik
 from unigrasp.grasp.oracle import Cloud, validate
-from unigrasp.grasp.proposals import _out_of_plane, propose
+from unigrasp.grasp.proposals import out_of_plane, propose
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
@@ -96,10 +96,10 @@ def test_ik_prefers_solutions_above_the_table(name: str) -> None:
 def test_out_of_plane_component_tells_mirrored_pads_apart() -> None:
     p = np.array([[0.0, 0, 0], [0.05, 0, 0], [0, 0.05, 0]])
     n = np.array([[0.3, 0.3, 0.9], [-0.7, 0.3, 0.6], [0.3, -0.7, 0.6]])
-    o = _out_of_plane(p, n)
+    o = out_of_plane(p, n)
     np.testing.assert_allclose(o, n[:, 2])
-    np.testing.assert_allclose(_out_of_plane(p, n * [1, 1, -1]), -n[:, 2])
-    assert np.isnan(_out_of_plane(np.array([[0.0, 0, 0], [0.05, 0, 0], [0.1, 0, 0]]), n)).all()  # a line
+    np.testing.assert_allclose(out_of_plane(p, n * [1, 1, -1]), -n[:, 2])
+    assert np.isnan(out_of_plane(np.array([[0.0, 0, 0], [0.05, 0, 0], [0.1, 0, 0]]), n)).all()  # a line
 
 
 def test_jaco_proposals_taken_from_above_the_table_validate_more_often() -> None:

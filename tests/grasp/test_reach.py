@@ -11,7 +11,8 @@ from scipy.spatial.transform import Rotation
 from unigrasp.grasp.baseline import rank_baseline
 from unigrasp.grasp.ik import solve_ik
 from unigrasp.grasp.oracle import Cloud
-from unigrasp.grasp.reach import DROP_COVERAGE, coverage, fits, in_shape_order, shape_index, shape_order
+from unigrasp.grasp.proposals import out_of_plane
+from unigrasp.grasp.reach import DROP_COVERAGE, coverage, fit_distance, fits, in_shape_order, shape_index, shape_order
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.sources.catalog import load_catalog_hand
 
@@ -39,6 +40,26 @@ def test_the_hands_own_tip_shapes_fit_in_any_pose_and_order_and_a_far_wider_one_
     assert flipped.mean() <= 0.2
 
 
+def test_pads_mirrored_about_the_contacts_plane_do_not_fit(jaco: Hand) -> None:
+    """The same sides and pad-edge cosines with every normal's out-of-plane component negated: a shape the
+    cosines alone cannot tell from the hand's own (without the out-of-plane components all of them fit). The
+    Jaco is nearly mirror-symmetric, so it takes some mirrored shapes with two fingers swapped; most others
+    now do not fit."""
+    rng = np.random.default_rng(5)
+    p, pad = jaco.tip_frames(rng.uniform(jaco.lower, jaco.upper, (200, jaco.dof)))
+    u = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    o = out_of_plane(p, pad)
+    tilted = np.abs(o).max(axis=1) > 0.4  # mirroring moves a component by twice itself: past the tolerance
+    assert tilted.sum() >= 50
+    mirrored = pad - 2 * o[..., None] * u[:, None]
+    np.testing.assert_allclose(out_of_plane(p, mirrored), -o, atol=1e-9)
+    sets = np.arange(600).reshape(200, 3)
+    points = p.reshape(-1, 3)
+    assert fits(jaco, points, -pad.reshape(-1, 3), sets).mean() >= 0.95
+    assert fits(jaco, points, -mirrored.reshape(-1, 3), sets)[tilted].mean() <= 0.75
+
+
 def test_sets_the_ik_solves_fit_and_most_it_cannot_do_not(jaco: Hand) -> None:
     """On a box, every set the IK puts the Jaco's pads on fits one of its sampled shapes; of the sets it cannot
     solve, most do not fit (the test says something)."""
@@ -51,14 +72,30 @@ def test_sets_the_ik_solves_fit_and_most_it_cannot_do_not(jaco: Hand) -> None:
     assert (~f[~solved]).mean() >= 0.7
 
 
-def test_shape_order_is_a_stable_partition(jaco: Hand) -> None:
+def test_shape_order_puts_close_fits_first_and_misfits_last(jaco: Hand) -> None:
+    """A covered hand (the Jaco): the fitting sets by rank fraction + fit distance, then the others in rank order."""
     box = Cloud(*box_on_table((0.05, 0.04, 0.06)))
     sets = rank_baseline(jaco, box, max_candidates=500).sets[:100]
-    f = fits(jaco, box.points, box.normals, sets)
+    d = fit_distance(jaco, box.points, box.normals, sets)
+    f = np.isfinite(d)
+    assert 0 < f.sum() < len(f) and np.all((d[f] >= 0) & (d[f] < 1))
     order = shape_order(jaco, box.points, box.normals, sets)
     assert sorted(order.tolist()) == list(range(len(sets)))
     assert np.array_equal(f[order], np.sort(f)[::-1])  # the fitting ones first
-    assert np.all(np.diff(order[: f.sum()]) > 0) and np.all(np.diff(order[f.sum():]) > 0)  # each in rank order
+    key = order[: f.sum()] / len(sets) + d[order[: f.sum()]]
+    assert np.all(np.diff(key) >= 0) and np.all(np.diff(order[f.sum():]) > 0)
+    assert not np.all(np.diff(order[: f.sum()]) > 0)  # the distances reorder the fits: the test says something
+    np.testing.assert_array_equal(shape_order(jaco, box.points, box.normals, sets, drop=True), order[: f.sum()])
+
+
+def test_the_hands_own_shapes_are_close_fits_and_perturbed_ones_farther(jaco: Hand) -> None:
+    rng = np.random.default_rng(6)
+    p, pad = jaco.tip_frames(rng.uniform(jaco.lower, jaco.upper, (50, jaco.dof)))
+    sets = np.arange(150).reshape(50, 3)
+    own = fit_distance(jaco, p.reshape(-1, 3), -pad.reshape(-1, 3), sets)
+    moved = p + rng.normal(scale=0.003, size=p.shape)  # 3 mm off per contact
+    off = fit_distance(jaco, moved.reshape(-1, 3), -pad.reshape(-1, 3), sets)
+    assert np.median(own) < 0.15 and np.median(off[np.isfinite(off)]) > 2 * np.median(own)
 
 
 def test_hands_not_served_fit_everything() -> None:
@@ -69,7 +106,7 @@ def test_hands_not_served_fit_everything() -> None:
 
 
 def test_the_network_ranker_puts_the_fitting_sets_first(jaco: Hand) -> None:
-    """PSSNRanker with shape_order: the network's sets that fit first, each part in the network's order, scores
+    """PSSNRanker with shape_order: the network's sets in shape order (the fitting ones first), scores
     non-increasing; without it, the network's order (a stand-in network returns a fixed list)."""
     from unigrasp.inference.hands import PreparedHand
     from unigrasp.inference.pssn import PSSNRanker
@@ -88,12 +125,13 @@ def test_the_network_ranker_puts_the_fitting_sets_first(jaco: Hand) -> None:
     f = fits(jaco, box.points, box.normals, listed)
     assert 0 < f.sum() < len(f)
     kept = PSSNRanker({3: Listed()}, drop_misfits=False, version="test").rank(prepared, box, seed=0)  # type: ignore[dict-item]
-    assert np.array_equal(kept.sets, np.concatenate([listed[f], listed[~f]]))
+    assert np.array_equal(kept.sets, listed[shape_order(jaco, box.points, box.normals, listed)])
+    assert set(map(tuple, kept.sets[: f.sum()])) == set(map(tuple, listed[f]))
     assert np.all(np.diff(kept.scores) <= 0) and kept.source == "pssn"
     # the Jaco's shapes are covered (a fresh configuration fits), so by default the misfits are left out
     assert coverage(jaco) >= DROP_COVERAGE
     r = PSSNRanker({3: Listed()}, version="test").rank(prepared, box, seed=0)  # type: ignore[dict-item]
-    assert np.array_equal(r.sets, listed[f]) and np.array_equal(r.scores, kept.scores[: f.sum()])
+    assert np.array_equal(r.sets, kept.sets[: f.sum()]) and np.array_equal(r.scores, kept.scores[: f.sum()])
     plain = PSSNRanker({3: Listed()}, shape_order=False, version="test").rank(prepared, box, seed=0)  # type: ignore[dict-item]
     assert np.array_equal(plain.sets, listed) and np.array_equal(plain.scores, scores)
 

@@ -73,7 +73,7 @@ BRANCH = 2
 _SHAPES: dict[tuple[int, int], tuple[Any, ...]] = {}  # (id(hand), n) -> (weakref, key, shapes): the last ones
 _SHAPES_MAX = 64
 _SHAPES_LOCK = threading.Lock()  # the service calls propose from worker threads
-#: Out-of-plane components (see :func:`_out_of_plane`) match within this, for 3 fingers (with more, the
+#: Out-of-plane components (see :func:`out_of_plane`) match within this, for 3 fingers (with more, the
 #: plane of the first three alone cut the proposals of the Allegro and the Shadow hands to a few).
 OUT_TOL = 0.5
 #: Three points span a plane when their cross product is at least this fraction of the first side squared.
@@ -98,7 +98,7 @@ def dist_tol(k: int) -> float:
     return DIST_TOL_M if k <= 3 else DIST_TOL_MANY_M
 
 
-def _out_of_plane(p: np.ndarray, n: np.ndarray) -> np.ndarray:
+def out_of_plane(p: np.ndarray, n: np.ndarray) -> np.ndarray:
     """(..., k) n_a . u of each point's normal against the unit normal u of the plane through points 0, 1, 2
     (p, n : (..., k, 3)); NaN where the three are nearly on a line, or for fewer than 3 points.
 
@@ -159,7 +159,7 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
         Xm, pm, padm = _mixed(X, p, pad, cols, pool, rng)
         X, p, pad = np.vstack([X, Xm]), np.concatenate([p, pm]), np.concatenate([pad, padm])
     D, E = edge_cosines(p, pad)
-    Op = _out_of_plane(p, pad)
+    Op = out_of_plane(p, pad)
     iu = np.triu_indices(k, 1)
     off = ~np.eye(k, dtype=bool)
     F = np.concatenate([D[:, iu[0], iu[1]] / dist_tol(k), E[:, off] / COS_TOL], axis=1)
@@ -262,7 +262,7 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
     """Sets (<= PER_CONFIG, k) of search-point indices in finger order matching one shape Dh, Eh (k, k).
 
     With the search points and pad-side normals ``pn`` ((L, 3), (L, 3)) and the shape's out-of-plane
-    components Oh (k,) (:func:`_out_of_plane`), a 3-finger set whose normals leave the plane of its points
+    components Oh (k,) (:func:`out_of_plane`), a 3-finger set whose normals leave the plane of its points
     on the other side than the hand's pads (beyond OUT_TOL) is not grown."""
     k = len(Dh)
     tol = dist_tol(k)
@@ -298,13 +298,13 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
 def _side_filter(rows: np.ndarray, mask: np.ndarray, P: np.ndarray, N: np.ndarray, Oh: np.ndarray) -> None:
     """Clear the entries of mask (R, L) (point j may take the third finger after the pair rows (R, 2)) whose
     normals leave the plane of the three points on the other side than the hand's pads: the shape's
-    out-of-plane components Oh (3,) (:func:`_out_of_plane`) within OUT_TOL. Only the admissible entries are
+    out-of-plane components Oh (3,) (:func:`out_of_plane`) within OUT_TOL. Only the admissible entries are
     evaluated; where the plane, or the shape's, is degenerate (NaN), the entry stays."""
     r, j = np.nonzero(mask)
     if not len(r):
         return
     trio = np.stack([rows[r, 0], rows[r, 1], j], axis=1)  # (M, 3)
-    Ot = _out_of_plane(P[trio], N[trio])  # (M, 3)
+    Ot = out_of_plane(P[trio], N[trio])  # (M, 3)
     bad = np.zeros(len(r), dtype=bool)
     for a in range(3):
         bad |= np.abs(Ot[:, a] - Oh[a]) >= OUT_TOL  # NaN compares False: passes

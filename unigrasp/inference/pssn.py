@@ -121,6 +121,6 @@ class PSSNRanker:
                                         cloud.normals.astype(np.float32))
         fc, quality = closure_of(cloud, sets)
         ranking = Ranking(sets, scores, fc, quality, len(sets), "pssn")
-        # the sets the hand's fingertips can take first (unigrasp.grasp.reach), each part in the network's order
+        # the sets the hand's fingertips can take first (unigrasp.grasp.reach.shape_order)
         return (in_shape_order(prepared.hand, cloud, ranking, drop=self.drop_misfits) if self.shape_order
                 else ranking)
