@@ -31,6 +31,7 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: benchmarks, service, training
 
 from benchmarks.common import ROOT, publish
+from unigrasp.grasp.reach import rank_and_fit
 
 #: Fit-distance buckets (tolerance units: below 1 fits) and rank buckets (positions in the network's list).
 DISTANCE_EDGES = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -50,7 +51,7 @@ def orders(d: np.ndarray) -> dict[str, np.ndarray]:
     return {"ranked": np.arange(n),
             "fit_first": np.concatenate([ok, np.flatnonzero(~np.isfinite(d))]),
             "distance": ok[np.argsort(d[ok], kind="stable")],
-            "rank_distance": ok[np.argsort(ok / max(n, 1) + d[ok], kind="stable")]}
+            "rank_distance": ok[np.argsort(rank_and_fit(d)[ok], kind="stable")]}  # the order for a covered hand
 
 
 def bucket_rates(values: np.ndarray, valid: np.ndarray, edges: tuple[float, ...]) -> list[dict[str, Any]]:
@@ -184,7 +185,7 @@ def main() -> None:
     png(result, args.png)
     publish("fit_order", "Fit order", result,
             "Top1 / Top10 (oracle, with the table) of four orders of the shipped 3-finger network's list "
-                  f"(ONNX, the hand's served feature); the chart is {_shown(args.png)}:\n\n" + table)
+            f"(ONNX, the hand's served feature); the chart is {_shown(args.png)}:\n\n" + table)
 
 
 if __name__ == "__main__":

@@ -142,6 +142,12 @@ def fits(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.ndarray) 
     return np.isfinite(fit_distance(hand, points, normals, sets))
 
 
+def rank_and_fit(d: np.ndarray) -> np.ndarray:
+    """(B,) the order key of a ranked list's B sets with fit distances d: rank fraction plus fit distance (inf
+    where a set does not fit); lower goes first."""
+    return np.arange(len(d)) / max(len(d), 1) + d
+
+
 def shape_order(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.ndarray, *,
                 drop: bool = False) -> np.ndarray:
     """A stable order of the ranked sets (indices into them): those that fit (:func:`fits`) first, then the
@@ -152,7 +158,7 @@ def shape_order(hand: Hand, points: np.ndarray, normals: np.ndarray, sets: np.nd
     ok = np.flatnonzero(np.isfinite(d))
     covered = coverage(hand) >= DROP_COVERAGE
     if covered:
-        ok = ok[np.argsort(ok / len(sets) + d[ok], kind="stable")]
+        ok = ok[np.argsort(rank_and_fit(d)[ok], kind="stable")]
     if drop and covered:
         return ok
     return np.concatenate([ok, np.flatnonzero(~np.isfinite(d))])
