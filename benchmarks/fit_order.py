@@ -3,6 +3,7 @@ gives (unigrasp.grasp.reach), on a dataset's test cases with the shipped 3-finge
 
     python benchmarks/fit_order.py [--dataset data/dataset/cpu-3f-test] [--models models] [--cases 40]
         [--head 128] [--hands allegro-3f jaco-3f robotiq-3f shadow-3f] [--png docs/network/fit_order.png]
+        [--name fit_order] [--section "Fit order"]
 
 Per case (the first ``--cases`` of each hand's verified test samples, the accuracy benchmark's pick): the ONNX
 network's ranked list for the hand's served feature, each set's fit distance (``reach.fit_distance``), and the
@@ -14,7 +15,8 @@ oracle (with the table) on
   hand the samples cover less, coverage below DROP_COVERAGE); by fit distance alone; and by rank fraction + fit
   distance (the order for a covered hand). Top1 / Top10 of each.
 
-Writes results/fit_order.json, the "Fit order" section of docs/RESULTS.md and a PNG of the valid rates.
+Writes results/<name>.json, the section of docs/RESULTS.md and a PNG of the valid rates (another dataset: another
+name and section, so that both stay).
 """
 
 from __future__ import annotations
@@ -178,12 +180,14 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=40, help="test cases per hand")
     ap.add_argument("--head", type=int, default=128, help="fitting sets per case checked for the bucket rates")
     ap.add_argument("--png", type=Path, default=ROOT / "docs" / "network" / "fit_order.png")
+    ap.add_argument("--name", default="fit_order", help="results/<name>.json")
+    ap.add_argument("--section", default="Fit order", help="the section of docs/RESULTS.md written")
     args = ap.parse_args()
     result = measure(args)
     table = markdown(result)
     print(table)
     png(result, args.png)
-    publish("fit_order", "Fit order", result,
+    publish(args.name, args.section, result,
             "Top1 / Top10 (oracle, with the table) of four orders of the shipped 3-finger network's list "
             f"(ONNX, the hand's served feature); the chart is {_shown(args.png)}:\n\n" + table)
 
