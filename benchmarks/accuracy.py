@@ -252,7 +252,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     return {"rows": {k: v.as_dict() for k, v in rows.items()}}
 
 
-def _pct(x: float | None) -> str:
+def pct(x: float | None) -> str:
     return "" if x is None else f"{100 * x:.1f}"
 
 
@@ -277,8 +277,8 @@ def table(result: dict[str, Any]) -> str:
             rates = r["rates"]
             cells = [name, split, str(r["cases"])]
             for s in range(1, n + 1):
-                cells += [_pct(rates.get(f"s{s}_top1")), _pct(rates.get(f"s{s}_top10"))]
-            cells += [_pct(rates.get(f"s{n}_label_top1")), _pct(r["neighbor"]),
+                cells += [pct(rates.get(f"s{s}_top1")), pct(rates.get(f"s{s}_top10"))]
+            cells += [pct(rates.get(f"s{n}_label_top1")), pct(r["neighbor"]),
                       "" if r["median_s"] is None or name.startswith("swap") else f"{r['median_s']:.2f}"]
             out.append("| " + " | ".join(cells) + " |")
         out.append("")

@@ -32,6 +32,7 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository: benchmarks, service, training
 
+from benchmarks.accuracy import pct, pick_cases
 from benchmarks.common import ROOT, publish
 from unigrasp.grasp.reach import rank_and_fit
 
@@ -66,7 +67,6 @@ def bucket_rates(values: np.ndarray, valid: np.ndarray, edges: tuple[float, ...]
 
 
 def measure(args: argparse.Namespace) -> dict[str, Any]:
-    from benchmarks.accuracy import pick_cases
     from service.models import load_models
     from training.data.generate import TABLE
     from training.data.hands import load_dataset_hand
@@ -98,7 +98,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             valid = dict(zip(wanted.tolist(), np.asarray(verdict, dtype=bool).tolist(), strict=True))
             for key, way in ways.items():
                 v = [valid[i] for i in way[:TOP].tolist()]
-                hits[key][0] += int(bool(v[:1]) and v[0])
+                hits[key][0] += int(bool(v) and v[0])
                 hits[key][1] += int(any(v))
             D.append(d[head])
             R.append(head)
@@ -112,16 +112,12 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     return {"dataset": str(args.dataset), "models": str(args.models), "head": args.head, "hands": hands}
 
 
-def _rate(x: float | None) -> str:
-    return "" if x is None else f"{100 * x:.1f}"
-
-
 def markdown(result: dict[str, Any]) -> str:
     hands = result["hands"]
     lines = ["| hand (cases, coverage) | " + " | ".join(ORDERS.values()) + " |",
              "| --- |" + " --- |" * len(ORDERS)]
     for name, h in hands.items():
-        cells = [f"{_rate(h['top'][k]['top1'])} / {_rate(h['top'][k]['top10'])}" for k in ORDERS]
+        cells = [f"{pct(h['top'][k]['top1'])} / {pct(h['top'][k]['top10'])}" for k in ORDERS]
         lines.append(f"| {name} ({h['cases']}, {h['coverage']:.2f}) | " + " | ".join(cells) + " |")
     first = next(iter(hands.values()))
     dist_heads = [f"d {b['lo']:g}-{b['hi']:g}" for b in first["by_distance"]]
@@ -130,7 +126,7 @@ def markdown(result: dict[str, Any]) -> str:
               "| hand | " + " | ".join(dist_heads + rank_heads) + " |",
               "| --- |" + " --- |" * (len(dist_heads) + len(rank_heads))]
     for name, h in hands.items():
-        cells = [f"{_rate(b['valid'])} ({b['sets']})" for b in h["by_distance"] + h["by_rank"]]
+        cells = [f"{pct(b['valid'])} ({b['sets']})" for b in h["by_distance"] + h["by_rank"]]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
