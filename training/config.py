@@ -89,6 +89,14 @@ class PSSNTrainConfig:
     #: file to export or to start the next stage from). One value serves a whole chain (each stage averages
     #: its own last steps). null keeps no average.
     average_last: int | None = None
+    #: Weight of the shape-fit loss of the later stages (:func:`training.train_pssn.fit_loss`): a second
+    #: ListNet, over up to ``fit_samples`` entries drawn from each list, whose target is how closely each
+    #: set fits the hand's sampled fingertip shapes (unigrasp.grasp.reach.fit_distance: 1 - distance, 0 where
+    #: it does not fit), on the hands whose shapes the samples cover (reach.DROP_COVERAGE). It teaches the
+    #: network the reach the shape index finds at serve time, over many more sets than the oracle checked.
+    #: null: off (as is 0). fit_samples null: 1024.
+    fit_weight: float | None = None
+    fit_samples: int | None = None
     eval_every: int = 500
     checkpoint_every: int = 500
     model: PSSNConfig = field(default_factory=PSSNConfig)

@@ -31,10 +31,17 @@ from training.loop import (
 from training.losses import listnet, normal_loss, stage_labels
 from training.models.config import HAND_FEATURE_DIM, AutoencoderConfig
 from training.models.pssn import PSSN, Forcing, extension_sets
+from unigrasp.hands.model.hand import Hand
+from unigrasp.inference.network_io import MASKED_BELOW
 
 KIND = "pssn"
 #: Settings stage 1 does not use (they shape the later stages only): a stage-1 run resumes across them.
-STAGE1_INERT = ("teacher_forcing", "forced_sets", "forced_negatives", "model.set_geometry", "model.masks")
+STAGE1_INERT = ("teacher_forcing", "forced_sets", "forced_negatives", "model.set_geometry", "model.masks",
+                "model.set_shape", "fit_weight", "fit_samples")
+#: Entries drawn from each list for the shape-fit loss when the config leaves ``fit_samples`` null.
+FIT_SAMPLES = 1024
+#: A hand by name (a catalog or procedural hand of the dataset), for the shape fit; None: no fit target.
+ReachHand = Callable[[str], "Hand | None"]
 
 
 def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
@@ -76,6 +83,53 @@ def hand_features(autoencoder: str | None) -> Callable[[str], np.ndarray]:
         return cache[name]
 
     return feature
+
+
+def reach_hands() -> ReachHand:
+    """hand name -> the dataset's hand (memoised) where its fingertip shapes are covered by the shape index
+    (:func:`unigrasp.grasp.reach.coverage` >= DROP_COVERAGE), else None: where the samples miss shapes the
+    hand can make, "does not fit" is no negative."""
+    from training.data.hands import load_dataset_hand
+    from unigrasp.grasp import reach
+
+    cache: dict[str, Hand | None] = {}
+
+    def get(name: str) -> Hand | None:
+        if name not in cache:
+            hand = load_dataset_hand(name)
+            cache[name] = hand if reach.coverage(hand) >= reach.DROP_COVERAGE else None
+        return cache[name]
+
+    return get
+
+
+def fit_loss(logits: torch.Tensor, sets: torch.Tensor, points: torch.Tensor, normals: torch.Tensor,
+             hands: list[Hand | None], samples: int, generator: torch.Generator | None = None) -> torch.Tensor:
+    """The shape-fit loss of a later stage's list: per sample with a hand, ListNet over up to ``samples``
+    unmasked entries drawn at random, against targets 1 - fit distance (0 where the set does not fit; the
+    distance is in tolerance units, :func:`unigrasp.grasp.reach.fit_distance`). Mean over the samples whose
+    drawn entries hold a fitting set (0 when none does).
+
+    logits (B, M) masked logits of the list, sets (B, M, n) its cloud-index sets, points and normals (B, L, 3)
+    the clouds (outward normals); hands: per sample the hand, or None to skip it."""
+    from unigrasp.grasp import reach
+
+    total, count = logits.new_zeros(()), 0
+    for b, hand in enumerate(hands):  # a batch of a few samples; each sample's query is vectorised
+        if hand is None:
+            continue
+        alive = torch.nonzero(logits[b] > MASKED_BELOW).squeeze(1)
+        if not len(alive):
+            continue
+        drawn = alive[torch.randperm(len(alive), generator=generator)[:samples]]
+        d = reach.fit_distance(hand, points[b].numpy(), normals[b].numpy(), sets[b, drawn].numpy())
+        target = torch.from_numpy(np.clip(1.0 - d, 0.0, 1.0)).to(logits.dtype)  # inf -> 0
+        if float(target.sum()) <= 0:
+            continue
+        logp = torch.log_softmax(logits[b, drawn], dim=0)
+        total = total - (target / target.sum() * logp).sum()
+        count += 1
+    return total / max(count, 1)
 
 
 def list_labels(positives: list[list[torch.Tensor]], L: int, n: int, sets: torch.Tensor) -> torch.Tensor:
@@ -133,7 +187,8 @@ def with_negatives(kept: list[list[torch.Tensor]], negatives: list[torch.Tensor]
 def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: float,
                teacher_forcing: bool = False, forced_sets: int | None = None,
                generator: torch.Generator | None = None,
-               forced_negatives: int | None = None) -> dict[str, torch.Tensor]:
+               forced_negatives: int | None = None, fit_weight: float | None = None, fit_samples: int | None = None,
+               reach_hand: ReachHand | None = None) -> dict[str, torch.Tensor]:
     """The losses of ``stage`` on a collated batch: {"rank": ListNet, "normal": (stage 1), "total"}.
 
     teacher_forcing: the earlier stages keep the labelled positives (:func:`positive_marks`). Without it
@@ -141,7 +196,9 @@ def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: fl
     hold none (no gradient). forced_sets: they keep the parts of at most that many of the stage's
     positives (:func:`forced_subset`, drawn from ``generator``); the stage's labels are all its positives.
     forced_negatives: they keep the parts of at most that many of its oracle-checked negatives too
-    (:func:`with_negatives`), which stay negatives of the trained stage's list."""
+    (:func:`with_negatives`), which stay negatives of the trained stage's list. fit_weight (later stages,
+    with ``reach_hand``): adds ``fit_weight`` x :func:`fit_loss` over ``fit_samples`` entries per list, as
+    "fit" in the result."""
     points, centres, hand = batch["points"], batch["centres"], batch["hand"]
     L = points.shape[1]
     positives = batch["positives"]
@@ -158,10 +215,16 @@ def stage_loss(model: PSSN, batch: dict[str, Any], stage: int, normal_weight: fl
         nl = normal_loss(out["normals"], batch["normals"])
         return {"rank": rank, "normal": nl, "total": rank + normal_weight * nl}
     logits = out[f"logits{stage}"]  # (B, K, K1)
-    labels = list_labels(positives, L, stage, extension_sets(out["s1"], out[f"prev{stage}"]))
+    sets = extension_sets(out["s1"], out[f"prev{stage}"])
+    labels = list_labels(positives, L, stage, sets)
     B = logits.shape[0]
     rank = listnet(logits.reshape(B, -1), labels.reshape(B, -1))
-    return {"rank": rank, "total": rank}
+    if not fit_weight or reach_hand is None:
+        return {"rank": rank, "total": rank}
+    hands = [reach_hand(name.rsplit("/", 1)[1]) for name in batch["names"]]
+    fit = fit_loss(logits.reshape(B, -1), sets.reshape(B, -1, stage), points, batch["normals"], hands,
+                   FIT_SAMPLES if fit_samples is None else fit_samples, generator)
+    return {"rank": rank, "fit": fit, "total": rank + fit_weight * fit}
 
 
 def stage_parameters(model: PSSN, first: int) -> set[str]:
@@ -213,6 +276,7 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
                        verified_only=cfg.verified_only, rotate_z=cfg.rotate_z, seed=stream,
                        pads=None if cfg.positive_pads is None else tuple(cfg.positive_pads))
     gen = torch.Generator().manual_seed(stream)
+    reach_hand = reach_hands() if cfg.fit_weight and not first else None
     if cfg.balance_hands:
         sampler = WeightedRandomSampler(data.balanced_weights().tolist(), len(data), generator=gen)
         loader = DataLoader(data, batch_size=cfg.batch, sampler=sampler, collate_fn=collate, drop_last=False)
@@ -232,7 +296,8 @@ def train_pssn(cfg: PSSNTrainConfig, progress: bool = True) -> dict[str, Any]:
     while step < cfg.steps:
         for batch in loader:
             losses = stage_loss(model, batch, cfg.stage, cfg.normal_weight, cfg.teacher_forcing,
-                                cfg.forced_sets, gen, cfg.forced_negatives)
+                                cfg.forced_sets, gen, cfg.forced_negatives, cfg.fit_weight, cfg.fit_samples,
+                                reach_hand)
             optim.zero_grad()
             losses["total"].backward()
             optim.step()

@@ -60,18 +60,27 @@ def test_parity_was_measured_on_unmasked_sets(models: Path) -> None:
         assert sum(p["unmasked"]) >= 10, p["unmasked"]  # the comparison compared real candidates
 
 
-def test_onnx_equals_torch_on_another_cloud_batch_and_size(tmp_path: Path) -> None:
-    """Dynamic batch and L: a batch of 2 clouds of 1500 points, checked against PyTorch here."""
+@pytest.mark.parametrize("set_shape", [None, True])
+def test_onnx_equals_torch_on_another_cloud_batch_and_size(tmp_path: Path, set_shape: bool | None) -> None:
+    """Dynamic batch and L: a batch of 2 clouds of 1500 points, checked against PyTorch here; with and without
+    the last stage seeing its sets' shape (its new weights made nonzero)."""
     from model_export.bundle import calibrate_untrained
     from training.models.config import PSSNConfig
     from training.models.pssn import PSSN
 
     # rebuild the exported 3-finger network from its ONNX initialisers' twin: export again from known weights
     torch.manual_seed(5)
-    net = PSSN(PSSNConfig(n_fingers=3, ks=[32], normals_input=True, set_geometry=True, masks="recall")).eval()
+    net = PSSN(PSSNConfig(n_fingers=3, ks=[32], normals_input=True, set_geometry=True, masks="recall",
+                          set_shape=set_shape)).eval()
     clouds = fixture_clouds(1500)
     hand = np.random.default_rng(0).normal(size=768).astype(np.float32)
     calibrate_untrained(net, clouds, [hand])
+    last = net.stages[-1]
+    assert last.sees_shape == bool(set_shape)
+    if set_shape:
+        with torch.no_grad():
+            last.w_inner.weight.normal_(std=0.3)  # type: ignore[union-attr]
+            last.w_gain.weight.normal_(std=0.01)  # type: ignore[union-attr]
     from model_export.export import export_pssn
 
     path = export_pssn(net, tmp_path / "extra.onnx", torch.from_numpy(clouds["box"][0]))

@@ -13,7 +13,7 @@ from training.models.autoencoder import GripperAutoencoder, HandFeatureModel, ha
 from training.models.config import AutoencoderConfig, ObjectEncoderConfig, PSSNConfig  # noqa: E402
 from training.models.masks import pair_mask, stage_mask, triangle_mask  # noqa: E402
 from training.models.pointnet2 import ObjectEncoder  # noqa: E402
-from training.models.pssn import PSSN, SetStage, set_geometry  # noqa: E402
+from training.models.pssn import PSSN, SetStage, inner_geometry, set_geometry  # noqa: E402
 from unigrasp.inference.network_io import MASKED_BELOW, sample_centres  # noqa: E402
 
 
@@ -79,6 +79,52 @@ def test_split_weight_equals_concatenation() -> None:
         assert not torch.allclose(a, geo_stage(f_set, f_cand, geo, torch.zeros_like(hand)), atol=1e-3)
         with pytest.raises(ValueError, match="geometry"):
             geo_stage(f_set, f_cand)
+
+
+def test_a_stage_that_sees_the_sets_shape_starts_as_one_without_and_equals_its_concatenation() -> None:
+    torch.manual_seed(1)
+    for m in (2, 3):
+        plain = SetStage(m, 64, 64, geometry=True, hand_dim=768)
+        shaped = SetStage(m, 64, 64, geometry=True, hand_dim=768, shape=True)
+        assert shaped.sees_shape and not plain.sees_shape
+        missing, unexpected = shaped.load_state_dict(plain.state_dict(), strict=False)
+        assert sorted(missing) == ["w_gain.weight", "w_inner.weight"] and not unexpected
+        f_set, f_cand = torch.randn(2, 7, m * 64), torch.randn(2, 11, 64)
+        geo, hand = torch.randn(2, 7, 11, 4 * m), torch.randn(2, 768)
+        inner = torch.randn(2, 7, 2 * m * (m - 1))
+        before = plain(f_set, f_cand, geo, hand)
+        assert torch.allclose(shaped(f_set, f_cand, geo, hand, inner), before, atol=1e-6)  # zero-initialised
+        with torch.no_grad():
+            shaped.w_inner.weight.normal_()  # type: ignore[union-attr]
+            shaped.w_gain.weight.normal_(std=0.05)  # type: ignore[union-attr]
+        a = shaped(f_set, f_cand, geo, hand, inner)
+        assert not torch.allclose(a, before, atol=1e-3)
+        assert torch.allclose(a, shaped.concatenated(f_set, f_cand, geo, hand, inner), atol=1e-4)
+        with pytest.raises(ValueError, match="shape"):
+            shaped(f_set, f_cand, geo, hand)
+    assert not SetStage(1, 64, 64, geometry=True, hand_dim=768, shape=True).sees_shape  # a point has no shape
+
+
+def test_inner_geometry_channels() -> None:
+    # a pair 5 cm apart along x, normals facing away from each other: d = 0.5, n_i . n_j = -1, n_i . u = -1
+    p = torch.tensor([[[[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]]]])
+    n = torch.tensor([[[[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]]])
+    assert torch.allclose(inner_geometry(p, n)[0, 0], torch.tensor([0.5, -1.0, -1.0, 1.0]))
+    tri = torch.randn(2, 5, 3, 3)
+    assert inner_geometry(tri, tri).shape == (2, 5, 12)  # three pairs of a triplet
+
+
+def test_a_network_that_sees_the_sets_shape_loads_one_that_does_not_and_scores_the_same() -> None:
+    torch.manual_seed(4)
+    cfg = PSSNConfig(n_fingers=3, ks=[16, 12, 6], set_geometry=True, masks="recall")
+    old = PSSN(cfg).eval()
+    new = PSSN(PSSNConfig(**{**cfg.__dict__, "set_shape": True})).eval()
+    missing, unexpected = new.load_state_dict(old.state_dict(), strict=False)
+    assert sorted(missing) == ["stages.1.w_gain.weight", "stages.1.w_inner.weight"] and not unexpected
+    pts, centres, hand = _inputs(old)
+    with torch.no_grad():
+        a, b = old(pts, centres, hand), new(pts, centres, hand)
+    assert torch.equal(a["sets"], b["sets"]) and torch.allclose(a["scores"], b["scores"], atol=1e-5)
 
 
 def test_set_geometry_channels() -> None:

@@ -21,7 +21,7 @@ from training.data.pssn_dataset import PSSNDataset  # noqa: E402
 from training.data.samples import SampleRef, index_samples, load_sample  # noqa: E402
 from training.data.shards import write_shard  # noqa: E402
 from training.loop import WeightAverage, load_checkpoint, same_run  # noqa: E402
-from training.train_pssn import forced_subset, train_pssn, with_negatives  # noqa: E402
+from training.train_pssn import fit_loss, forced_subset, train_pssn, with_negatives  # noqa: E402
 from unigrasp.cli import app  # noqa: E402
 
 
@@ -182,6 +182,16 @@ def test_pssn_later_stage_with_teacher_forcing_and_set_geometry(tmp_path: Path) 
         assert f"stages.{stage - 2}.w_geo.weight" in ck.model
         ranks = [v for _, v in ck.history["rank"]]
         assert len(ranks) == 4 and all(v > 0 for v in ranks), (stage, ranks)  # forced positives: no empty list
+    # the shape-fit loss beside the ranking, on a stage that sees its sets' shape (its new weights fresh)
+    fit = {**geo, "stage": "3", "init": str(prev), "fit_weight": "1.0", "fit_samples": "256",
+           "model.set_shape": "true", "out": str(tmp_path / "f")}
+    train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", fit), progress=False)
+    ck = load_checkpoint(tmp_path / "f" / "stage3" / "last.pt", "pssn")
+    assert "stages.1.w_inner.weight" in ck.model and "stages.0.w_inner.weight" not in ck.model
+    fits = [v for _, v in ck.history["fit"]]
+    assert len(fits) == 4 and any(v > 0 for v in fits), fits  # the procedural hand's fitting sets: a target
+    totals, ranks = [v for _, v in ck.history["total"]], [v for _, v in ck.history["rank"]]
+    assert np.allclose(totals, np.add(ranks, fits), atol=1e-4)
     capped = {**geo, "stage": "3", "init": str(prev), "forced_sets": "1", "out": str(tmp_path / "c")}
     train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", capped), progress=False)
     ranks = [v for _, v in load_checkpoint(tmp_path / "c" / "stage3" / "last.pt", "pssn").history["rank"]]
@@ -198,6 +208,26 @@ def test_pssn_later_stage_with_teacher_forcing_and_set_geometry(tmp_path: Path) 
         train_pssn(load_config(PSSNTrainConfig, "pssn-tiny", {**geo, "stage": "3", "out": str(tmp_path / "g3"),
                                                               "init": str(plain / "stage2" / "last.pt")}),
                    progress=False)
+
+
+def test_the_fit_loss_is_lower_when_the_fitting_sets_rank_first() -> None:
+    """fit_loss against the shape index, on a cloud made of the Jaco's own fingertip shapes (they fit) and
+    the same shapes made five times larger (they do not): logits that favour the first give the lower loss,
+    and a sample without a hand gives none."""
+    from unigrasp.hands.sources.catalog import load_catalog_hand
+
+    jaco = load_catalog_hand("jaco-3f")
+    rng = np.random.default_rng(3)
+    p, pad = jaco.tip_frames(rng.uniform(jaco.lower, jaco.upper, (8, jaco.dof)))  # (8, 3, 3)
+    wide = (p - p.mean(1, keepdims=True)) * 5 + p.mean(1, keepdims=True)
+    points = torch.from_numpy(np.concatenate([p, wide]).reshape(1, -1, 3))
+    normals = torch.from_numpy(-np.concatenate([pad, pad]).reshape(1, -1, 3))  # outward: against the pads
+    sets = torch.arange(48).reshape(1, 16, 3)
+    favour = torch.cat([torch.full((8,), 2.0), torch.zeros(8)]).reshape(1, 16).double()
+    good = fit_loss(favour, sets, points, normals, [jaco], 64)
+    bad = fit_loss(-favour, sets, points, normals, [jaco], 64)
+    assert 0 < good < bad
+    assert fit_loss(favour, sets, points, normals, [None], 64) == 0
 
 
 def test_positive_pads_and_forced_negatives_need_the_verified_positives(tmp_path: Path) -> None:

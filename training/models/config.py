@@ -74,6 +74,12 @@ class PSSNConfig:
     #: normals against each other and the line between them -- and the hand feature, both through their own
     #: slice of the first layer (split weights, as the features). False: features only (the paper's form).
     set_geometry: bool = False
+    #: With set_geometry, the stages that extend sets of two or more points also see the set's own shape
+    #: (its sides and normals, :func:`training.models.pssn.inner_geometry`), and the hand feature scales
+    #: their hidden units as well as offsetting them (training.models.pssn.SetStage). False: the form
+    #: shipped until 2026-12-24, whose checkpoints load either way (the new weights start at zero). null: off
+    #: (a run begun before the field resumes).
+    set_shape: bool | None = None
     #: "paper": the heuristic masks as published; "recall": only tests the oracle's valid sets pass
     #: (training.models.masks.stage_mask).
     masks: str = "paper"

@@ -15,6 +15,7 @@ valid set, so one pool serves stage 2 as well).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 
 import torch
@@ -43,44 +44,88 @@ def set_geometry(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor,
     return g.flatten(3)
 
 
+def inner_geometry(p_set: torch.Tensor, n_set: torch.Tensor) -> torch.Tensor:
+    """p_set, n_set : (B, K, m, 3) the kept sets -> (B, K, 4 m (m - 1) / 2): the set's own shape, per pair of
+    members i < j the channels of :func:`set_geometry` (|p_j - p_i| / 0.1 m, n_i . n_j, n_i . u, n_j . u)."""
+    pairs = list(itertools.combinations(range(p_set.shape[2]), 2))
+    i, j = [a for a, _ in pairs], [b for _, b in pairs]
+    diff = p_set[:, :, j] - p_set[:, :, i]  # (B, K, pairs, 3)
+    d = diff.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+    u = diff / d
+    ni, nj = n_set[:, :, i], n_set[:, :, j]
+    g = torch.cat([d / GEOMETRY_SCALE_M, (ni * nj).sum(-1, keepdim=True), (ni * u).sum(-1, keepdim=True),
+                   (nj * u).sum(-1, keepdim=True)], dim=-1)
+    return g.flatten(2)
+
+
 class SetStage(nn.Module):
     """Scores extensions of sets of ``m`` points by one candidate: [f_set (m C); f_cand (C)] -> hidden -> 1,
-    and with ``geometry`` also [..; g (4 m); hand (H)] (g from :func:`set_geometry`)."""
+    and with ``geometry`` also [..; g (4 m); hand (H)] (g from :func:`set_geometry`).
 
-    def __init__(self, m: int, channels: int, hidden: int, geometry: bool = False, hand_dim: int = 0) -> None:
+    ``shape`` (sets of m >= 2 only): the set's own shape (:func:`inner_geometry`) joins the set's term, and the
+    hand feature also scales the hidden units (h * (1 + W_gain hand)), so that which shapes a hand can take
+    is not one offset shared by every hand. Both start at zero: a stage trained without them loads and
+    scores as before, and training goes on from there."""
+
+    def __init__(self, m: int, channels: int, hidden: int, geometry: bool = False, hand_dim: int = 0,
+                 shape: bool = False) -> None:
         super().__init__()
         self.w_set = nn.Linear(m * channels, hidden)
         self.w_cand = nn.Linear(channels, hidden, bias=False)
         self.w_geo = nn.Linear(GEOMETRY_CHANNELS * m, hidden, bias=False) if geometry else None
         self.w_hand = nn.Linear(hand_dim, hidden, bias=False) if geometry else None
+        pairs = m * (m - 1) // 2
+        self.w_inner = nn.Linear(GEOMETRY_CHANNELS * pairs, hidden, bias=False) if shape and pairs else None
+        self.w_gain = nn.Linear(hand_dim, hidden, bias=False) if shape and pairs else None
+        for layer in (self.w_inner, self.w_gain):
+            if layer is not None:
+                nn.init.zeros_(layer.weight)
         self.norm = nn.LayerNorm(hidden)
         self.out = nn.Linear(hidden, 1)
 
+    @property
+    def sees_shape(self) -> bool:
+        """Whether this stage takes the set's own shape (``inner``) and scales its hidden units by the hand."""
+        return self.w_inner is not None
+
     def forward(self, f_set: torch.Tensor, f_cand: torch.Tensor, geo: torch.Tensor | None = None,
-                hand: torch.Tensor | None = None) -> torch.Tensor:
-        """f_set (B, K, m C), f_cand (B, M, C) [, geo (B, K, M, 4 m), hand (B, H)] -> logits (B, K, M),
-        split-weight form: only the geometry's few channels are laid out per (set, candidate)."""
+                hand: torch.Tensor | None = None, inner: torch.Tensor | None = None) -> torch.Tensor:
+        """f_set (B, K, m C), f_cand (B, M, C) [, geo (B, K, M, 4 m), hand (B, H) [, inner (B, K, 2 m (m - 1))]]
+        -> logits (B, K, M), split-weight form: only the geometry's few channels are laid out per (set,
+        candidate)."""
         a = self.w_set(f_set)  # (B, K, hidden)
         if self.w_geo is None or self.w_hand is None:
             return self.out(torch.relu(self.norm(a.unsqueeze(2) + self.w_cand(f_cand).unsqueeze(1)))).squeeze(-1)
         if geo is None or hand is None:
             raise ValueError("this stage scores with the sets' geometry and the hand feature: pass both")
         a = a + self.w_hand(hand).unsqueeze(1)  # the hand's term joins the set's before the broadcast
-        h = a.unsqueeze(2) + self.w_cand(f_cand).unsqueeze(1) + self.w_geo(geo)
-        return self.out(torch.relu(self.norm(h))).squeeze(-1)
+        if self.w_inner is not None:
+            if inner is None:
+                raise ValueError("this stage scores with the set's own shape: pass inner")
+            a = a + self.w_inner(inner)
+        h = torch.relu(self.norm(a.unsqueeze(2) + self.w_cand(f_cand).unsqueeze(1) + self.w_geo(geo)))
+        if self.w_gain is not None:
+            h = h * (1.0 + self.w_gain(hand))[:, None, None, :]
+        return self.out(h).squeeze(-1)
 
     def concatenated(self, f_set: torch.Tensor, f_cand: torch.Tensor, geo: torch.Tensor | None = None,
-                     hand: torch.Tensor | None = None) -> torch.Tensor:
-        """The same logits from the materialised (B, K, M, (m + 1) C [+ 4 m + H]) concatenation (tests only)."""
+                     hand: torch.Tensor | None = None, inner: torch.Tensor | None = None) -> torch.Tensor:
+        """The same logits from the materialised (B, K, M, (m + 1) C [+ 4 m + H [+ 2 m (m - 1)]]) concatenation
+        (tests only)."""
         K, M = f_set.shape[1], f_cand.shape[1]
         parts = [f_set.unsqueeze(2).expand(-1, -1, M, -1), f_cand.unsqueeze(1).expand(-1, K, -1, -1)]
         weights = [self.w_set.weight, self.w_cand.weight]
         if self.w_geo is not None and self.w_hand is not None and geo is not None and hand is not None:
             parts += [geo, hand[:, None, None, :].expand(-1, K, M, -1)]
             weights += [self.w_geo.weight, self.w_hand.weight]
+            if self.w_inner is not None and inner is not None:
+                parts.append(inner.unsqueeze(2).expand(-1, -1, M, -1))
+                weights.append(self.w_inner.weight)
         x = torch.cat(parts, -1)
-        h = x @ torch.cat(weights, dim=1).T + self.w_set.bias
-        return self.out(torch.relu(self.norm(h))).squeeze(-1)
+        h = torch.relu(self.norm(x @ torch.cat(weights, dim=1).T + self.w_set.bias))
+        if self.w_gain is not None and hand is not None:
+            h = h * (1.0 + hand @ self.w_gain.weight.T)[:, None, None, :]
+        return self.out(h).squeeze(-1)
 
 
 def extension_sets(s1: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
@@ -124,7 +169,8 @@ class PSSN(nn.Module):
         self.encoder = ObjectEncoder(cfg.encoder, cfg.normals_input)
         self.point_head = mlp([C, cfg.hidden, 1], last_act=False)
         self.normal_head = mlp([C, cfg.hidden, 3], last_act=False)
-        self.stages = nn.ModuleList(SetStage(m, C, cfg.hidden, cfg.set_geometry, HAND_FEATURE_DIM)
+        self.stages = nn.ModuleList(SetStage(m, C, cfg.hidden, cfg.set_geometry, HAND_FEATURE_DIM,
+                                             bool(cfg.set_geometry and cfg.set_shape))
                                     for m in range(1, cfg.n_fingers))
 
     def stage_modules(self, stage: int) -> list[nn.Module]:
@@ -169,7 +215,8 @@ class PSSN(nn.Module):
             f_set = gather(F1, prev).reshape(B, K, -1)
             p_set, n_set = gather(P1, prev), gather(N1, prev)  # (B, K, n - 1, 3)
             geo = set_geometry(p_set, n_set, P1, N1) if cfg.set_geometry else None
-            logits = stage(f_set, F1, geo, hand)  # (B, K, K1)
+            inner = inner_geometry(p_set, n_set) if stage.sees_shape else None
+            logits = stage(f_set, F1, geo, hand, inner)  # (B, K, K1)
             ok = stage_mask(p_set, n_set, P1, N1, cfg)
             ok = ok & (pos.reshape(1, 1, K1) > prev[:, :, -1:])  # increasing positions: each set once
             ok = ok & alive.unsqueeze(-1)  # a set kept only to fill K (all masked) has no extensions
