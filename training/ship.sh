@@ -5,7 +5,8 @@
 # running it again after an interruption continues. Run from the repository root with the train extra:
 #   pip install -e ".[data,train]" && bash training/ship.sh [data autoencoder pssn accuracy export]
 # (pssn-2 or pssn-3 in place of pssn trains one chain alone; pssn-3-last export-3 retrains the shipped 3-finger
-# model's last stage alone, from its own first two, as the shipped one was made on 2026-12-23.)
+# model's last stage alone, from its own first two, as the shipped one was made on 2026-12-23; pssn-3-more then
+# trains that stage 1000 steps more, as the one shipped on 2026-12-24 was.)
 # The 4- and 5-finger models come after, on their own data and the shipped gripper encoder's features:
 #   bash training/ship.sh many   (data-many pssn-many accuracy-many export-many: about 1.5 hours)
 # Their stage 1 and the stages 2 and 3 start from the shipped 3-finger network (model_export/recover.py).
@@ -27,6 +28,10 @@ PSSN_SET=${PSSN_SET:-}  # more --set for every PSSN stage, space-separated, e.g.
 EXTRA=()
 for kv in $PSSN_SET; do EXTRA+=(--set "$kv"); done
 ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
+
+three() {  # the 3-finger model's last stage folder: the continued run where there is one (pssn-3-more)
+    if [ -d "$RUNS/pssn-3-more/stage3" ]; then echo "$RUNS/pssn-3-more/stage3"; else echo "$RUNS/pssn-3-last/stage3"; fi
+}
 
 weights() {  # the weights a finished stage folder gives: its average.pt (average_last set), else last.pt
     if [ -f "$1/average.pt" ]; then echo "$1/average.pt"; else echo "$1/last.pt"; fi
@@ -75,10 +80,17 @@ for step in $STEPS; do
             --set balance_hands=true --set average_last=500 --out "$RUNS/pssn-3-last" --stage 3 \
             --init "$RUNS/recovered/pssn-3.pt" --steps "$LATER_3" "${EXTRA[@]}" --quiet > "$RUNS/pssn-3-last.log" 2>&1
         ;;
+    pssn-3-more)  # the shipped 3-finger model's way since 2026-12-24 (session 21): pssn-3-last's stage 3 trained
+        # LATER_3 steps more on $DATA from its averaged weights (a fresh optimiser), averaged over its last 500
+        unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
+            --set balance_hands=true --set average_last=500 --out "$RUNS/pssn-3-more" --stage 3 \
+            --init "$(weights "$RUNS/pssn-3-last/stage3")" --steps "$LATER_3" "${EXTRA[@]}" --quiet \
+            > "$RUNS/pssn-3-more.log" 2>&1
+        ;;
     export-3)  # the 3-finger model alone into models/, the other models kept byte for byte
-        unigrasp export --out models --add --pssn "$(weights "$RUNS/pssn-3-last/stage3")" --k 256 \
+        unigrasp export --out models --add --pssn "$(weights "$(three)")" --k 256 \
             --dataset-card "$DATA/card.json" \
-            --command "bash training/ship.sh pssn-3-last export-3" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+            --command "bash training/ship.sh pssn-3-last pssn-3-more export-3" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
     accuracy)
         python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$(weights "$RUNS/pssn-2/stage2")"
@@ -87,7 +99,7 @@ for step in $STEPS; do
         ;;
     export)
         unigrasp export --out models --autoencoder "$AE" \
-            --pssn "$(weights "$RUNS/pssn-2/stage2")" --pssn "$(weights "$RUNS/pssn-3-last/stage3")" --k 256 \
+            --pssn "$(weights "$RUNS/pssn-2/stage2")" --pssn "$(weights "$(three)")" --k 256 \
             --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
@@ -114,7 +126,7 @@ for step in $STEPS; do
             --k 256 --dataset-card "$DATA_MANY/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last accuracy export export-3 many)" >&2
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more accuracy export export-3 many)" >&2
        exit 2 ;;
     esac
 done
