@@ -28,6 +28,13 @@ PSSN_SET=${PSSN_SET:-}  # more --set for every PSSN stage, space-separated, e.g.
 EXTRA=()
 for kv in $PSSN_SET; do EXTRA+=(--set "$kv"); done
 ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
+BASE3=${BASE3:-7fec31c}  # the commit whose models/ hold the 3-finger model of 2026-12-22 (pssn-3-last starts there)
+
+last3() {  # last3 OUT INIT: the 3-finger stage 3 alone, from INIT, on $DATA, averaged over its last 500 steps
+    unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
+        --set balance_hands=true --set average_last=500 --out "$1" --stage 3 --init "$2" --steps "$LATER_3" \
+        "${EXTRA[@]}" --quiet > "$1.log" 2>&1
+}
 
 three() {  # the 3-finger model's last stage folder: the continued run where there is one (pssn-3-more)
     if [ -d "$RUNS/pssn-3-more/stage3" ]; then echo "$RUNS/pssn-3-more/stage3"; else echo "$RUNS/pssn-3-last/stage3"; fi
@@ -72,20 +79,17 @@ for step in $STEPS; do
         later="LATER_$n"
         pssn "$n" "${!later}" > "$RUNS/pssn-$n.log" 2>&1
         ;;
-    pssn-3-last)  # the shipped 3-finger model's way (2026-12-23): its stages 1-2 as shipped, stage 3 retrained on
-        # $DATA for LATER_3 steps with its weights averaged over the last 500 (training/config.py average_last)
-        mkdir -p "$RUNS"
-        python -m model_export.recover models pssn_3f.onnx "$RUNS/recovered/pssn-3.pt"
-        unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
-            --set balance_hands=true --set average_last=500 --out "$RUNS/pssn-3-last" --stage 3 \
-            --init "$RUNS/recovered/pssn-3.pt" --steps "$LATER_3" "${EXTRA[@]}" --quiet > "$RUNS/pssn-3-last.log" 2>&1
+    pssn-3-last)  # the shipped 3-finger model's way (2026-12-23): the stages 1-2 of the model shipped 2026-12-22
+        # (commit $BASE3, recovered from its ONNX file; its stage 3 is where the retrain starts), stage 3 retrained
+        # on $DATA for LATER_3 steps with its weights averaged over the last 500 (training/config.py average_last)
+        mkdir -p "$RUNS/base3"
+        git archive "$BASE3" models | tar -x -C "$RUNS/base3"
+        python -m model_export.recover "$RUNS/base3/models" pssn_3f.onnx "$RUNS/recovered/pssn-3-base.pt"
+        last3 "$RUNS/pssn-3-last" "$RUNS/recovered/pssn-3-base.pt"
         ;;
     pssn-3-more)  # the shipped 3-finger model's way since 2026-12-24 (session 21): pssn-3-last's stage 3 trained
-        # LATER_3 steps more on $DATA from its averaged weights (a fresh optimiser), averaged over its last 500
-        unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
-            --set balance_hands=true --set average_last=500 --out "$RUNS/pssn-3-more" --stage 3 \
-            --init "$(weights "$RUNS/pssn-3-last/stage3")" --steps "$LATER_3" "${EXTRA[@]}" --quiet \
-            > "$RUNS/pssn-3-more.log" 2>&1
+        # LATER_3 steps more from its averaged weights (a fresh optimiser), averaged over its last 500
+        last3 "$RUNS/pssn-3-more" "$(weights "$RUNS/pssn-3-last/stage3")"
         ;;
     export-3)  # the 3-finger model alone into models/, the other models kept byte for byte
         unigrasp export --out models --add --pssn "$(weights "$(three)")" --k 256 \
