@@ -113,6 +113,25 @@ def test_the_3_finger_test_build_holds_cpus_test_objects_and_more():
     assert {i.object_id for i in plan(cpu)[0] if i.split == "test"} <= mine
 
 
+def test_the_final_test_build_shares_no_object_with_the_builds_that_chose_the_models():
+    """cpu-final: cpu-3f-test's evenly spaced test ids moved 3 places (object_phase), so none of its objects is
+    one that the 3-finger (cpu-3f-test) or 2-finger (cpu) candidates were chosen on; every cpu hand on each."""
+    final = load_config(CONFIGS / "cpu-final.yaml")
+    cpu = load_config(CONFIGS / "cpu.yaml")
+    instances, pairs = plan(final)
+    assert {i.split for i in instances} == {"test"} and len(instances) == 3 * final.test_objects
+    mine = {i.object_id for i in instances}
+    assert len(mine) == final.test_objects
+    for other in (cpu, load_config(CONFIGS / "cpu-3f-test.yaml")):
+        assert not mine & {i.object_id for i in plan(other)[0]}
+    hands = {h for p in pairs for h in p.hands}
+    assert hands == {*cpu.train_hands, *cpu.held_out_hands}
+    assert [i.object_id for i in plan(dataclasses.replace(final, object_phase=0))[0]] == [
+        i.object_id for i in plan(load_config(CONFIGS / "cpu-3f-test.yaml"))[0]]
+    with pytest.raises(ValueError, match="object_phase"):
+        dataclasses.replace(final, object_phase=-1)
+
+
 def test_tiny_through_ray(ray_built):
     cfg, report = ray_built
     assert report.workers.startswith("ray local") and not report.failed and not report.stopped_early

@@ -34,10 +34,12 @@ LOCK = ".build.lock"
 _THREADS = {v: "1" for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
 
 
-def _evenly(ids: list[str], n: int | None) -> list[str]:
+def _evenly(ids: list[str], n: int | None, phase: int = 0) -> list[str]:
+    """``n`` evenly spaced ids (None = all), each moved ``phase`` places on (wrapping): while ``phase`` is under
+    half the spacing, the ids of two phases are disjoint."""
     if n is None or n >= len(ids):
         return list(ids)
-    return [ids[int(i)] for i in np.linspace(0, len(ids) - 1, n).round()]
+    return [ids[(int(i) + phase) % len(ids)] for i in np.linspace(0, len(ids) - 1, n).round()]
 
 
 def plan(cfg: DatasetConfig) -> tuple[list[InstanceUnit], list[PairUnit]]:
@@ -54,7 +56,8 @@ def plan(cfg: DatasetConfig) -> tuple[list[InstanceUnit], list[PairUnit]]:
     for split, n in (("train", cfg.train_objects), ("test", cfg.test_objects)):
         if n == 0:
             continue
-        for j, (object_id, s) in enumerate((o, s) for o in _evenly(load_split(split), n) for s in cfg.scales):  # type: ignore[arg-type]
+        objects = _evenly(load_split(split), n, cfg.object_phase)  # type: ignore[arg-type]
+        for j, (object_id, s) in enumerate((o, s) for o in objects for s in cfg.scales):
             unit = InstanceUnit(split, object_id, s, str(out / "instances" / split / f"{object_id}@{s}.h5"))
             instances.append(unit)
             if split == "train":

@@ -20,12 +20,13 @@ from unigrasp.constants import CONTACT_TOL_M, OBJECT_SCALES_M
 class DatasetConfig:
     """Everything that decides what a build computes (and so which shards are reusable).
 
-    Sizes: ``train_objects`` / ``test_objects`` evenly spaced ids of each side of the committed split
-    (None = all) x ``scales`` (indices into OBJECT_SCALES_M) instances; every train instance gets every
-    ``train_hands`` hand plus ``procedural_per_instance`` of the ``procedural_count`` procedural grippers
-    (rotating, so each gripper sees about the same number of instances; None = all of them), of those with
-    ``procedural_fingers`` fingers when given (a build for one chain: ``[3]``); every test
-    instance gets ``held_out_hands`` (and ``train_hands`` when ``test_with_train_hands``).
+    Sizes: ``train_objects`` / ``test_objects`` evenly spaced ids of each side of the committed split (None = all),
+    each moved ``object_phase`` places along its side (a second build on other objects), x ``scales`` (indices into
+    OBJECT_SCALES_M) instances; every train instance gets every ``train_hands`` hand plus
+    ``procedural_per_instance`` of the ``procedural_count`` procedural grippers (rotating, so each gripper sees
+    about the same number of instances; None = all of them), of those with ``procedural_fingers`` fingers when given
+    (a build for one chain: ``[3]``); every test instance gets ``held_out_hands`` (and ``train_hands`` when
+    ``test_with_train_hands``).
     Per (instance, hand) the oracle checks ``checks_per_pair`` candidates that pass the tip-distance
     filter, keeps at most ``valid_cap`` valid sets (spread out), and audits ``audit_per_pair`` unchecked
     ones to measure how well the 5 mm relaxation agrees with the oracle. Per (instance, hand) up to
@@ -40,6 +41,7 @@ class DatasetConfig:
     seed: int = 0
     train_objects: int | None = None
     test_objects: int | None = None
+    object_phase: int = 0
     scales: list[int] = field(default_factory=lambda: list(range(len(OBJECT_SCALES_M))))
     train_hands: list[str] = field(default_factory=list)
     held_out_hands: list[str] = field(default_factory=list)
@@ -75,6 +77,8 @@ class DatasetConfig:
                   "range_samples", "proposal_configs", "sweeps_per_pair"):
             if getattr(self, f) < 1:
                 raise ValueError(f"{f} must be positive, got {getattr(self, f)}")
+        if self.object_phase < 0:
+            raise ValueError(f"object_phase must be >= 0, got {self.object_phase}")
         if self.audit_per_pair < 0 or self.procedural_count < 0 or self.proposals_per_pair < 0:
             raise ValueError("audit_per_pair, procedural_count and proposals_per_pair must be >= 0")
         if not 0.0 <= self.proposal_check_share <= 1.0:
