@@ -11,7 +11,14 @@ torch = pytest.importorskip("torch")
 
 from training.models.autoencoder import GripperAutoencoder, HandFeatureModel, hand_feature  # noqa: E402
 from training.models.config import AutoencoderConfig, ObjectEncoderConfig, PSSNConfig  # noqa: E402
-from training.models.masks import pair_mask, stage_mask, triangle_mask  # noqa: E402
+from training.models.masks import (  # noqa: E402
+    apart_mask,
+    loose_triangle_mask,
+    pair_mask,
+    spread_mask,
+    stage_mask,
+    triangle_mask,
+)
 from training.models.pointnet2 import ObjectEncoder  # noqa: E402
 from training.models.pssn import PSSN, SetStage, inner_geometry, set_geometry  # noqa: E402
 from unigrasp.inference.network_io import MASKED_BELOW, sample_centres  # noqa: E402
@@ -135,6 +142,88 @@ def test_set_geometry_channels() -> None:
     g = set_geometry(p_set, n_set, p_cand, n_cand)
     assert g.shape == (1, 1, 1, 4)
     assert torch.allclose(g[0, 0, 0], torch.tensor([0.5, -1.0, -1.0, 1.0]))
+
+
+def _reference_tests(P: np.ndarray, N: np.ndarray, c: np.ndarray, nc: np.ndarray, cfg: PSSNConfig) -> dict:
+    """The masks' and the geometry's tests for one set (m, 3) and one candidate, from differences in float64:
+    name -> (value, margin to its threshold: how far a rounding error must move it to flip)."""
+    s = math.sin(math.atan(cfg.mu))
+    cmin = math.cos(math.radians(cfg.max_angle_deg))
+    out: dict[str, tuple[bool, float]] = {}
+    dist = [np.linalg.norm(c - p) for p in P]
+    out["apart"] = (dist[0] > cfg.min_side_m, abs(dist[0] - cfg.min_side_m))
+    if len(P) >= 3:
+        g = P.mean(axis=0)
+        away = float(nc @ (c - g))
+        out["spread"] = (min(dist) > cfg.min_side_m and away > 0,
+                         min(abs(min(dist) - cfg.min_side_m), abs(away)))
+    if len(P) == 2:
+        a, b = P
+        na, nb = N
+        tests = {}
+        sides = [np.linalg.norm(b - a), np.linalg.norm(c - b), np.linalg.norm(a - c)]
+        tests["sides"] = min(sides) - cfg.min_side_m
+        for name, (x, y, z) in {"A": (a, b, c), "B": (b, c, a), "C": (c, a, b)}.items():
+            cos = float((y - x) @ (z - x)) / (np.linalg.norm(y - x) * np.linalg.norm(z - x))
+            tests[f"angle {name}"] = cos - cmin
+        shape = min(tests.values())
+        w = np.cross(b - a, c - a)
+        u = w / np.linalg.norm(w)
+        edges = [float(na @ (a - b)), float(na @ (a - c)), float(nb @ (b - a)), float(nb @ (b - c)),
+                 float(nc @ (c - b)), float(nc @ (c - a))]
+        cone = [s - abs(float(x @ u)) for x in (na, nb, nc)]
+        gc = (a + b + c) / 3
+        away = [float(na @ (a - gc)), float(nb @ (b - gc)), float(nc @ (c - gc))]
+        paper = min(shape, *edges, *cone)
+        loose = min(shape, *away)
+        out["triangle"] = (paper > 0, abs(paper) if paper > 0 else min(abs(v) for v in [shape, *edges, *cone]))
+        out["loose"] = (loose > 0, abs(loose) if loose > 0 else min(abs(v) for v in [shape, *away]))
+    return out
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_matmul_form_masks_and_geometry_equal_the_difference_form(m: int) -> None:
+    """The masks and set_geometry work with dot products about the candidates' centroid (matmul form); here
+    each test is recomputed from the differences in float64, per (set, candidate), on a cloud a metre from
+    the origin (where |c|^2 - 2 c.p + |p|^2 about the origin would lose millimetres): every verdict farther
+    than 1e-6 from its threshold agrees, and so does the geometry."""
+    rng = np.random.default_rng(m)
+    cloud = (rng.normal(size=(60, 3)) * 0.012 + np.array([0.6, -0.5, 0.4])).astype(np.float32)
+    normals = rng.normal(size=(60, 3))
+    normals[:30] = cloud[:30] - cloud.mean(axis=0)  # half outward, as on a convex object
+    normals = (normals / np.linalg.norm(normals, axis=1, keepdims=True)).astype(np.float32)
+    sets = np.stack([rng.choice(60, size=m, replace=False) for _ in range(14)])
+    cands = rng.choice(60, size=12, replace=False)
+    cfg = PSSNConfig(n_fingers=max(3, m + 1))
+    p_set, n_set = torch.from_numpy(cloud[sets])[None], torch.from_numpy(normals[sets])[None]
+    p_c, n_c = torch.from_numpy(cloud[cands])[None], torch.from_numpy(normals[cands])[None]
+    got = {"apart": apart_mask(p_set, p_c, cfg)}
+    if m == 2:
+        got["triangle"] = triangle_mask(p_set, n_set, p_c, n_c, cfg)
+        got["loose"] = loose_triangle_mask(p_set, n_set, p_c, n_c, cfg)
+    if m >= 3:
+        got["spread"] = spread_mask(p_set, p_c, n_c, cfg)
+    geo = set_geometry(p_set, n_set, p_c, n_c)[0].numpy()
+    checked = {k: [0, 0] for k in got}
+    for i, s in enumerate(sets):
+        P, N = cloud[s].astype(np.float64), normals[s].astype(np.float64)
+        for j, k in enumerate(cands):
+            if k in s:  # a member as its own candidate: no triangle (the stages mask it by position)
+                continue
+            c, nc = cloud[k].astype(np.float64), normals[k].astype(np.float64)
+            for name, (want, margin) in _reference_tests(P, N, c, nc, cfg).items():
+                if margin > 1e-6:
+                    assert bool(got[name][0, i, j]) == want, (name, i, j)
+                    checked[name][int(want)] += 1
+            for q, p in enumerate(P):
+                d = np.linalg.norm(c - p)
+                if d < 2e-3:
+                    continue
+                u = (c - p) / d
+                ref = [d / 0.1, float(nc @ N[q]), float(N[q] @ u), float(nc @ u)]
+                assert np.allclose(geo[i, j, 4 * q:4 * q + 4], ref, atol=2e-5), (i, j, q)
+    for name, (fail, ok) in checked.items():  # both verdicts occur, or the comparison says little
+        assert fail > 0 and ok > 0, (name, fail, ok)
 
 
 @pytest.mark.parametrize("geometry", [False, True])

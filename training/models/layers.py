@@ -40,6 +40,23 @@ def square_distances(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return d.clamp_min(0.0)
 
 
+def centred(ref: torch.Tensor, *others: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """ref : (B, M, 3) and others (B, ..., 3) moved by ref's centroid: ref first, then others.
+
+    The set stages' tests and geometry are dot products between the kept sets' points and the candidates'
+    (matmul form, never (K, M, 3) differences); about the candidates' centroid the points are within the
+    object's extent, so |c|^2 + |p|^2 - 2 c.p loses about 1e-9 m^2 to float32 rounding, not the 1e-8 m^2
+    of points a metre from the origin, against 3.6e-5 m^2 for the least side tested (6 mm).
+    """
+    o = ref.mean(dim=1, keepdim=True)  # (B, 1, 3)
+    return (ref - o, *(x - o.reshape(o.shape[0], *([1] * (x.dim() - 2)), 3) for x in others))
+
+
+def dot(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Dot products over the last axis, broadcast: (..., 3), (..., 3) -> (...)."""
+    return (a * b).sum(-1)
+
+
 def gather(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     """x : (B, N, C), idx : (B, *S) int64 in [0, N) -> (B, *S, C) (rows of x picked per batch item)."""
     B, C = x.shape[0], x.shape[-1]

@@ -11,19 +11,21 @@ Each takes the points and normals of the kept sets and of the candidates and ret
   original's check with the same mu = 0.42;
 * 4 and more contacts: the new point is > min_side_m from every member and its normal points away from
   the members' centroid.
+
+Every test over (set, candidate) is written with dot products between the sets' points and normals and the
+candidates' (a (K, 3) x (3, M) matmul each), never with (K, M, 3) differences, which cost as much as the
+stage's own scoring; points are taken about the candidates' centroid first (:func:`layers.centred`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import torch
 
 from training.models.config import PSSNConfig
-
-
-def _unit(v: torch.Tensor) -> torch.Tensor:
-    return v / v.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+from training.models.layers import centred, dot, square_distances
 
 
 def pair_mask(n_set: torch.Tensor, n_cand: torch.Tensor, cfg: PSSNConfig) -> torch.Tensor:
@@ -31,66 +33,102 @@ def pair_mask(n_set: torch.Tensor, n_cand: torch.Tensor, cfg: PSSNConfig) -> tor
     return (n_set @ n_cand.transpose(1, 2)) < cfg.pair_cos
 
 
-Vertices = tuple[torch.Tensor, torch.Tensor, torch.Tensor]
+class Triangle(NamedTuple):
+    """The triangles (pair a b, candidate c) as dot products (matmul form): per pair (B, K, 1), per candidate
+    (B, 1, M) or per (pair, candidate) (B, K, M); points centred on the candidates' centroid (``centred``)."""
+
+    a: torch.Tensor  # (B, K, 3) the pairs' first points
+    b: torch.Tensor  # (B, K, 3) and second points
+    na: torch.Tensor  # (B, K, 3) their normals
+    nb: torch.Tensor
+    c: torch.Tensor  # (B, M, 3) the candidates
+    nc: torch.Tensor
+    ab: torch.Tensor  # (B, K, 3) b - a
+    lab: torch.Tensor  # (B, K, 1) |b - a|
+    lbc: torch.Tensor  # (B, K, M) |c - b|
+    lca: torch.Tensor  # (B, K, M) |a - c|
+    ac: torch.Tensor  # (B, K, M) a . c
+    bc: torch.Tensor  # (B, K, M) b . c
+    cc: torch.Tensor  # (B, 1, M) c . c
+    ab_c: torch.Tensor  # (B, K, M) (b - a) . c
+    ab_a: torch.Tensor  # (B, K, 1) (b - a) . a
+    shape_ok: torch.Tensor  # (B, K, M) every side longer than min_side_m, every inner angle under max_angle_deg
 
 
 def _triangle(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
-              cfg: PSSNConfig) -> tuple[Vertices, Vertices, torch.Tensor]:
-    """The triangles (pair, candidate) as broadcastable vertices a, b (B, K, 1, 3) and c (B, 1, M, 3), their
-    normals, and (B, K, M) whether every side is longer than min_side_m and every inner angle under
-    max_angle_deg."""
-    a, b = p_set[:, :, 0].unsqueeze(2), p_set[:, :, 1].unsqueeze(2)
-    na, nb = n_set[:, :, 0].unsqueeze(2), n_set[:, :, 1].unsqueeze(2)
-    c, nc = p_cand.unsqueeze(1), n_cand.unsqueeze(1)
-    ab, bc, ca = b - a, c - b, a - c
-    lab, lbc, lca = ab.norm(dim=-1), bc.norm(dim=-1), ca.norm(dim=-1)
+              cfg: PSSNConfig) -> Triangle:
+    """p_set, n_set : (B, K, 2, 3) the pairs; p_cand, n_cand : (B, M, 3) -> their :class:`Triangle`."""
+    c, ps = centred(p_cand, p_set)
+    a, b = ps[:, :, 0], ps[:, :, 1]
+    na, nb = n_set[:, :, 0], n_set[:, :, 1]
+    ab = b - a
+    cT = c.transpose(1, 2)
+    cc = dot(c, c).unsqueeze(1)
+    ac, bc = a @ cT, b @ cT
+    lab = ab.norm(dim=-1, keepdim=True)
+    lbc = (cc + dot(b, b).unsqueeze(-1) - 2 * bc).clamp_min(0).sqrt()
+    lca = (cc + dot(a, a).unsqueeze(-1) - 2 * ac).clamp_min(0).sqrt()
     sides = torch.minimum(torch.minimum(lab, lbc), lca) > cfg.min_side_m
     # cos of the inner angle at each vertex: all above cos(max angle)
     cmin = math.cos(math.radians(cfg.max_angle_deg))
     eps = 1e-12
-    cos_a = -(ab * ca).sum(-1) / (lab * lca + eps)
-    cos_b = -(ab * bc).sum(-1) / (lab * lbc + eps)
-    cos_c = -(bc * ca).sum(-1) / (lbc * lca + eps)
+    ab_c, ab_a, ab_b = ab @ cT, dot(ab, a).unsqueeze(-1), dot(ab, b).unsqueeze(-1)
+    cos_a = (ab_c - ab_a) / (lab * lca + eps)  # -(b - a) . (a - c)
+    cos_b = (ab_b - ab_c) / (lab * lbc + eps)  # -(b - a) . (c - b)
+    cos_c = (cc - ac - bc + dot(a, b).unsqueeze(-1)) / (lbc * lca + eps)  # -(c - b) . (a - c)
     angles = (cos_a > cmin) & (cos_b > cmin) & (cos_c > cmin)
-    return (a, b, c), (na, nb, nc), sides & angles
+    return Triangle(a, b, na, nb, c, n_cand, ab, lab, lbc, lca, ac, bc, cc, ab_c, ab_a, sides & angles)
 
 
 def triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
                   cfg: PSSNConfig) -> torch.Tensor:
     """p_set, n_set : (B, K, 2, 3) the pairs; p_cand, n_cand : (B, M, 3) -> (B, K, M) bool."""
-    (a, b, c), (na, nb, nc), shape_ok = _triangle(p_set, n_set, p_cand, n_cand, cfg)
-    ab, bc, ca = b - a, c - b, a - c
+    t = _triangle(p_set, n_set, p_cand, n_cand, cfg)
+    cT, ncT = t.c.transpose(1, 2), t.nc.transpose(1, 2)
+    nc_c = dot(t.nc, t.c).unsqueeze(1)
     # normals point out of the triangle: n_a . (a - b) > 0 and n_a . (a - c) > 0, and so on
-    out = (((na * -ab).sum(-1) > 0) & ((na * ca).sum(-1) > 0)
-           & ((nb * ab).sum(-1) > 0) & ((nb * -bc).sum(-1) > 0)
-           & ((nc * bc).sum(-1) > 0) & ((nc * -ca).sum(-1) > 0))
-    u = _unit(torch.cross(ab.expand_as(ca), -ca, dim=-1))
-    s = math.sin(math.atan(cfg.mu))
-    cone = (((na * u).sum(-1).abs() < s) & ((nb * u).sum(-1).abs() < s) & ((nc * u).sum(-1).abs() < s))
-    return shape_ok & out & cone
-
-
-def spread_mask(p_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor, cfg: PSSNConfig) -> torch.Tensor:
-    """p_set : (B, K, m, 3) sets of m >= 3 points; p_cand, n_cand : (B, M, 3) -> (B, K, M) bool."""
-    c = p_cand.unsqueeze(1).unsqueeze(3)  # (B, 1, M, 1, 3)
-    far = ((c - p_set.unsqueeze(2)).norm(dim=-1) > cfg.min_side_m).all(dim=-1)  # (B, K, M)
-    away = p_cand.unsqueeze(1) - p_set.mean(dim=2).unsqueeze(2)  # (B, K, M, 3)
-    return far & ((n_cand.unsqueeze(1) * away).sum(-1) > 0)
+    out = ((dot(t.na, -t.ab).unsqueeze(-1) > 0) & (dot(t.na, t.a).unsqueeze(-1) - t.na @ cT > 0)
+           & (dot(t.nb, t.ab).unsqueeze(-1) > 0) & (dot(t.nb, t.b).unsqueeze(-1) - t.nb @ cT > 0)
+           & (nc_c - t.b @ ncT > 0) & (nc_c - t.a @ ncT > 0))
+    # the triangle's normal w = (b - a) x (c - a); for a normal x, x . w = c . (x x ab) - x . (ab x a)
+    # (x of the pair) or ab . (c x n_c) - n_c . (ab x a) (the candidate's)
+    aba = torch.cross(t.ab, t.a, dim=-1)
+    wa = torch.cross(t.na, t.ab, dim=-1) @ cT - dot(t.na, aba).unsqueeze(-1)
+    wb = torch.cross(t.nb, t.ab, dim=-1) @ cT - dot(t.nb, aba).unsqueeze(-1)
+    wc = t.ab @ torch.cross(t.c, t.nc, dim=-1).transpose(1, 2) - aba @ ncT
+    # |w|^2 = |ab|^2 |c - a|^2 - (ab . (c - a))^2
+    lw = (t.lab**2 * t.lca**2 - (t.ab_c - t.ab_a) ** 2).clamp_min(0).sqrt().clamp_min(1e-9)
+    s = math.sin(math.atan(cfg.mu)) * lw
+    cone = (wa.abs() < s) & (wb.abs() < s) & (wc.abs() < s)
+    return t.shape_ok & out & cone
 
 
 def apart_mask(p_set: torch.Tensor, p_cand: torch.Tensor, cfg: PSSNConfig) -> torch.Tensor:
     """p_set : (B, K, 1, 3) first points, p_cand : (B, M, 3) -> (B, K, M): more than min_side_m apart."""
-    return (p_cand.unsqueeze(1) - p_set[:, :, :1]).norm(dim=-1) > cfg.min_side_m
+    c, p = centred(p_cand, p_set[:, :, 0])
+    return square_distances(p, c) > cfg.min_side_m**2
 
 
 def loose_triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
                         cfg: PSSNConfig) -> torch.Tensor:
     """The triangle tests that oracle-valid triplets pass: sides, inner angles, and every normal pointing
     away from the contacts' centroid (not out of each edge, nor the friction-cone test) -> (B, K, M)."""
-    (a, b, c), (na, nb, nc), shape_ok = _triangle(p_set, n_set, p_cand, n_cand, cfg)
-    g = (a + b + c) / 3.0
-    away = (((na * (a - g)).sum(-1) > 0) & ((nb * (b - g)).sum(-1) > 0) & ((nc * (c - g)).sum(-1) > 0))
-    return shape_ok & away
+    t = _triangle(p_set, n_set, p_cand, n_cand, cfg)
+    # n . (p - g) with g = (a + b + c) / 3, times 3
+    ncT = t.nc.transpose(1, 2)
+    away = ((dot(t.na, 2 * t.a - t.b).unsqueeze(-1) - t.na @ t.c.transpose(1, 2) > 0)
+            & (dot(t.nb, 2 * t.b - t.a).unsqueeze(-1) - t.nb @ t.c.transpose(1, 2) > 0)
+            & (2 * dot(t.nc, t.c).unsqueeze(1) - t.a @ ncT - t.b @ ncT > 0))
+    return t.shape_ok & away
+
+
+def spread_mask(p_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor, cfg: PSSNConfig) -> torch.Tensor:
+    """p_set : (B, K, m, 3) sets of m >= 3 points; p_cand, n_cand : (B, M, 3) -> (B, K, M) bool."""
+    B, K, m, _ = p_set.shape
+    c, p = centred(p_cand, p_set)
+    far = (square_distances(p.reshape(B, K * m, 3), c) > cfg.min_side_m**2).reshape(B, K, m, -1).all(dim=2)
+    g = p.mean(dim=2)  # (B, K, 3) the members' centroid
+    return far & (dot(n_cand, c).unsqueeze(1) - g @ n_cand.transpose(1, 2) > 0)
 
 
 def stage_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,

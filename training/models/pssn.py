@@ -22,7 +22,7 @@ import torch
 from torch import nn
 
 from training.models.config import HAND_FEATURE_DIM, PSSNConfig
-from training.models.layers import gather, gather_rows, mlp
+from training.models.layers import centred, dot, gather, gather_rows, mlp, square_distances
 from training.models.masks import stage_mask
 from training.models.pointnet2 import ObjectEncoder
 from unigrasp.inference.network_io import MASKED_BELOW, MASKED_LOGIT
@@ -34,14 +34,20 @@ GEOMETRY_SCALE_M = 0.1
 
 def set_geometry(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor) -> torch.Tensor:
     """p_set, n_set : (B, K, m, 3) the kept sets; p_cand, n_cand : (B, M, 3) -> (B, K, M, 4 m): per member j,
-    |c - p_j| / 0.1 m, n_c . n_j, n_j . u and n_c . u with u the unit vector from p_j to c."""
-    diff = p_cand[:, None, :, None, :] - p_set[:, :, None, :, :]  # (B, K, M, m, 3)
-    d = diff.norm(dim=-1, keepdim=True).clamp_min(1e-9)
-    u = diff / d
-    nc, ns = n_cand[:, None, :, None, :], n_set[:, :, None, :, :]
-    g = torch.cat([d / GEOMETRY_SCALE_M, (nc * ns).sum(-1, keepdim=True), (ns * u).sum(-1, keepdim=True),
-                   (nc * u).sum(-1, keepdim=True)], dim=-1)  # (B, K, M, m, 4)
-    return g.flatten(3)
+    |c - p_j| / 0.1 m, n_c . n_j, n_j . u and n_c . u with u the unit vector from p_j to c.
+
+    In matmul form, as the masks (training/models/masks.py): every channel is a dot product between a member
+    and a candidate, (K m, 3) x (3, M), about the candidates' centroid; the (K, M, m, 3) differences are never
+    built (they were a fifth of the 3-finger graph's time)."""
+    B, K, m, _ = p_set.shape
+    c, ps = centred(p_cand, p_set.reshape(B, K * m, 3))
+    ns = n_set.reshape(B, K * m, 3)
+    cT, ncT = c.transpose(1, 2), n_cand.transpose(1, 2)
+    d = square_distances(ps, c).sqrt().clamp_min(1e-9)  # (B, K m, M)
+    ns_u = (ns @ cT - dot(ns, ps).unsqueeze(-1)) / d  # n_j . (c - p_j) / |c - p_j|
+    nc_u = (dot(n_cand, c).unsqueeze(1) - ps @ ncT) / d  # n_c . (c - p_j) / |c - p_j|
+    g = torch.stack([d / GEOMETRY_SCALE_M, ns @ ncT, ns_u, nc_u], dim=-1)  # (B, K m, M, 4)
+    return g.reshape(B, K, m, -1, GEOMETRY_CHANNELS).transpose(2, 3).flatten(3)
 
 
 def inner_geometry(p_set: torch.Tensor, n_set: torch.Tensor) -> torch.Tensor:
