@@ -165,7 +165,9 @@ def _load_pssn(checkpoints: list[Path], ks: list[int] | None) -> dict[int, Loade
         net.load_state_dict(ck.model)
         if cfg.n_fingers in nets:
             raise ValueError(f"two PSSN checkpoints for {cfg.n_fingers} fingers")
-        nets[cfg.n_fingers] = (net, ck.config, _run_metrics(ckpath))
+        # a checkpoint recovered from a graph (model_export.recover) carries that entry's metrics
+        run = _run_metrics(ckpath) or ck.config.get("recovered_metrics")
+        nets[cfg.n_fingers] = (net, ck.config, run)
     return nets
 
 

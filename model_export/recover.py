@@ -1,8 +1,9 @@
 """A PSSN checkpoint back from an exported graph: the ONNX file's initialisers are the network's weights
 under their PyTorch names (``model.<parameter>``, :class:`model_export.graphs.PSSNGraph`), and the manifest
 entry holds its config. Used to start a new finger count from a shipped network when its training run is
-not on the machine (``unigrasp train pssn --init <recovered>.pt``); the recovered weights are checked
-with the export's own parity test before the checkpoint is written.
+not on the machine (``unigrasp train pssn --init <recovered>.pt``), or to export the same weights again
+(``unigrasp export --add --pssn <recovered>.pt``: the entry's training record goes with them); the recovered
+weights are checked with the export's own parity test before the checkpoint is written.
 
     python -m model_export.recover models pssn_3f.onnx runs/recovered/pssn-3.pt
 """
@@ -45,22 +46,30 @@ def recover_pssn(folder: Path, file: str) -> tuple[PSSN, dict[str, Any]]:
     return net.eval(), entry
 
 
+def write_recovered(folder: Path, file: str, out: Path) -> dict[str, Any]:
+    """The checkpoint of ``folder/file`` at ``out``, once its weights pass the parity test (else SystemExit);
+    its config is the entry's training config with the entry's model config, where it came from, and the
+    entry's training metrics (``recovered_metrics``: an export of it records them). -> the parity result."""
+    net, entry = recover_pssn(folder, file)
+    par = pssn_parity(net, folder / file, fixture_clouds(), fixture_hand_feature(folder))
+    print(f"parity against {file}: max score error {par['max_score_error']:.3g}, "
+          f"top-10 equal {par['top10_equal']}, ok {par['ok']}")
+    if not par["ok"]:
+        raise SystemExit("the recovered weights do not reproduce the graph: no checkpoint written")
+    training = dict(entry.get("training") or {})
+    config = {**training, "model": entry["config"], "recovered_from": f"{folder / file} (sha256 {entry['sha256']})",
+              "recovered_metrics": entry.get("training_metrics")}
+    Checkpoint("pssn", config, net.state_dict()).save(out)
+    return par
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("folder", type=Path)
     ap.add_argument("file")
     ap.add_argument("out", type=Path)
     args = ap.parse_args()
-    net, entry = recover_pssn(args.folder, args.file)
-    par = pssn_parity(net, args.folder / args.file, fixture_clouds(), fixture_hand_feature(args.folder))
-    print(f"parity against {args.file}: max score error {par['max_score_error']:.3g}, "
-          f"top-10 equal {par['top10_equal']}, ok {par['ok']}")
-    if not par["ok"]:
-        raise SystemExit("the recovered weights do not reproduce the graph: no checkpoint written")
-    training = dict(entry.get("training") or {})
-    config = {**training, "model": entry["config"], "recovered_from": f"{args.folder / args.file} "
-              f"(sha256 {entry['sha256']})"}
-    Checkpoint("pssn", config, net.state_dict()).save(args.out)
+    write_recovered(args.folder, args.file, args.out)
     print(f"-> {args.out}")
 
 

@@ -199,3 +199,28 @@ def test_a_network_is_recovered_from_its_graph_with_the_same_scores(models: Path
     assert par["ok"] and par["max_score_error"] <= SCORE_TOL
     with pytest.raises(ValueError, match="names no PSSN model"):
         recover_pssn(models, "gripper_encoder.onnx")
+
+
+def test_a_recovered_network_exported_again_keeps_its_training_record(models: Path, tmp_path: Path) -> None:
+    """``python -m model_export.recover`` then ``unigrasp export --add`` (the same weights in a new graph): the
+    entry's training metrics go with the recovered checkpoint, the training config says where it came from,
+    and the new graph scores as the old one did."""
+    import shutil
+
+    from model_export.bundle import add_models
+    from model_export.recover import write_recovered
+
+    folder = tmp_path / "models"
+    shutil.copytree(models, folder)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    entry = next(e for e in manifest["models"] if e.get("n_fingers") == 2)
+    record = {"stage": 2, "step": 1500, "samples": 1527, "last_loss": 7.6}
+    entry["training"], entry["training_metrics"] = {"name": "pssn-2", "seed": 0}, record
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    assert write_recovered(folder, "pssn_2f.onnx", tmp_path / "pssn-2.pt")["ok"]
+    add_models(folder, [tmp_path / "pssn-2.pt"], commands=["again"])
+    after = json.loads((folder / "manifest.json").read_text())
+    again = next(e for e in after["models"] if e.get("n_fingers") == 2)
+    assert again["training_metrics"] == record and again["trained"] is True
+    assert again["training"]["name"] == "pssn-2" and entry["sha256"] in again["training"]["recovered_from"]
+    assert after["metrics"]["parity"]["pssn_2f"]["ok"]
