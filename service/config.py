@@ -59,6 +59,8 @@ class Settings(BaseSettings):
     max_concurrency: int = Field(default_factory=available_cpus, gt=0,
                                  description="requests doing CPU work at once (default: the CPUs this process may use)")
     max_queue: int = Field(16, ge=0, description="requests waiting for a worker before 503")
+    onnx_threads: int | None = Field(None, gt=0, description="intra-op threads of each ONNX Runtime session "
+                                     "(default: the CPUs this process may use over max_concurrency, at least 1)")
     hand_cache: int = Field(32, gt=0, description="prepared hands kept in memory (LRU)")
     data_dir: Path = Field(Path("./unigrasp-data"), description="the SQLite store and temporary upload folders")
     redis_url: str | None = Field(None, description="share hands through this Redis instead of SQLite")
@@ -85,6 +87,13 @@ class Settings(BaseSettings):
     def keys(self) -> frozenset[str]:
         """The API keys; empty when the service is open."""
         return frozenset(k.strip() for k in (self.api_keys or "").split(",") if k.strip())
+
+    @property
+    def session_threads(self) -> int:
+        """Intra-op threads of each ONNX Runtime session: ``onnx_threads``, else the CPUs this process may use
+        (its affinity and the container's CPU limit) shared among the ``max_concurrency`` requests that may run
+        a network at once, so that they do not run more threads than there are CPUs."""
+        return self.onnx_threads or max(1, available_cpus() // self.max_concurrency)
 
     @property
     def bundle_limits(self) -> BundleLimits:

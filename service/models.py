@@ -61,8 +61,9 @@ class Models:
         return out
 
 
-def load_models(models_dir: Path | None) -> Models:
-    """The deployment's models; a missing folder or manifest means the baseline only."""
+def load_models(models_dir: Path | None, threads: int | None = None) -> Models:
+    """The deployment's models, each ONNX Runtime session with ``threads`` intra-op threads (default: the CPUs
+    of the process's affinity); a missing folder or manifest means the baseline only."""
     rankers: dict[str, Ranker] = {"baseline": BaselineRanker()}
     if models_dir is None:
         return Models(None, rankers)
@@ -82,9 +83,9 @@ def load_models(models_dir: Path | None) -> Models:
     for f in files:
         try:
             if f.role == "gripper_encoder" and embedder is None:
-                embedder = OnnxHandEmbedder.load(f)
+                embedder = OnnxHandEmbedder.load(f, threads)
             elif f.role == "pssn":
-                net = PSSNNetwork.load(f)
+                net = PSSNNetwork.load(f, threads)
                 if net.n_fingers in networks:
                     problems.append(f"{f.name}: a second PSSN model for {net.n_fingers} fingers (ignored)")
                     continue
