@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.common import ROOT, publish
+from benchmarks.common import from_root, publish_with_chart
 
 Z95 = 1.959964
 
@@ -97,11 +97,11 @@ def markdown(result: dict[str, object]) -> str:
 
 
 def plot(result: dict[str, object], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    from unigrasp.viz import pyplot, save_figure
+
+    plt = pyplot()
 
     hands: list[str] = result["hands"]  # type: ignore[assignment]
     runs: list[dict] = result["runs"]  # type: ignore[assignment]
@@ -118,10 +118,7 @@ def plot(result: dict[str, object], path: Path) -> None:
     ax.set_ylabel("last stage Top1 (%), 95 % interval")
     ax.set_ylim(0, 100)
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 def main() -> None:
@@ -136,14 +133,9 @@ def main() -> None:
         label, sep, file = spec.partition("=")
         if not sep:
             ap.error(f"{spec!r}: write LABEL=FILE")
-        runs.append((label, Path(file) if Path(file).is_absolute() else ROOT / file))
+        runs.append((label, from_root(Path(file))))
     result = compare(runs)
-    table = markdown(result)
-    if args.png is not None:
-        plot(result, args.png if args.png.is_absolute() else ROOT / args.png)
-        table += f"\n\nThe same as a chart: {args.png}."
-    publish(args.name, args.section, result, table)
-    print(table)
+    publish_with_chart(args.name, args.section, result, markdown(result), args.png, plot)
 
 
 if __name__ == "__main__":

@@ -87,3 +87,19 @@ def publish(name: str, section: str, payload: dict[str, object], table_md: str) 
     under the command line this process was started with."""
     write_json(name, payload)
     write_section(section, "python benchmarks/" + " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]), table_md)
+
+
+def from_root(path: Path) -> Path:
+    """A path given on the command line, relative to the repository root unless absolute."""
+    return path if path.is_absolute() else ROOT / path
+
+
+def publish_with_chart(name: str, section: str, payload: dict[str, object], table_md: str, png: Path | None,
+                       plot: Callable[[dict[str, object], Path], None]) -> None:
+    """:func:`publish`, with ``plot(payload, png)`` drawn first and named under the table when ``png`` is
+    given; prints the table."""
+    if png is not None:
+        plot(payload, from_root(png))
+        table_md += f"\n\nThe same as a chart: {png}."
+    publish(name, section, payload, table_md)
+    print(table_md)

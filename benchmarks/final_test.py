@@ -24,7 +24,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.candidates import wilson
-from benchmarks.common import ROOT, publish
+from benchmarks.common import from_root, publish_with_chart
 
 
 def last_stage(rows: dict[str, dict], key: str) -> dict[str, float | int] | None:
@@ -112,11 +112,11 @@ def markdown(result: dict[str, object]) -> str:
 
 
 def plot(result: dict[str, object], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
+
+    from unigrasp.viz import pyplot, save_figure
+
+    plt = pyplot()
 
     hands: list[dict] = result["hands"]  # type: ignore[assignment]
     series = [("served", "network, served order"), ("baseline", "baseline")]
@@ -137,10 +137,7 @@ def plot(result: dict[str, object], path: Path) -> None:
     ax.legend(fontsize=8)
     ax.set_title(", ".join(result["datasets"]) + ": the network in the served order and the baseline, test split",  # type: ignore[arg-type]
                  fontsize=9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path, dpi=100)
 
 
 def main() -> None:
@@ -152,15 +149,8 @@ def main() -> None:
     ap.add_argument("--section", required=True, help="the docs/RESULTS.md section it writes")
     ap.add_argument("--png", type=Path, default=None)
     args = ap.parse_args()
-    absolute = [f if f.is_absolute() else ROOT / f for f in args.files]
-    chosen = [f if f.is_absolute() else ROOT / f for f in args.chosen]
-    result = collect(absolute, chosen)
-    table = markdown(result)
-    if args.png is not None:
-        plot(result, args.png if args.png.is_absolute() else ROOT / args.png)
-        table += f"\n\nThe same as a chart: {args.png}."
-    publish(args.name, args.section, result, table)
-    print(table)
+    result = collect([from_root(f) for f in args.files], [from_root(f) for f in args.chosen])
+    publish_with_chart(args.name, args.section, result, markdown(result), args.png, plot)
 
 
 if __name__ == "__main__":
