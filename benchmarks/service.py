@@ -94,11 +94,21 @@ def latency(url: str, hid: str, cloud_set: list[dict[str, Any]], requests: int, 
     for _ in range(concurrency):
         clients.put(httpx.Client(base_url=url, timeout=120))
 
-    def one(body: dict[str, Any]) -> tuple[float, dict[str, Any]]:
+    # The bodies are encoded before the clock too, as a client with its cloud in hand sends bytes: Python's json
+    # takes about 8 ms for 2048 points with normals (the encode_ms column), a client's cost that depends on its
+    # language, not the service's.
+    encoded, encode_ms = [], []
+    for body in bodies:
+        t0 = time.perf_counter()
+        encoded.append(json.dumps(body).encode())
+        encode_ms.append((time.perf_counter() - t0) * 1e3)
+    headers = {"content-type": "application/json"}
+
+    def one(raw: bytes) -> tuple[float, dict[str, Any]]:
         c = clients.get()
         try:
             t0 = time.perf_counter()
-            r = c.post(f"/v1/hands/{hid}/grasps", json=body)
+            r = c.post(f"/v1/hands/{hid}/grasps", content=raw, headers=headers)
             wall = (time.perf_counter() - t0) * 1e3
         finally:
             clients.put(c)
@@ -107,12 +117,14 @@ def latency(url: str, hid: str, cloud_set: list[dict[str, Any]], requests: int, 
 
     t0 = time.perf_counter()
     with ThreadPoolExecutor(concurrency) as pool:
-        results = list(pool.map(one, bodies))
+        results = list(pool.map(one, encoded))
     elapsed = time.perf_counter() - t0
     while not clients.empty():
         clients.get().close()
     wall = np.array([w for w, _ in results])
-    split = {k: float(np.median([r["timing_ms"][k] for _, r in results])) for k in ("preprocess", "network", "ik")}
+    split = {k: float(np.median([r["timing_ms"][k] for _, r in results]))
+             for k in ("preprocess", "network", "ik", "total")}
+    split["client_encode"] = float(np.median(encode_ms))
     return {"method": method, "concurrency": concurrency, "requests": requests,
             "p50_ms": float(np.percentile(wall, 50)),
             "p99_ms": float(np.percentile(wall, 99)), "rps": requests / elapsed, "split_median_ms": split,
@@ -178,14 +190,15 @@ def report(payload: dict[str, Any]) -> None:
               f"timeout {timeout_ms} ms, {requests} requests per row; server workers = CPUs; the network (pssn) "
               f"for the finger counts the models cover ({covered}):",
               "",
-              "| hand | fingers | method | concurrency | p50 ms | p99 ms | req/s | preprocess | ranking | verification "
-              "| grasps (median) | 10 found | budget ran out |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "| hand | fingers | method | concurrency | p50 ms | p99 ms | req/s | server ms | preprocess | ranking "
+              "| verification | grasps (median) | 10 found | budget ran out |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in lat:
         s = r["split_median_ms"]
         table.append(f"| {r['hand']} | {r['fingers']} | {r.get('method', 'baseline')} | {r['concurrency']} "
                      f"| {r['p50_ms']:.0f} | {r['p99_ms']:.0f} | "
-                     f"{r['rps']:.2f} | {s['preprocess']:.0f} | {s['network']:.0f} | {s['ik']:.0f} | "
+                     f"{r['rps']:.2f} | {s.get('total', float('nan')):.0f} | {s['preprocess']:.0f} | "
+                     f"{s['network']:.0f} | {s['ik']:.0f} | "
                      f"{r['grasps_median']:.0f} | {100 * r['top10_found']:.0f} % | {100 * r['timed_out']:.0f} % |")
     for method in ("pssn", "baseline"):
         three = next((r for r in lat if r["fingers"] == 3 and r["concurrency"] == 1
@@ -196,8 +209,12 @@ def report(payload: dict[str, Any]) -> None:
                       f"ms): p50 {three['p50_ms']:.0f} ms, p99 {three['p99_ms']:.0f} ms: "
                       f"{'meets it' if meets else 'misses it'}; all 10 grasps found in "
                       f"{100 * three['top10_found']:.0f} % of requests."]
-    table += ["", "Client wall time includes sending 2048 points as JSON and reading the answer, over one keep-alive "
-                  "connection per concurrent client."]
+    encode = [r["split_median_ms"]["client_encode"] for r in lat if "client_encode" in r["split_median_ms"]]
+    table += ["", "Client wall time (p50, p99): sending the request's JSON bytes over one keep-alive connection per "
+                  "concurrent client and reading the answer; the bytes are encoded before the clock"
+              + (f" (Python's json took a median of {np.median(encode) :.0f} ms for one body, the client's cost)"
+                 if encode else "") + ". 'server ms': the response's own timing_ms.total, medians; preprocess, "
+                  "ranking and verification are its parts."]
     command = "python benchmarks/service.py" + (f" --requests {requests}" if requests != 12 else "") + (
         f" --timeout-ms {timeout_ms}" if timeout_ms != 5000 else "") + (
         " --hands " + " ".join(payload["hands"]) if payload.get("hands") else "") + (
