@@ -84,6 +84,9 @@ class PSSNConfig:
     #: (training.models.masks.stage_mask).
     masks: str = "paper"
     hidden: int = 64
+    #: The hidden width of each later stage (stages 2..N, one value each); null: ``hidden`` for every one.
+    #: A stage widened from a trained one keeps its function (training/widen.py).
+    stage_hidden: list[int] | None = None
     pair_cos: float = -0.5
     mu: float = 0.42
     min_side_m: float = 0.01
@@ -101,3 +104,11 @@ class PSSNConfig:
             self.ks = self.ks * self.n_fingers
         if len(self.ks) != self.n_fingers or min(self.ks) < 1:
             raise ValueError(f"ks needs one positive K per stage ({self.n_fingers}), got {self.ks}")
+        if self.stage_hidden is not None and (len(self.stage_hidden) != self.n_fingers - 1
+                                              or min(self.stage_hidden) < 1):
+            raise ValueError(f"stage_hidden needs one positive width per later stage ({self.n_fingers - 1}), "
+                             f"got {self.stage_hidden}")
+
+    def stage_width(self, stage: int) -> int:
+        """The hidden width of stage ``stage`` (2..N)."""
+        return self.hidden if self.stage_hidden is None else self.stage_hidden[stage - 2]

@@ -175,7 +175,7 @@ class PSSN(nn.Module):
         self.encoder = ObjectEncoder(cfg.encoder, cfg.normals_input)
         self.point_head = mlp([C, cfg.hidden, 1], last_act=False)
         self.normal_head = mlp([C, cfg.hidden, 3], last_act=False)
-        self.stages = nn.ModuleList(SetStage(m, C, cfg.hidden, cfg.set_geometry, HAND_FEATURE_DIM,
+        self.stages = nn.ModuleList(SetStage(m, C, cfg.stage_width(m + 1), cfg.set_geometry, HAND_FEATURE_DIM,
                                              bool(cfg.set_geometry and cfg.set_shape))
                                     for m in range(1, cfg.n_fingers))
 
