@@ -24,45 +24,35 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.common import publish
-from model_export.parity import fixture_clouds, session
-from unigrasp.inference.network_io import MASKED_BELOW, network_inputs
-
-
-def _kept(sets: np.ndarray, scores: np.ndarray) -> dict[tuple[int, ...], float]:
-    return {tuple(sorted(int(i) for i in s)): float(v) for s, v in zip(sets, scores, strict=True) if v > MASKED_BELOW}
+from model_export.parity import fixture_clouds, same_set_error, session, top_sets
+from unigrasp.inference.network_io import network_inputs
 
 
 def compare(a: Path, b: Path, file: str, threads: int, repeats: int) -> dict[str, object]:
     entry = next(m for m in json.loads((b / "manifest.json").read_text())["models"] if m["file"] == file)
     npoints = [int(v) for v in entry["npoints"]]
-    sa, sb = session(a / file, threads), session(b / file, threads)
+    sessions = {"a": session(a / file, threads), "b": session(b / file, threads)}
     rng = np.random.default_rng(0)
-    ta: list[float] = []
-    tb: list[float] = []
+    ms: dict[str, list[float]] = {"a": [], "b": []}
     diff, equal, runs = 0.0, 0, 0
     clouds = fixture_clouds()
     for rep in range(repeats + 1):
         for points, normals in clouds.values():
             feeds = network_inputs(points, rng.normal(size=768).astype(np.float32), npoints, normals)
-            first, second = (sa, sb) if rep % 2 == 0 else (sb, sa)  # who goes first alternates too
             out = {}
-            for name, s in (("first", first), ("second", second)):
+            for name in ("a", "b") if rep % 2 == 0 else ("b", "a"):  # who goes first alternates too
                 t0 = time.perf_counter()
-                out[name] = s.run(None, feeds)
-                out[name + "_s"] = time.perf_counter() - t0
-            ra, rb = (out["first"], out["second"]) if first is sa else (out["second"], out["first"])
-            if rep == 0:  # the first round warms both sessions up
+                out[name] = sessions[name].run(None, feeds)
+                if rep > 0:  # the first round warms both sessions up
+                    ms[name].append((time.perf_counter() - t0) * 1e3)
+            if rep == 0:
                 continue
-            ta.append(out["first_s"] if first is sa else out["second_s"])
-            tb.append(out["second_s"] if first is sa else out["first_s"])
-            ka, kb = _kept(ra[0][0], ra[1][0]), _kept(rb[0][0], rb[1][0])
-            common = set(ka) & set(kb)
-            diff = max(diff, max(abs(ka[k] - kb[k]) for k in common))
-            top = [{tuple(sorted(int(i) for i in s)) for s in r[0][0][:10]} for r in (ra, rb)]
-            equal += int(top[0] == top[1])
+            (sa, qa), (sb, qb) = ((out[n][0][0], out[n][1][0]) for n in ("a", "b"))
+            diff = max(diff, same_set_error(sb, qb, sa, qa))
+            equal += int(top_sets(sa, qa) == top_sets(sb, qb))
             runs += 1
-    ma, mb = float(np.median(ta)), float(np.median(tb))
-    return {"file": file, "threads": threads, "runs": runs, "a_ms": 1000 * ma, "b_ms": 1000 * mb, "ratio": mb / ma,
+    ma, mb = float(np.median(ms["a"])), float(np.median(ms["b"]))
+    return {"file": file, "threads": threads, "runs": runs, "a_ms": ma, "b_ms": mb, "ratio": mb / ma,
             "max_score_diff": diff, "top10_equal_share": equal / runs,
             "a_sha256": next(m["sha256"] for m in json.loads((a / "manifest.json").read_text())["models"]
                              if m["file"] == file), "b_sha256": entry["sha256"]}

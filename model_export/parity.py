@@ -57,12 +57,13 @@ def session(path: Path, threads: int = 2) -> ort.InferenceSession:
     return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
 
 
-def _top_sets(sets: np.ndarray, scores: np.ndarray) -> set[tuple[int, ...]]:
+def top_sets(sets: np.ndarray, scores: np.ndarray) -> set[tuple[int, ...]]:
+    """The first TOP unmasked sets, each as its sorted members."""
     keep = scores > MASKED_BELOW
     return {tuple(sorted(map(int, s))) for s in sets[keep][:TOP]}
 
 
-def _same_set_error(sets: np.ndarray, scores: np.ndarray, ref_sets: np.ndarray, ref_scores: np.ndarray) -> float:
+def same_set_error(sets: np.ndarray, scores: np.ndarray, ref_sets: np.ndarray, ref_scores: np.ndarray) -> float:
     """Largest score difference over the unmasked sets both runtimes kept, each set matched by its members.
 
     Position by position would compare different sets wherever near-equal scores sit at a stage's top-K cut:
@@ -98,8 +99,8 @@ def pssn_parity(model: PSSN, path: Path, clouds: dict[str, tuple[np.ndarray, np.
         nerrs.append(float(np.abs(normals[0] - out["normals"][0].numpy()).max()))
         ok = ref_scores > MASKED_BELOW
         unmasked.append(int(ok.sum()))
-        errs.append(_same_set_error(sets[0], scores[0], ref_sets, ref_scores))
-        same.append(_top_sets(sets[0], scores[0]) == _top_sets(ref_sets, ref_scores))
+        errs.append(same_set_error(sets[0], scores[0], ref_sets, ref_scores))
+        same.append(top_sets(sets[0], scores[0]) == top_sets(ref_sets, ref_scores))
     return {"clouds": list(clouds), "max_score_error": max(errs), "max_normal_error": max(nerrs),
             "top10_equal": all(same), "unmasked": unmasked, "ort_ms": ms,
             "ok": max(errs) <= SCORE_TOL and max(nerrs) <= NORMAL_TOL and all(same)}

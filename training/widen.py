@@ -14,7 +14,7 @@ that stage at the new width::
 from __future__ import annotations
 
 import argparse
-import copy
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +36,7 @@ def widen_state(state: dict[str, torch.Tensor], cfg: PSSNConfig, stage: int, fac
     width = cfg.stage_width(stage)
     widths = [cfg.stage_width(s) for s in range(2, cfg.n_fingers + 1)]
     widths[stage - 2] = width * factor
-    new_cfg = copy.deepcopy(cfg)
-    new_cfg.stage_hidden = widths
+    new_cfg = dataclasses.replace(cfg, stage_hidden=widths)
     prefix = f"stages.{stage - 2}."
     gen = torch.Generator().manual_seed(seed)
     out = dict(state)

@@ -45,11 +45,7 @@ class Triangle(NamedTuple):
     nc: torch.Tensor
     ab: torch.Tensor  # (B, K, 3) b - a
     lab: torch.Tensor  # (B, K, 1) |b - a|
-    lbc: torch.Tensor  # (B, K, M) |c - b|
     lca: torch.Tensor  # (B, K, M) |a - c|
-    ac: torch.Tensor  # (B, K, M) a . c
-    bc: torch.Tensor  # (B, K, M) b . c
-    cc: torch.Tensor  # (B, 1, M) c . c
     ab_c: torch.Tensor  # (B, K, M) (b - a) . c
     ab_a: torch.Tensor  # (B, K, 1) (b - a) . a
     shape_ok: torch.Tensor  # (B, K, M) every side longer than min_side_m, every inner angle under max_angle_deg
@@ -77,7 +73,7 @@ def _triangle(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_
     cos_b = (ab_b - ab_c) / (lab * lbc + eps)  # -(b - a) . (c - b)
     cos_c = (cc - ac - bc + dot(a, b).unsqueeze(-1)) / (lbc * lca + eps)  # -(c - b) . (a - c)
     angles = (cos_a > cmin) & (cos_b > cmin) & (cos_c > cmin)
-    return Triangle(a, b, na, nb, c, n_cand, ab, lab, lbc, lca, ac, bc, cc, ab_c, ab_a, sides & angles)
+    return Triangle(a, b, na, nb, c, n_cand, ab, lab, lca, ab_c, ab_a, sides & angles)
 
 
 def triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.Tensor, n_cand: torch.Tensor,
@@ -115,9 +111,9 @@ def loose_triangle_mask(p_set: torch.Tensor, n_set: torch.Tensor, p_cand: torch.
     away from the contacts' centroid (not out of each edge, nor the friction-cone test) -> (B, K, M)."""
     t = _triangle(p_set, n_set, p_cand, n_cand, cfg)
     # n . (p - g) with g = (a + b + c) / 3, times 3
-    ncT = t.nc.transpose(1, 2)
-    away = ((dot(t.na, 2 * t.a - t.b).unsqueeze(-1) - t.na @ t.c.transpose(1, 2) > 0)
-            & (dot(t.nb, 2 * t.b - t.a).unsqueeze(-1) - t.nb @ t.c.transpose(1, 2) > 0)
+    cT, ncT = t.c.transpose(1, 2), t.nc.transpose(1, 2)
+    away = ((dot(t.na, 2 * t.a - t.b).unsqueeze(-1) - t.na @ cT > 0)
+            & (dot(t.nb, 2 * t.b - t.a).unsqueeze(-1) - t.nb @ cT > 0)
             & (2 * dot(t.nc, t.c).unsqueeze(1) - t.a @ ncT - t.b @ ncT > 0))
     return t.shape_ok & away
 
