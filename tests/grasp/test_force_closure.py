@@ -230,3 +230,32 @@ def test_a_singular_basis_is_decided_not_raised() -> None:
     P, N = np.concatenate([pb * rad, p[None]]), np.concatenate([nb, n[None]])
     fc_batch, _ = force_closure(P, N, centroid=c, radius=rad)
     assert bool(fc_batch[-1]) == ref
+
+
+@pytest.mark.parametrize("k", [3, 4, 5])
+def test_compiled_walk_matches_numpy_reference(k: int) -> None:
+    """The compiled walk (fc_kernel) is the numpy reference's algorithm candidate by candidate: the same
+    decisions everywhere, the same Q to rounding on nearly every candidate; elsewhere both are upper
+    bounds of qhull's exact Q that stopped at different local maxima (a tie broken another way)."""
+    from unigrasp.grasp.force_closure import _axis_directions, hull_quality, hull_quality_reference
+
+    rng = np.random.default_rng(7 + k)
+    p, n = _random_grasps(rng, 600, k)
+    c, rad = _frame(p)
+    W = contact_wrenches(p, n, MU_MULTI_FINGERS, c, rad)
+    D = _axis_directions(p, c, rad)
+    keep = 2 if k == 3 else 4
+    Q, R = hull_quality(W, D, keep), hull_quality_reference(W, D, keep)
+    assert 0.2 < np.mean(R > 0) < 0.9
+    assert ((Q > 0) == (R > 0)).all() and ((Q > FC_QUALITY_MIN) == (R > FC_QUALITY_MIN)).all()
+    inside = R > 0
+    same = np.abs(Q[inside] - R[inside]) <= 1e-9 * R[inside]
+    assert same.mean() >= 0.98
+    odd = np.flatnonzero(inside)[~same]
+    if len(odd):
+        X = qhull_quality(W[odd])
+        assert (Q[odd] >= X - 1e-9).all() and (Q[odd] / X < 1.05).all()
+    # one candidate alone gets what it gets in the batch
+    i = int(np.flatnonzero(inside)[0])
+    assert hull_quality(W[i:i + 1], D[i:i + 1], keep)[0] == Q[i]
+    assert hull_quality(np.zeros((0, 16 * k, 6)), np.zeros((0, k * (k - 1), 6)), keep).shape == (0,)

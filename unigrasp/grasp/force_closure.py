@@ -31,9 +31,10 @@ from __future__ import annotations
 import numpy as np
 
 from unigrasp.constants import CONE_EDGES, FC_QUALITY_MIN, MU_MULTI_FINGERS, MU_TWO_FINGERS
+from unigrasp.grasp import fc_kernel
 
-__all__ = ["antipodal", "antipodal_quality", "contact_wrenches", "force_closure", "hull_quality", "mu_for",
-           "qhull_quality", "wrench_quality"]
+__all__ = ["antipodal", "antipodal_quality", "contact_wrenches", "force_closure", "hull_quality",
+           "hull_quality_reference", "mu_for", "qhull_quality", "wrench_quality"]
 
 MAX_CONTACTS = 5
 
@@ -164,9 +165,9 @@ def contact_wrenches(p: np.ndarray, n: np.ndarray, mu: float, centroid: np.ndarr
 
 
 # --- batched simplex walk on the polar polytope K° = {y : W y <= 1} -------------------------------------------
-_TOL_DIR = 1e-10  # a row blocks a move along d when w . d > _TOL_DIR |d|
-_CERT = 1e-9  # certificate: every coefficient of the positive dependence >= _CERT
-_MAX_PIVOTS = 200
+_TOL_DIR = fc_kernel.TOL_DIR  # a row blocks a move along d when w . d > _TOL_DIR |d|
+_CERT = fc_kernel.CERT  # certificate: every coefficient of the positive dependence >= _CERT
+_MAX_PIVOTS = fc_kernel.MAX_PIVOTS
 _CHUNK = 2048
 
 
@@ -236,7 +237,7 @@ def _pivot(W: np.ndarray, y: np.ndarray, S: np.ndarray, c: np.ndarray | None) ->
     y, S = y.copy(), S.copy()
     Binv, bad = _basis_inverse(np.take_along_axis(W, S[:, :, None], axis=1))
     for it in range(_MAX_PIVOTS):
-        if it and it % 12 == 0:  # refresh the product-form inverse against drift
+        if it and it % fc_kernel.REFRESH == 0:  # refresh the product-form inverse against drift
             Binv, bad = _basis_inverse(np.take_along_axis(W, S[:, :, None], axis=1))
         if bad.any():  # a degenerate basis: left undecided (status 3: the exact LP decides in phase 1)
             stuck = bad & alive
@@ -288,7 +289,7 @@ def _basis_inverse(B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.linalg.inv(B), np.zeros(len(B), dtype=bool)
     except np.linalg.LinAlgError:
         sv = np.linalg.svd(B, compute_uv=False)
-        bad = sv[:, -1] <= 1e-12 * np.maximum(sv[:, 0], 1e-300)
+        bad = sv[:, -1] <= fc_kernel.SINGULAR * np.maximum(sv[:, 0], 1e-300)
         return np.linalg.pinv(B), bad
 
 
@@ -350,14 +351,39 @@ def _quality_chunk(W: np.ndarray, D: np.ndarray, keep: int) -> np.ndarray:
     return Q
 
 
+def _check_hull(W: np.ndarray, D: np.ndarray) -> None:
+    if W.ndim != 3 or W.shape[-1] != 6 or D.ndim != 3 or D.shape[0] != W.shape[0] or D.shape[-1] != 6:
+        raise ValueError(f"wrenches must be (B, n, 6) and directions (B, m, 6), got {W.shape} and {D.shape}")
+
+
 def hull_quality(W: np.ndarray, D: np.ndarray, keep: int) -> np.ndarray:
     """Q : (B,) from contact wrenches W : (B, n, 6) and start directions D : (B, m, 6); 0 where not inside.
 
     Local searches start from ``-sum(w)`` and from the ``keep`` directions of D with the smallest support.
-    Chunks of candidates bound the memory. (Threads over chunks do not help: the walk is GIL-bound.)
+    The walk is the compiled one (:mod:`unigrasp.grasp.fc_kernel`), candidate by candidate; the rare
+    candidate it leaves undecided goes to the exact LP. :func:`hull_quality_reference` is the same
+    algorithm in numpy, batched.
     """
-    if W.ndim != 3 or W.shape[-1] != 6 or D.shape[0] != W.shape[0] or D.shape[-1] != 6:
-        raise ValueError(f"wrenches must be (B, n, 6) and directions (B, m, 6), got {W.shape} and {D.shape}")
+    _check_hull(W, D)
+    W = np.ascontiguousarray(W, dtype=np.float64)
+    D = np.ascontiguousarray(D, dtype=np.float64)
+    B = len(W)
+    status = np.zeros(B, dtype=np.int64)
+    Y, S = np.zeros((B, 6)), np.zeros((B, 6), dtype=np.int64)
+    fc_kernel.decide(W, status, Y, S)
+    inside = status == 1
+    for i in np.flatnonzero(status == 3):
+        inside[i] = _inside_lp(W[i])
+    Q = np.zeros(B)
+    fc_kernel.quality(W, D, int(keep), np.flatnonzero(inside), Y, S, Q)
+    return Q
+
+
+def hull_quality_reference(W: np.ndarray, D: np.ndarray, keep: int) -> np.ndarray:
+    """:func:`hull_quality` in numpy, the whole batch a step at a time (each step a few dozen array calls:
+    about 6 ms for 8 candidates, 25 ms for 256). The reference the compiled walk is tested against.
+    Chunks of candidates bound the memory."""
+    _check_hull(W, D)
     out = [_quality_chunk(W[i:i + _CHUNK], D[i:i + _CHUNK], keep) for i in range(0, len(W), _CHUNK)]
     return np.concatenate(out) if out else np.zeros(0)
 
