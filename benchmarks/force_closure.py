@@ -17,7 +17,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import time_call, write_json, write_section
 
 from unigrasp.constants import MU_MULTI_FINGERS, MU_TWO_FINGERS
-from unigrasp.grasp.force_closure import antipodal, contact_wrenches, lp_inside, qhull_quality, wrench_quality
+from unigrasp.grasp.force_closure import (
+    _axis_directions,
+    antipodal,
+    contact_wrenches,
+    hull_quality,
+    hull_quality_reference,
+    lp_inside,
+    qhull_quality,
+    wrench_quality,
+)
 from unigrasp.grasp.heuristics import enumerate_candidates
 
 TARGET_PAIRS_PER_S = 2e6  # DESIGN section 9
@@ -36,6 +45,18 @@ def random_grasps(rng: np.random.Generator, B: int, k: int) -> tuple[np.ndarray,
     n = unit(v / axes + rng.uniform(0, 0.6, size=(B, 1, 1)) * rng.normal(size=v.shape))
     c = p.mean(axis=1)
     return p, n, c, np.linalg.norm(p - c[:, None], axis=-1).max(axis=1)
+
+
+def walk_times(p: np.ndarray, n: np.ndarray, c: np.ndarray, r: Any, k: int, repeat: int = 5) -> dict[str, float]:
+    """Median ms of the hull walk alone on the same wrenches: the compiled kernel and the numpy reference
+    (one algorithm, two implementations), and their ratio."""
+    B = len(p)
+    W = contact_wrenches(p, n, MU_MULTI_FINGERS, c, r)
+    D = _axis_directions(p, np.broadcast_to(c, (B, 3)), np.broadcast_to(np.asarray(r, dtype=float), (B,)))
+    keep = 2 if k == 3 else 4
+    compiled = time_call(partial(hull_quality, W, D, keep), repeat=repeat, warmup=1)["median_ms"]
+    numpy_ms = time_call(partial(hull_quality_reference, W, D, keep), repeat=repeat, warmup=1)["median_ms"]
+    return {"compiled_ms": compiled, "numpy_ms": numpy_ms, "speedup": numpy_ms / compiled}
 
 
 def main() -> None:
@@ -63,9 +84,17 @@ def main() -> None:
         tq = time_call(partial(wrench_quality, args[0], args[1], MU_MULTI_FINGERS, args[2], args[3]), repeat=5,
                        warmup=1)
         Q = wrench_quality(args[0], args[1], MU_MULTI_FINGERS, args[2], args[3])
+        walk = walk_times(args[0], args[1], args[2], args[3], k=k)
         rows.append({"case": label, "k": k, "B": B, "per_s": B / (tq["median_ms"] / 1e3),
-                     "inside": float(np.mean(Q > 0)), "time": tq})
-        print(f"{label}: {rows[-1]['per_s']:.0f} /s, {100 * rows[-1]['inside']:.1f} % inside")
+                     "inside": float(np.mean(Q > 0)), "time": tq, "walk": walk})
+        print(f"{label}: {rows[-1]['per_s']:.0f} /s, {100 * rows[-1]['inside']:.1f} % inside, walk {walk}")
+    # the service's batch: one request's 256 ranked triplets, and a verification batch of 8
+    small: list[dict[str, Any]] = []
+    rng_small = np.random.default_rng(1)  # its own draws: the agreement cases below stay those of earlier runs
+    for B in (8, 256):
+        p, n, c, r = random_grasps(rng_small, B, 3)
+        small.append({"B": B, "k": 3, "walk": walk_times(p, n, c, r, k=3, repeat=41)})
+        print(f"{B} triplets: {small[-1]['walk']}")
 
     # agreement: decision vs scipy LP, Q vs qhull (exact facet offsets)
     agree: list[dict[str, Any]] = []
@@ -98,13 +127,21 @@ def main() -> None:
         "targets": {"pairs_per_s": TARGET_PAIRS_PER_S, "triplets_per_s": TARGET_TRIPLETS_PER_S},
         "met": {"pairs": pairs_per_s >= TARGET_PAIRS_PER_S, "triplets": tri >= TARGET_TRIPLETS_PER_S},
         "single_process": True,
-        "antipodal": {"B": B2, "pairs_per_s": pairs_per_s, "time": t2}, "wrench_quality": rows, "agreement": agree})
-    table = ["| what | B | throughput (median of repeats, 1 process) | target |", "|---|---:|---:|---:|",
-             f"| antipodal test, 2 contacts | {B2} | {pairs_per_s / 1e6:.2f} M pairs/s | >= 2 M/s |"]
+        "antipodal": {"B": B2, "pairs_per_s": pairs_per_s, "time": t2}, "wrench_quality": rows,
+        "small_batches": small, "agreement": agree})
+    table = ["| what | B | throughput (median of repeats, 1 process) | target | walk ms, compiled | "
+             "walk ms, numpy reference | ratio |", "|---|---:|---:|---:|---:|---:|---:|",
+             f"| antipodal test, 2 contacts | {B2} | {pairs_per_s / 1e6:.2f} M pairs/s | >= 2 M/s | | | |"]
     for row in rows:
         target = ">= 20 k/s" if row["k"] == 3 else "-"
+        w = row["walk"]
         table.append(f"| wrench quality, {row['case']} ({100 * row['inside']:.0f} % inside) | {row['B']} | "
-                     f"{row['per_s'] / 1e3:.1f} k/s | {target} |")
+                     f"{row['per_s'] / 1e3:.1f} k/s | {target} | {w['compiled_ms']:.1f} | {w['numpy_ms']:.1f} | "
+                     f"{w['speedup']:.1f}x |")
+    for row in small:
+        w = row["walk"]
+        table.append(f"| hull walk, random triplets (a service batch) | {row['B']} | | | {w['compiled_ms']:.2f} | "
+                     f"{w['numpy_ms']:.2f} | {w['speedup']:.1f}x |")
     table += ["", "| cases | k | decision = scipy LP | decision = qhull | Q exact (qhull) | Q excess p99 | "
               "Q excess max | qhull ms/candidate |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
     for a in agree:
@@ -113,6 +150,10 @@ def main() -> None:
                      f"{100 * a['q_exact_fraction']:.1f} % of {a['hull_inside']} inside | "
                      f"{100 * a['q_rel_excess_p99']:.2f} % | {100 * a['q_rel_excess_max']:.2f} % | "
                      f"{a['qhull_ms_per_candidate']:.2f} |")
+    table.append("\nThroughput is wrench_quality end to end (wrenches, start directions, the compiled walk). The walk "
+                 "columns time the hull walk alone on the same wrenches: the compiled kernel "
+                 "(unigrasp/grasp/fc_kernel.py) against the numpy reference it was written from "
+                 "(hull_quality_reference, the same algorithm batched in numpy).")
     table.append("\nQ is an upper bound of the exact distance (local searches on the polar polytope); 'excess' is "
                  "Q / Q_qhull - 1 over the inside cases.")
     write_section("Force closure", "python benchmarks/force_closure.py", "\n".join(table))

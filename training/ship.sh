@@ -21,8 +21,8 @@ STEPS=$(for s in $STEPS; do [ "$s" = many ] && echo data-many pssn-many accuracy
 AE=${AE:-$RUNS/autoencoder/last.pt}  # AE=models/gripper_encoder.onnx trains on the shipped encoder's features
 LATER_2=1500  # steps of each later stage (stage 1's are the config's)
 LATER_3=1000
-LATER_4=400
-LATER_5=400
+LATER_4=${LATER_4:-400}  # (4 and 5: override from the environment, e.g. LATER_4=600 LATER_5=600)
+LATER_5=${LATER_5:-400}
 DATA_MANY=${DATA_MANY:-data/dataset/cpu-many}
 PSSN_SET=${PSSN_SET:-}  # more --set for every PSSN stage, space-separated, e.g. PSSN_SET="rotate_z=true seed=1"
 EXTRA=()
