@@ -14,7 +14,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from model_export.export import OPSET, export_gripper_encoder, export_pssn
+from model_export.export import (
+    OPSET,
+    WEIGHT_DTYPES,
+    export_gripper_encoder,
+    export_pssn,
+    round_to_half,
+    store_half,
+)
 from model_export.graphs import model_args
 from model_export.manifest import model_entry, write_manifest
 from model_export.parity import encoder_parity, fixture_clouds, pssn_parity, session
@@ -97,15 +104,18 @@ def _run_metrics(checkpoint: Path) -> dict[str, Any] | None:
 def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path] | None = None,
                   untrained: list[int] | None = None, ks: list[int] | None = None,
                   dataset_card: Path | None = None, seed: int = 0, accuracy: Path | None = None,
-                  commands: list[str] | None = None) -> Path:
+                  commands: list[str] | None = None, weights: str = "float32") -> Path:
     """Export into ``out`` and return the manifest's path.
 
     autoencoder : its checkpoint (None: random weights, seeded, marked untrained); pssn : PSSN checkpoints
     (one per finger count); untrained : finger counts exported with random weights (tests, plumbing);
     ks : the K per stage to export with (one value = every stage; default: each checkpoint's own);
     accuracy : a results/accuracy.json of these checkpoints (benchmarks/accuracy.py), recorded as the
-    measured accuracy; commands : the commands that produced the checkpoints, recorded as given.
+    measured accuracy; commands : the commands that produced the checkpoints, recorded as given;
+    weights : how the PSSN files store their weights, "float32" or "float16" (the weights rounded to float16
+    first, and the parity test run against the rounded network: :func:`model_export.export.store_half`).
     """
+    _check_weights(weights)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(seed)
@@ -145,7 +155,7 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
         metrics.setdefault("untrained_normal_cosine", {})[f"pssn_{n}f"] = calibrate_untrained(net, clouds, hands)
         nets[n] = (net, None, None)
     for _, entry in sorted(nets.items()):
-        models.append(_export_pssn_entry(out, *entry, clouds, hand, metrics))
+        models.append(_export_pssn_entry(out, *entry, clouds, hand, metrics, weights=weights))
     card = _card(dataset_card)
     if accuracy is not None:
         metrics["accuracy"] = json.loads(Path(accuracy).read_text())
@@ -173,12 +183,18 @@ def _load_pssn(checkpoints: list[Path], ks: list[int] | None) -> dict[int, Loade
 
 def _export_pssn_entry(out: Path, net: PSSN, training: dict[str, Any] | None, run: dict[str, Any] | None,
                        clouds: dict[str, tuple[np.ndarray, np.ndarray]], hand: np.ndarray,
-                       metrics: dict[str, Any], **facts: Any) -> dict[str, Any]:
+                       metrics: dict[str, Any], weights: str = "float32", **facts: Any) -> dict[str, Any]:
     """Export one PSSN, check it against PyTorch (ParityError if it differs), record its parity and latency
-    in ``metrics`` and return its manifest entry (with ``facts`` added)."""
+    in ``metrics`` and return its manifest entry (with ``facts`` added). ``weights`` "float16": the network's
+    weights are rounded to float16 (in place) and stored so; the parity test checks the graph against the
+    rounded network, the one it computes."""
     n = net.cfg.n_fingers
     net.eval()
+    if weights == "float16":
+        round_to_half(net)
     path = export_pssn(net, out / pssn_file(n), torch.from_numpy(clouds["box"][0]))
+    if weights == "float16":
+        store_half(path)
     par = pssn_parity(net, path, clouds, hand)
     if not par["ok"]:
         raise ParityError(f"{path.name}: max score error {par['max_score_error']:.3g}, normal error "
@@ -191,7 +207,12 @@ def _export_pssn_entry(out: Path, net: PSSN, training: dict[str, Any] | None, ru
         path, f"unigrasp-pssn-{n}f", "pssn", trained=training is not None, n_fingers=n, ks=net.cfg.ks,
         npoints=net.cfg.encoder.npoints, inputs=input_names(levels, net.cfg.normals_input), outputs=list(OUTPUTS),
         parameters=sum(p.numel() for p in net.parameters()), config=_plain(net.cfg), training=training,
-        training_metrics=run, **facts)
+        training_metrics=run, weights=weights, **facts)
+
+
+def _check_weights(weights: str) -> None:
+    if weights not in WEIGHT_DTYPES:
+        raise ValueError(f"weights must be one of {', '.join(WEIGHT_DTYPES)}, got {weights!r}")
 
 
 def fixture_hand_feature(folder: Path) -> np.ndarray:
@@ -208,14 +229,16 @@ def _card(dataset_card: Path | None) -> Any:
 
 
 def add_models(out: Path, pssn: list[Path], *, ks: list[int] | None = None, dataset_card: Path | None = None,
-               accuracy: Path | None = None, commands: list[str] | None = None) -> Path:
+               accuracy: Path | None = None, commands: list[str] | None = None, weights: str = "float32") -> Path:
     """Add PSSN models to an exported folder whose gripper encoder stays: a new finger count trained on that
     encoder's features (``unigrasp train pssn --set autoencoder=<out>/gripper_encoder.onnx``), or a
     retrained one in place of the folder's. The folder must pass its own manifest check first; the other
     models and the folder's dataset card are kept, the added models carry their own ``dataset_card``,
-    ``commands`` are appended and ``accuracy`` (when given) replaces the recorded one."""
+    ``commands`` are appended and ``accuracy`` (when given) replaces the recorded one; ``weights`` as for
+    :func:`export_models`."""
     from unigrasp.inference.sessions import read_manifest
 
+    _check_weights(weights)
     out = Path(out)
     manifest, _, problems = read_manifest(out)
     if problems:
@@ -227,7 +250,7 @@ def add_models(out: Path, pssn: list[Path], *, ks: list[int] | None = None, data
     clouds = fixture_clouds()
     nets = _load_pssn(pssn, ks)
     card = _card(dataset_card)
-    added = [_export_pssn_entry(out, *entry, clouds, hand, metrics, dataset_card=card)
+    added = [_export_pssn_entry(out, *entry, clouds, hand, metrics, weights=weights, dataset_card=card)
              for _, entry in sorted(nets.items())]
     kept = [m for m in manifest["models"] if not (m["role"] == "pssn" and m.get("n_fingers") in nets)]
     if accuracy is not None:

@@ -22,6 +22,8 @@ def export_cmd(
     command: Annotated[list[str] | None, typer.Option(help="a command that made the checkpoints; repeatable")] = None,
     add: Annotated[bool, typer.Option(help="keep OUT's gripper encoder and other models; add or replace "
                                            "the --pssn finger counts")] = False,
+    weights: Annotated[str, typer.Option(help="PSSN weight storage: float32, or float16 (half the file; the "
+                                              "weights rounded to float16, computed in float32)")] = "float32",
 ) -> None:
     """Write the gripper encoder and one object encoder + PSSN per finger count, checked against PyTorch."""
     from model_export.bundle import ParityError, add_models, export_models
@@ -34,10 +36,11 @@ def export_cmd(
         raise typer.Exit(2)
     try:
         if add:
-            path = add_models(out, pssn or [], ks=k, dataset_card=dataset_card, accuracy=accuracy, commands=command)
+            path = add_models(out, pssn or [], ks=k, dataset_card=dataset_card, accuracy=accuracy, commands=command,
+                              weights=weights)
         else:
             path = export_models(out, autoencoder=autoencoder, pssn=pssn, untrained=untrained, ks=k,
-                                 dataset_card=dataset_card, accuracy=accuracy, commands=command)
+                                 dataset_card=dataset_card, accuracy=accuracy, commands=command, weights=weights)
     except (ParityError, ValueError) as e:
         typer.echo(f"error: {e}", err=True)
         raise typer.Exit(1) from None

@@ -13,6 +13,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from model_export.graphs import PSSNGraph
@@ -66,3 +67,58 @@ def export_pssn(model: PSSN, path: Path, points: torch.Tensor) -> Path:
     rest = ([{0: B, 1: L}] if model.cfg.normals_input else []) + [{0: B} for _ in range(levels)]
     dynamic = ({0: B, 1: L}, {0: B}, tuple(rest))
     return _export(PSSNGraph(model), example_inputs(model, points), path, names, list(OUTPUTS), dynamic)
+
+
+#: Weight storage in the ONNX files: float32, or float16 (half the bytes; computed in float32 all the same).
+WEIGHT_DTYPES = ("float32", "float16")
+HALF_MIN_SIZE = 1024  # initialisers smaller than this stay float32 (their bytes are not worth a node)
+
+
+def round_to_half(module: torch.nn.Module) -> torch.nn.Module:
+    """Round every parameter of ``module`` to the nearest float16 value, in place (kept as float32): the
+    network that a float16-stored graph computes. Refuses weights float16 cannot hold."""
+    with torch.no_grad():
+        for name, p in module.named_parameters():
+            if p.is_floating_point() and p.numel():
+                if p.abs().max() > torch.finfo(torch.float16).max:
+                    raise ValueError(f"{name} holds values beyond float16's range ({p.abs().max():.3g})")
+                p.copy_(p.half().float())
+    return module
+
+
+def store_half(path: Path, min_size: int = HALF_MIN_SIZE) -> int:
+    """Store the float32 initialisers of the ONNX file ``path`` that float16 holds exactly (every weight of a
+    network passed through :func:`round_to_half` before export) as float16, each behind a Cast to float32:
+    the graph computes what it computed, from half the bytes (ONNX Runtime folds the casts when it loads the
+    file). Initialisers keep their names (``model.recover`` reads them as before). -> bytes saved."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    model = onnx.load(str(path))
+    g = model.graph
+    if any(a.type in (onnx.AttributeProto.GRAPH, onnx.AttributeProto.GRAPHS) for n in g.node for a in n.attribute):
+        raise ValueError(f"{path.name}: a graph with subgraphs is not rewritten")
+    uses: dict[str, str] = {}
+    saved = 0
+    for init in g.initializer:
+        if init.data_type != TensorProto.FLOAT:
+            continue
+        a = numpy_helper.to_array(init)
+        h = a.astype(np.float16)
+        if a.size < min_size or not np.array_equal(h.astype(np.float32), a):
+            continue
+        init.CopyFrom(numpy_helper.from_array(h, init.name))
+        uses[init.name] = f"{init.name}::float32"
+        saved += a.nbytes - h.nbytes
+    for node in g.node:
+        for i, name in enumerate(node.input):
+            if name in uses:
+                node.input[i] = uses[name]
+    casts = [helper.make_node("Cast", [name], [cast], to=TensorProto.FLOAT, name=f"{name}::cast")
+             for name, cast in uses.items()]
+    nodes = casts + list(g.node)
+    del g.node[:]
+    g.node.extend(nodes)
+    onnx.checker.check_model(model)
+    onnx.save(model, str(path))
+    return saved

@@ -224,3 +224,41 @@ def test_a_recovered_network_exported_again_keeps_its_training_record(models: Pa
     assert again["training_metrics"] == record and again["trained"] is True
     assert again["training"]["name"] == "pssn-2" and entry["sha256"] in again["training"]["recovered_from"]
     assert after["metrics"]["parity"]["pssn_2f"]["ok"]
+
+
+def test_float16_weights_halve_the_file_and_compute_the_rounded_network(models: Path, tmp_path: Path) -> None:
+    """``unigrasp export --weights float16``: the weights rounded to float16 and stored so (a Cast to float32
+    in front of each), the file about half, the parity test passed against the rounded network, and the
+    stored weights are exactly the rounded ones (they recover as such); an unknown storage is refused."""
+    import shutil
+
+    import onnx
+    from onnx import TensorProto
+
+    from model_export.bundle import add_models
+    from model_export.export import HALF_MIN_SIZE, round_to_half
+    from model_export.recover import recover_pssn, write_recovered
+
+    folder = tmp_path / "models"
+    shutil.copytree(models, folder)
+    before = next(e for e in json.loads((folder / "manifest.json").read_text())["models"] if e.get("n_fingers") == 2)
+    assert write_recovered(folder, "pssn_2f.onnx", tmp_path / "pssn-2.pt")["ok"]
+    original, _ = recover_pssn(folder, "pssn_2f.onnx")
+    with pytest.raises(ValueError, match="weights must be one of"):
+        add_models(folder, [tmp_path / "pssn-2.pt"], weights="bfloat16")
+    add_models(folder, [tmp_path / "pssn-2.pt"], weights="float16")
+    after = json.loads((folder / "manifest.json").read_text())
+    entry = next(e for e in after["models"] if e.get("n_fingers") == 2)
+    assert entry["weights"] == "float16" and before.get("weights", "float32") == "float32"
+    assert entry["bytes"] < 0.6 * before["bytes"]
+    par = after["metrics"]["parity"]["pssn_2f"]
+    assert par["ok"] and par["max_score_error"] <= SCORE_TOL and sum(par["unmasked"]) >= 10
+    _, good, problems = read_manifest(folder)
+    assert problems == [] and any(m.name == "unigrasp-pssn-2f" for m in good)
+    graph = onnx.load(str(folder / "pssn_2f.onnx")).graph
+    big = [i for i in graph.initializer if np.prod(i.dims) >= HALF_MIN_SIZE]
+    assert big and all(i.data_type == TensorProto.FLOAT16 for i in big)
+    stored, _ = recover_pssn(folder, "pssn_2f.onnx")
+    rounded = round_to_half(original)
+    for (name, a), (_, b) in zip(rounded.state_dict().items(), stored.state_dict().items(), strict=True):
+        assert torch.equal(a, b), name
