@@ -98,6 +98,22 @@ def _inverse(W, S, Binv):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, nogil=True)
+def _project_out(Qb, m, v, out, dots):  # type: ignore[no-untyped-def]
+    """out = v - Q Q^T v for the first m columns Q of Qb (every dot taken with v itself, as the reference's
+    block form); ``out`` may be ``v``."""
+    for col in range(m):
+        t = 0.0
+        for a in range(6):
+            t += Qb[a, col] * v[a]
+        dots[col] = t
+    for a in range(6):
+        acc = v[a]
+        for col in range(m):
+            acc -= Qb[a, col] * dots[col]
+        out[a] = acc
+
+
+@nb.njit(cache=True, nogil=True)
 def _phase_a(W, c, y, S, slack, wd):  # type: ignore[no-untyped-def]
     """From y = 0 along the projection of c on the complement of the tight rows, one tight row per step,
     to a vertex: fills y (6,) and S (6,); slack (n,) is left with inf on the basis rows. Returns unbounded."""
@@ -105,6 +121,7 @@ def _phase_a(W, c, y, S, slack, wd):  # type: ignore[no-untyped-def]
     Qb = np.zeros((6, 6))  # orthonormal basis of the tight rows, one column per step
     d = np.empty(6)
     q = np.empty(6)
+    dots = np.empty(6)
     cn = 0.0
     for a in range(6):
         y[a] = 0.0
@@ -114,14 +131,7 @@ def _phase_a(W, c, y, S, slack, wd):  # type: ignore[no-untyped-def]
         slack[i] = 1.0
     unb = False
     for m in range(6):
-        for a in range(6):
-            d[a] = c[a]
-        for col in range(m):
-            dot = 0.0
-            for a in range(6):
-                dot += Qb[a, col] * c[a]
-            for a in range(6):
-                d[a] -= Qb[a, col] * dot
+        _project_out(Qb, m, c, d, dots)
         dn = 0.0
         for a in range(6):
             dn += d[a] * d[a]
@@ -135,10 +145,7 @@ def _phase_a(W, c, y, S, slack, wd):  # type: ignore[no-untyped-def]
                     e, least = a, s_abs
             for a in range(6):
                 d[a] = 1.0 if a == e else 0.0
-            for col in range(m):
-                dot = Qb[e, col]
-                for a in range(6):
-                    d[a] -= Qb[a, col] * dot
+            _project_out(Qb, m, d, d, dots)
         j, s, u = _ratio(W, slack, d, wd)
         unb |= u
         for a in range(6):
@@ -150,12 +157,7 @@ def _phase_a(W, c, y, S, slack, wd):  # type: ignore[no-untyped-def]
         for a in range(6):
             q[a] = W[j, a]
         for _ in range(2):  # Gram-Schmidt, twice for accuracy
-            for col in range(m):
-                dot = 0.0
-                for a in range(6):
-                    dot += Qb[a, col] * q[a]
-                for a in range(6):
-                    q[a] -= Qb[a, col] * dot
+            _project_out(Qb, m, q, q, dots)
         qn = 0.0
         for a in range(6):
             qn += q[a] * q[a]
