@@ -235,7 +235,10 @@ def _pivot(W, y, S, c, ascend, slack, wd):  # type: ignore[no-untyped-def]
     return 3
 
 
-@nb.njit(cache=True, nogil=True)
+# The two entry points are compiled eagerly (explicit signatures), when this module is imported (from numba's
+# cache after the first time): the first force closure of a process, inside a request's or a plan's time
+# budget, would otherwise pay the compilation (about 20 s on 2 cores) and time out.
+@nb.njit("void(float64[:, :, ::1], int64[::1], float64[:, ::1], int64[:, ::1])", cache=True, nogil=True)
 def decide(W, status, Y, SS):  # type: ignore[no-untyped-def]
     """W : (N, n, 6) wrenches. Fills status (N,) (1: the origin strictly inside the hull; 0 or 2: not;
     3: undecided, for the exact LP), Y (N, 6) and SS (N, 6): the vertex and basis where the walk stopped."""
@@ -256,7 +259,8 @@ def decide(W, status, Y, SS):  # type: ignore[no-untyped-def]
             status[b] = _pivot(Wb, Y[b], SS[b], c, False, slack, wd)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit("void(float64[:, :, ::1], float64[:, :, ::1], int64, int64[::1], float64[:, ::1], int64[:, ::1], "
+         "float64[::1])", cache=True, nogil=True)
 def quality(W, D, keep, rows, Y, SS, Q):  # type: ignore[no-untyped-def]
     """Q[rows] = 1 / the largest ||y|| over ascents from each row's vertex (Y, SS: from :func:`decide`) and
     from the ``keep`` directions of D : (N, m, 6) with the smallest support max_i w_i . D."""

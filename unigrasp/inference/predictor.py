@@ -21,7 +21,6 @@ from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
 from unigrasp.grasp.baseline import SHAPE_HEAD, LaterRankings, Ranking, excluding, rank_baseline, verify_rankings
-from unigrasp.grasp.force_closure import wrench_quality
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.reach import in_shape_order
 from unigrasp.grasp.response import Grasp
@@ -247,6 +246,4 @@ def warm_up() -> float:
             faces.append(np.insert(f, axis, side, axis=1))
     pts = np.vstack(faces) + np.array([0.0, 0.0, 0.02])
     predict(prepared, pts, None, BaselineRanker(max_candidates=200), top_k=1, timeout_s=30.0)
-    # a 2-finger grasp never walks the wrench hull: its kernel (unigrasp.grasp.fc_kernel) is built here
-    wrench_quality(pts[None, [0, 100, 200]], np.repeat([[[0.0, 0.0, 1.0]]], 3, axis=1))
     return time.perf_counter() - t0
