@@ -105,7 +105,9 @@ def main() -> None:
                      + " | ".join(f"{m[k]:.1f}" for k in PIECES)
                      + f" | {served:.1f} | {r['closure_numpy_over_compiled']:.1f}x | "
                      f"{r['same_decisions']} of {r['requests']} |")
-    table.append("\nMedians in ms per request, in one process, the shipped models, the list of K = "
+    table.append("\nMedians in ms per request, in one process, the shipped models (ONNX sessions with the process's "
+                 "CPUs as threads; the service gives each request slot its share, measured level in section "
+                 "\"Service\"), the list of K = "
                  f"{rows[0]['k']} sets per request; 'sum' adds the served pieces (closure_numpy is the same work "
                  "done by the numpy reference of the compiled hull walk, timed beside it on the same sets and "
                  "left out of the sum). Verification is the IK and collision check of the list in rank order "

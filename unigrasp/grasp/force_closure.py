@@ -12,7 +12,9 @@ Candidates are batched: ``p, n : (B, k, 3)``, ``k`` = 2..5 contacts.
 
 How ``Q`` is computed: in the polar polytope ``K° = {y : W y <= 1}``
 the hull facets are the vertices, and ``Q = 1 / max ||y||``. One linear program over ``K°`` (maximise
-``s . y`` with ``s = -sum(w)``), solved by a batched simplex walk, decides interior membership *exactly*:
+``s . y`` with ``s = -sum(w)``), solved by a simplex walk (compiled, candidate by candidate:
+:mod:`unigrasp.grasp.fc_kernel`; :func:`hull_quality_reference` is the same walk batched in numpy), decides
+interior membership *exactly*:
 a basis with multipliers ``mu > -1`` is a strictly positive linear dependence ``sum(w) + sum(mu w_B) = 0``
 on a spanning set (origin strictly inside), an unbounded edge is a direction ``d != 0`` with
 ``W d <= 0`` (origin not inside). ``Q`` is then ``1 / ||y||`` at the local maximum of ``||y||`` reached by
