@@ -158,10 +158,37 @@ def pick_cases(refs: list[Any], max_cases: int) -> list[Any]:
     return [refs[i] for i in sorted(pick)]
 
 
+def cases_by_hand(dataset: str | Path, split: str, n: int, max_cases: int) -> dict[str, list[Any]]:
+    """The verified samples of ``n``-finger hands in one split of a dataset, by hand (sorted), at most
+    ``max_cases`` each (:func:`pick_cases`): the cases every network benchmark measures."""
+    from training.data.samples import index_samples
+
+    by_hand: dict[str, list[Any]] = {}
+    for ref in index_samples(str(dataset), split, n, verified_only=True):
+        by_hand.setdefault(ref.hand, []).append(ref)
+    return {hand: pick_cases(refs, max_cases) for hand, refs in sorted(by_hand.items())}
+
+
+def add_checkpoint_args(ap: argparse.ArgumentParser, max_cases: int) -> None:
+    """--pssn (repeatable) with one --dataset each, --autoencoder, --max-cases: the arguments of the benchmarks
+    that compare a network's lists on its test cases (:func:`checkpoint_pairs` reads them)."""
+    ap.add_argument("--pssn", type=Path, action="append", required=True, help="a PSSN checkpoint; repeatable")
+    ap.add_argument("--dataset", type=Path, action="append", required=True, help="its dataset, one per --pssn")
+    ap.add_argument("--autoencoder", type=Path, default=Path("models/gripper_encoder.onnx"))
+    ap.add_argument("--max-cases", type=int, default=max_cases, help="cases per hand")
+
+
+def checkpoint_pairs(ap: argparse.ArgumentParser, args: argparse.Namespace) -> list[tuple[Path, Path]]:
+    """(checkpoint, dataset) pairs of :func:`add_checkpoint_args`; one --dataset per --pssn or a usage error."""
+    if len(args.pssn) != len(args.dataset):
+        ap.error("give one --dataset per --pssn")
+    return list(zip(args.pssn, args.dataset, strict=True))
+
+
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from training.data.generate import TABLE
     from training.data.hands import load_dataset_hand
-    from training.data.samples import index_samples, load_sample
+    from training.data.samples import load_sample
     from training.train_pssn import hand_features
     from unigrasp.grasp.baseline import rank_baseline
     from unigrasp.grasp.oracle import Cloud, validate
@@ -185,15 +212,11 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
         net = Network(Path(path))
         n = net.n
         for split in args.splits:
-            refs = index_samples(args.dataset, split, n, verified_only=True)
-            by_hand: dict[str, list[Any]] = {}
-            for r in refs:
-                by_hand.setdefault(r.hand, []).append(r)
             chosen = []
-            for hand_name, rs in sorted(by_hand.items()):
+            for hand_name, rs in cases_by_hand(args.dataset, split, n, args.max_cases).items():
                 if split == "train" and hand_name not in train_hands:
                     continue  # procedural grippers: the train split's T rows are the catalog hands
-                chosen += pick_cases(rs, args.max_cases)
+                chosen += rs
             for ref in tqdm(chosen, desc=f"{n} fingers, {split}"):
                 s = load_sample(ref, verified_only=True)
                 hand = load_dataset_hand(ref.hand)

@@ -16,6 +16,7 @@ checkpoint says which way it went::
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 from pathlib import Path
 from typing import Any
@@ -25,28 +26,24 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.accuracy import Network, pick_cases
+from benchmarks.accuracy import TOP, Network, add_checkpoint_args, cases_by_hand, checkpoint_pairs
 from benchmarks.common import publish
-
-TOP = 10
 
 
 def agreement(checkpoint: Path, dataset: Path, autoencoder: Path, max_cases: int) -> dict[str, dict[str, Any]]:
     """Per hand: cases, and how many keep their first set, first ten in order, first ten as a set."""
     from model_export.export import round_to_half
-    from training.data.samples import index_samples, load_sample
+    from training.data.samples import load_sample
     from training.train_pssn import hand_features
 
-    full, half = Network(checkpoint), Network(checkpoint)
-    round_to_half(half.model)
+    full = Network(checkpoint)
+    half = copy.copy(full)
+    half.model = round_to_half(copy.deepcopy(full.model))
     feature = hand_features(str(autoencoder))
-    by_hand: dict[str, list[Any]] = {}
-    for ref in index_samples(str(dataset), "test", full.n, verified_only=True):
-        by_hand.setdefault(ref.hand, []).append(ref)
     out: dict[str, dict[str, Any]] = {}
-    for hand, refs in sorted(by_hand.items()):
+    for hand, cases in cases_by_hand(dataset, "test", full.n, max_cases).items():
         tally = {"cases": 0, "same_first": 0, "same_ten_in_order": 0, "same_ten_as_set": 0}
-        for ref in tqdm(pick_cases(refs, max_cases), desc=f"{full.n} fingers, {hand}"):
+        for ref in tqdm(cases, desc=f"{full.n} fingers, {hand}"):
             s = load_sample(ref, verified_only=True)
             a = full.stages(s.points, s.normals, feature(ref.hand))[-1][:TOP]
             b = half.stages(s.points, s.normals, feature(ref.hand))[-1][:TOP]
@@ -60,15 +57,10 @@ def agreement(checkpoint: Path, dataset: Path, autoencoder: Path, max_cases: int
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--pssn", type=Path, action="append", required=True, help="a PSSN checkpoint; repeatable")
-    ap.add_argument("--dataset", type=Path, action="append", required=True, help="its dataset, one per --pssn")
-    ap.add_argument("--autoencoder", type=Path, default=Path("models/gripper_encoder.onnx"))
-    ap.add_argument("--max-cases", type=int, default=200)
+    add_checkpoint_args(ap, max_cases=200)
     args = ap.parse_args()
-    if len(args.pssn) != len(args.dataset):
-        ap.error("give one --dataset per --pssn")
     rows: dict[str, dict[str, Any]] = {}
-    for ck, ds in zip(args.pssn, args.dataset, strict=True):
+    for ck, ds in checkpoint_pairs(ap, args):
         rows.update(agreement(ck, ds, args.autoencoder, args.max_cases))
     table = ["| hand | fingers | dataset | cases | same first set | same first 10, in order | "
              "same first 10, as a set |", "|---|---:|---|---:|---:|---:|---:|"]

@@ -23,26 +23,22 @@ from tqdm import tqdm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.accuracy import TOP, Network, label_hits, pick_cases
+from benchmarks.accuracy import TOP, Network, add_checkpoint_args, cases_by_hand, checkpoint_pairs, label_hits
 from benchmarks.common import publish
 
 
 def recall(checkpoint: Path, dataset: Path, autoencoder: Path, max_cases: int) -> list[dict[str, Any]]:
-    from training.data.samples import index_samples, load_sample
+    from training.data.samples import load_sample
     from training.train_pssn import hand_features
 
     net = Network(checkpoint)
     feature = hand_features(str(autoencoder))
-    by_hand: dict[str, list[Any]] = {}
-    for ref in index_samples(str(dataset), "test", net.n, verified_only=True):
-        by_hand.setdefault(ref.hand, []).append(ref)
     rows = []
-    for hand, refs in sorted(by_hand.items()):
+    for hand, cases in cases_by_hand(dataset, "test", net.n, max_cases).items():
         top = np.zeros(net.n)
         anywhere = np.zeros(net.n)
         share = np.zeros(net.n)
         lengths: list[list[int]] = [[] for _ in range(net.n)]
-        cases = pick_cases(refs, max_cases)
         for ref in tqdm(cases, desc=f"{net.n} fingers, {hand}"):
             s = load_sample(ref, verified_only=True)
             for st, sets in enumerate(net.stages(s.points, s.normals, feature(ref.hand)), start=1):
@@ -61,15 +57,9 @@ def recall(checkpoint: Path, dataset: Path, autoencoder: Path, max_cases: int) -
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--pssn", type=Path, action="append", required=True, help="a PSSN checkpoint; repeatable")
-    ap.add_argument("--dataset", type=Path, action="append", required=True, help="its dataset, one per --pssn")
-    ap.add_argument("--autoencoder", type=Path, default=Path("models/gripper_encoder.onnx"))
-    ap.add_argument("--max-cases", type=int, default=30)
+    add_checkpoint_args(ap, max_cases=30)
     args = ap.parse_args()
-    if len(args.pssn) != len(args.dataset):
-        ap.error("give one --dataset per --pssn")
-    rows = [r for ck, ds in zip(args.pssn, args.dataset, strict=True)
-            for r in recall(ck, ds, args.autoencoder, args.max_cases)]
+    rows = [r for ck, ds in checkpoint_pairs(ap, args) for r in recall(ck, ds, args.autoencoder, args.max_cases)]
     table = ["| hand | fingers | dataset | cases | stage | list (median) | a positive in the first 10 | "
              "a positive anywhere | positive share |", "|---|---:|---|---:|---:|---:|---:|---:|---:|"]
     for r in rows:

@@ -46,10 +46,10 @@ def split(hand_name: str, clouds: int, rounds: int) -> dict[str, Any]:
     by_name = {m.name: m for m in good}
     hand = load_catalog_hand(hand_name)
     net = PSSNNetwork.load(by_name[f"unigrasp-pssn-{hand.n_fingers}f"])
-    prepared = prepare_hand(hand, OnnxHandEmbedder.load(by_name["unigrasp-gripper-encoder"]))
+    embedder = OnnxHandEmbedder.load(by_name["unigrasp-gripper-encoder"])
+    prepared = prepare_hand(hand, embedder)
     if prepared.embedding is None:
-        prepared.embedding = np.asarray(OnnxHandEmbedder.load(by_name["unigrasp-gripper-encoder"]).embed(
-            prepared.clouds), dtype=np.float32)
+        prepared.embedding = np.asarray(embedder.embed(prepared.clouds), dtype=np.float32)
     plane = (np.asarray(TABLE[0], dtype=float), float(TABLE[1]))
     times: dict[str, list[float]] = {k: [] for k in PIECES}
     agree = 0
