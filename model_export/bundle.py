@@ -25,6 +25,7 @@ from model_export.export import (
 from model_export.graphs import model_args
 from model_export.manifest import model_entry, write_manifest
 from model_export.parity import encoder_parity, fixture_clouds, pssn_parity, session
+from model_export.shared import SHARED_FILE, SHARED_ROLE, share_weights
 from training.loop import load_checkpoint
 from training.models.autoencoder import GripperAutoencoder
 from training.models.config import AutoencoderConfig, PSSNConfig
@@ -159,7 +160,8 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
     card = _card(dataset_card)
     if accuracy is not None:
         metrics["accuracy"] = json.loads(Path(accuracy).read_text())
-    return write_manifest(out, models, opset=OPSET, dataset_card=card, metrics=metrics, commands=commands)
+    return write_manifest(out, shared_entries(out, models), opset=OPSET, dataset_card=card, metrics=metrics,
+                          commands=commands)
 
 
 Loaded = tuple[PSSN, dict[str, Any] | None, dict[str, Any] | None]  # network, training config, run metrics
@@ -199,7 +201,7 @@ def _export_pssn_entry(out: Path, net: PSSN, training: dict[str, Any] | None, ru
     if not par["ok"]:
         raise ParityError(f"{path.name}: max score error {par['max_score_error']:.3g}, normal error "
                           f"{par['max_normal_error']:.3g}, "
-                          f"top-10 sets equal: {par['top10_equal']}")
+                          f"top-10 sets equal up to ties: {par['top10_equal_up_to_ties']}")
     metrics["parity"][f"pssn_{n}f"] = par
     metrics["ort_latency_ms"][f"pssn_{n}f"] = float(np.median(par["ort_ms"]))
     levels = len(net.cfg.encoder.npoints)
@@ -252,12 +254,35 @@ def add_models(out: Path, pssn: list[Path], *, ks: list[int] | None = None, data
     card = _card(dataset_card)
     added = [_export_pssn_entry(out, *entry, clouds, hand, metrics, weights=weights, dataset_card=card)
              for _, entry in sorted(nets.items())]
-    kept = [m for m in manifest["models"] if not (m["role"] == "pssn" and m.get("n_fingers") in nets)]
+    kept = [m for m in manifest["models"] if m["role"] != SHARED_ROLE
+            and not (m["role"] == "pssn" and m.get("n_fingers") in nets)]
     if accuracy is not None:
         metrics["accuracy"] = json.loads(Path(accuracy).read_text())
     models = sorted(kept + added, key=lambda m: (m["role"] != "gripper_encoder", m.get("n_fingers", 0)))
-    return write_manifest(out, models, opset=OPSET, dataset_card=manifest["dataset_card"], metrics=metrics,
-                          commands=list(manifest.get("commands", [])) + list(commands or []))
+    return write_manifest(out, shared_entries(out, models), opset=OPSET, dataset_card=manifest["dataset_card"],
+                          metrics=metrics, commands=list(manifest.get("commands", [])) + list(commands or []))
+
+
+def shared_entries(out: Path, models: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """``models`` (manifest entries of ``out``) after the PSSN graphs' common weights are stored once
+    (:func:`model_export.shared.share_weights`): each graph's entry with its new sha256, size, version and
+    ``external_data``, and an entry for the shared file when there is one (role ``weights``)."""
+    pssn = [m for m in models if m["role"] == "pssn"]
+    uses = share_weights(out, [m["file"] for m in pssn])
+    result = []
+    for m in models:
+        if m["role"] == SHARED_ROLE:
+            continue
+        if m["role"] == "pssn":
+            facts = {k: v for k, v in m.items()
+                     if k not in ("name", "role", "file", "sha256", "bytes", "version", "external_data")}
+            m = model_entry(out / m["file"], m["name"], "pssn", external_data=[out / d for d in uses[m["file"]]],
+                            **facts)
+        result.append(m)
+    users = sorted(f for f, data in uses.items() if data)
+    if users:
+        result.append(model_entry(out / SHARED_FILE, "unigrasp-pssn-shared-weights", SHARED_ROLE, used_by=users))
+    return result
 
 
 def _plain(cfg: PSSNConfig) -> dict[str, Any]:

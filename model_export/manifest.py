@@ -1,7 +1,8 @@
 """``manifest.json``: what a models folder holds, with the facts needed to trust and use each file.
 
-Per model: name, role (gripper_encoder | pssn), file, sha256, bytes, version (the package version plus
-the first 12 hex digits of the file's sha256: a different file is a different version), its I/O and
+Per model: name, role (gripper_encoder | pssn | weights), file, sha256, bytes, version (the package version plus
+the first 12 hex digits of the file's sha256: a different file is a different version; a graph whose weights
+are partly in a shared file, ``external_data``, adds 12 digits of that file's), its I/O and
 settings (n_fingers, ks, npoints), whether it was trained and the training config. For the folder: the
 software versions, the commands that made the models, the dataset card (None until a dataset is named)
 and the measured metrics (None where not measured).
@@ -10,6 +11,7 @@ and the measured metrics (None where not measured).
 from __future__ import annotations
 
 import datetime as dt
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -20,10 +22,19 @@ from unigrasp.inference.sessions import sha256_file
 FORMAT = 1
 
 
-def model_entry(path: Path, name: str, role: str, **facts: Any) -> dict[str, Any]:
+def model_entry(path: Path, name: str, role: str, *, external_data: list[Path] | None = None,
+                **facts: Any) -> dict[str, Any]:
+    """The entry of one file. ``external_data``: the files beside it that hold some of its weights
+    (:mod:`model_export.shared`); the version then names their bytes too, since the graph file alone does not."""
     digest = sha256_file(path)
-    return {"name": name, "role": role, "file": path.name, "sha256": digest, "bytes": path.stat().st_size,
-            "version": f"{unigrasp.__version__}+{digest[:12]}", **facts}
+    version = f"{unigrasp.__version__}+{digest[:12]}"
+    entry: dict[str, Any] = {"name": name, "role": role, "file": path.name, "sha256": digest,
+                             "bytes": path.stat().st_size, "version": version}
+    if external_data:
+        data = hashlib.sha256("".join(sha256_file(p) for p in external_data).encode()).hexdigest()
+        entry["version"] = f"{version}.{data[:12]}"
+        entry["external_data"] = [p.name for p in external_data]
+    return {**entry, **facts}
 
 
 def software_versions() -> dict[str, str]:

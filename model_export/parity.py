@@ -63,6 +63,27 @@ def top_sets(sets: np.ndarray, scores: np.ndarray) -> set[tuple[int, ...]]:
     return {tuple(sorted(map(int, s))) for s in sets[keep][:TOP]}
 
 
+def top_sets_agree(sets: np.ndarray, scores: np.ndarray, ref_sets: np.ndarray, ref_scores: np.ndarray,
+                   tol: float = SCORE_TOL) -> bool:
+    """The same first TOP sets up to ties: every set the reference scores above its TOP-th score by more than
+    ``tol`` is among the first TOP here, and every one of those the reference scores at least its TOP-th less
+    ``tol``. Sets whose scores tie at the cut (a stage that does not look at some member scores the sets
+    differing only there alike: :mod:`training.grow`) may come in either order."""
+    def first(st: np.ndarray, sc: np.ndarray) -> list[tuple[int, ...]]:
+        return [tuple(sorted(map(int, s))) for s in st[sc > MASKED_BELOW][:TOP]]
+
+    ref = {tuple(sorted(map(int, st))): float(sc) for st, sc in zip(ref_sets, ref_scores, strict=True)
+           if sc > MASKED_BELOW}
+    mine, theirs = first(sets, scores), first(ref_sets, ref_scores)
+    if len(mine) != len(theirs):
+        return False
+    if not theirs:
+        return True
+    cut = min(ref[k] for k in theirs)
+    return (all(k in mine for k in theirs if ref[k] > cut + tol)
+            and all(k in ref and ref[k] >= cut - tol for k in mine))
+
+
 def same_set_error(sets: np.ndarray, scores: np.ndarray, ref_sets: np.ndarray, ref_scores: np.ndarray) -> float:
     """Largest score difference over the unmasked sets both runtimes kept, each set matched by its members.
 
@@ -78,13 +99,14 @@ def same_set_error(sets: np.ndarray, scores: np.ndarray, ref_sets: np.ndarray, r
 
 def pssn_parity(model: PSSN, path: Path, clouds: dict[str, tuple[np.ndarray, np.ndarray]], hand: np.ndarray
                 ) -> dict[str, Any]:
-    """Run both on every cloud (batch of one) -> {max_score_error, max_normal_error, top10_equal, unmasked,
+    """Run both on every cloud (batch of one) -> {max_score_error, max_normal_error, top10_equal (exactly),
+    top10_equal_up_to_ties (:func:`top_sets_agree`, what ok asks), unmasked,
     ort_ms, ok}: scores compared where the masks let a set through, normals everywhere."""
     from unigrasp.inference.network_io import network_inputs
 
     sess = session(path)
     model.eval()
-    errs, nerrs, same, unmasked, ms = [], [], [], [], []
+    errs, nerrs, same, agree, unmasked, ms = [], [], [], [], [], []
     with_normals = model.cfg.normals_input
     for pts, nrm in clouds.values():
         feeds = network_inputs(pts, hand, model.cfg.encoder.npoints, nrm if with_normals else None)
@@ -101,9 +123,10 @@ def pssn_parity(model: PSSN, path: Path, clouds: dict[str, tuple[np.ndarray, np.
         unmasked.append(int(ok.sum()))
         errs.append(same_set_error(sets[0], scores[0], ref_sets, ref_scores))
         same.append(top_sets(sets[0], scores[0]) == top_sets(ref_sets, ref_scores))
+        agree.append(top_sets_agree(sets[0], scores[0], ref_sets, ref_scores))
     return {"clouds": list(clouds), "max_score_error": max(errs), "max_normal_error": max(nerrs),
-            "top10_equal": all(same), "unmasked": unmasked, "ort_ms": ms,
-            "ok": max(errs) <= SCORE_TOL and max(nerrs) <= NORMAL_TOL and all(same)}
+            "top10_equal": all(same), "top10_equal_up_to_ties": all(agree), "unmasked": unmasked, "ort_ms": ms,
+            "ok": max(errs) <= SCORE_TOL and max(nerrs) <= NORMAL_TOL and all(agree)}
 
 
 def encoder_parity(encoder: GripperEncoder, path: Path, clouds: np.ndarray) -> dict[str, Any]:

@@ -53,7 +53,7 @@ def write_recovered(folder: Path, file: str, out: Path) -> dict[str, Any]:
     net, entry = recover_pssn(folder, file)
     par = pssn_parity(net, folder / file, fixture_clouds(), fixture_hand_feature(folder))
     print(f"parity against {file}: max score error {par['max_score_error']:.3g}, "
-          f"top-10 equal {par['top10_equal']}, ok {par['ok']}")
+          f"top-10 equal {par['top10_equal']} (up to ties {par['top10_equal_up_to_ties']}), ok {par['ok']}")
     if not par["ok"]:
         raise SystemExit("the recovered weights do not reproduce the graph: no checkpoint written")
     training = dict(entry.get("training") or {})

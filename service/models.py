@@ -90,6 +90,8 @@ def load_models(models_dir: Path | None, threads: int | None = None) -> Models:
                     problems.append(f"{f.name}: a second PSSN model for {net.n_fingers} fingers (ignored)")
                     continue
                 networks[net.n_fingers] = net
+            elif f.role == "weights":  # weights that graphs share (model_export.shared): checked, not opened
+                continue
             else:
                 problems.append(f"{f.name}: unknown or repeated role {f.role!r} (ignored)")
                 continue

@@ -262,3 +262,70 @@ def test_float16_weights_halve_the_file_and_compute_the_rounded_network(models: 
     rounded = round_to_half(original)
     for (name, a), (_, b) in zip(rounded.state_dict().items(), stored.state_dict().items(), strict=True):
         assert torch.equal(a, b), name
+
+
+def test_graphs_with_the_same_weights_store_them_once(models: Path, tmp_path: Path) -> None:
+    """A 4-finger network grown from the folder's 3-finger one (training.grow, its first three stages as they
+    are) added with ``unigrasp export --add``: the weights both graphs hold go to one file (model_export.shared),
+    each graph computes what it computed, the service and the manifest check take the folder, a damaged shared
+    file fails both graphs, and a 3-finger graph exported again with other weights is shared afresh."""
+    import shutil
+
+    from model_export.bundle import add_models
+    from model_export.recover import recover_pssn, write_recovered
+    from model_export.shared import SHARED_FILE
+    from service.models import load_models
+    from training.grow import grow_checkpoint
+    from training.loop import Checkpoint, load_checkpoint
+
+    folder = tmp_path / "models"
+    shutil.copytree(models, folder)
+    before = json.loads((folder / "manifest.json").read_text())
+    assert write_recovered(folder, "pssn_3f.onnx", tmp_path / "pssn-3.pt")["ok"]
+    grow_checkpoint(tmp_path / "pssn-3.pt", tmp_path / "pssn-4.pt", 4)
+    pts, nrm = fixture_clouds()["box"]
+    hand = np.random.default_rng(0).normal(size=768).astype(np.float32)
+    feeds = network_inputs(pts, hand, [512, 128, 64, 16, 4], nrm)
+    three = session(folder / "pssn_3f.onnx").run(None, feeds)
+    add_models(folder, [tmp_path / "pssn-4.pt"])
+    after = json.loads((folder / "manifest.json").read_text())
+    by_file = {e["file"]: e for e in after["models"]}
+    weights = by_file[SHARED_FILE]
+    assert weights["role"] == "weights" and weights["used_by"] == ["pssn_3f.onnx", "pssn_4f.onnx"]
+    assert by_file["pssn_3f.onnx"]["external_data"] == [SHARED_FILE] == by_file["pssn_4f.onnx"]["external_data"]
+    old3 = next(e for e in before["models"] if e.get("n_fingers") == 3)
+    assert by_file["pssn_3f.onnx"]["bytes"] + weights["bytes"] < 1.2 * old3["bytes"]
+    assert by_file["pssn_3f.onnx"]["version"] != old3["version"]  # the version names the shared bytes too
+    assert next(e for e in before["models"] if e.get("n_fingers") == 2) == by_file["pssn_2f.onnx"]  # untouched
+    again = session(folder / "pssn_3f.onnx").run(None, feeds)
+    assert np.array_equal(again[0], three[0]) and np.array_equal(again[1], three[1])
+    _, good, problems = read_manifest(folder)
+    assert problems == [] and len(good) == 5
+    served = load_models(folder)
+    assert served.problems == [] and served.describe()["pssn"]["finger_counts"] == [2, 3, 4]
+    net4, _ = recover_pssn(folder, "pssn_4f.onnx")  # onnx.load reads the shared bytes back
+    net3, _ = recover_pssn(folder, "pssn_3f.onnx")
+    s3 = net3.state_dict()
+    assert all(torch.equal(v, s3[k]) for k, v in net4.state_dict().items() if k in s3)
+    # a damaged shared file: the file and both graphs that read it fail the check, nothing is served from them
+    bad = tmp_path / "bad"
+    shutil.copytree(folder, bad)
+    with (bad / SHARED_FILE).open("r+b") as f:
+        f.write(b"\1\2\3\4")
+    _, good, problems = read_manifest(bad)
+    assert {g.path.name for g in good} == {"gripper_encoder.onnx", "pssn_2f.onnx"} and len(problems) == 3
+    assert sum("its weights file pssn_shared.weights" in p for p in problems) == 2
+    # the 3-finger network exported again with other encoder weights: only the encoder's copy differs, so the
+    # two graphs share what they still have in common, and the 4-finger graph still scores as it did
+    four = session(folder / "pssn_4f.onnx").run(None, feeds)
+    ck = load_checkpoint(tmp_path / "pssn-3.pt", "pssn")
+    big = max((k for k in ck.model if k.startswith("encoder.")), key=lambda k: ck.model[k].numel())
+    ck.model[big] = ck.model[big] * 1.01
+    Checkpoint("pssn", ck.config, ck.model).save(tmp_path / "pssn-3b.pt")
+    add_models(folder, [tmp_path / "pssn-3b.pt"])
+    _, good, problems = read_manifest(folder)
+    assert problems == [] and len(good) == 5
+    four_again = session(folder / "pssn_4f.onnx").run(None, feeds)
+    assert np.array_equal(four[0], four_again[0]) and np.array_equal(four[1], four_again[1])
+    final = {e["file"]: e for e in json.loads((folder / "manifest.json").read_text())["models"]}
+    assert final[SHARED_FILE]["bytes"] < weights["bytes"]  # the changed tensor left it

@@ -74,6 +74,14 @@ def read_manifest(folder: Path) -> tuple[dict[str, Any], list[ModelFile], list[s
             problems.append(f"{name}: {path.name} does not match its sha256 in the manifest")
         else:
             good.append(ModelFile(name, str(entry.get("version", "")), role, path, entry))
+    # a graph whose weights are partly in another file (model_export.shared) needs that file checked too
+    checked = {f.path.name for f in good}
+    for f in list(good):
+        missing = [d for d in f.entry.get("external_data", []) if Path(d).name not in checked]
+        if missing:
+            good.remove(f)
+            problems.append(f"{f.name}: its weights file {', '.join(missing)} is missing or does not match "
+                            "the manifest")
     return manifest, good, problems
 
 
