@@ -7,9 +7,12 @@
 # (pssn-2 or pssn-3 in place of pssn trains one chain alone; pssn-3-last export-3 retrains the shipped 3-finger
 # model's last stage alone, from its own first two, as the shipped one was made on 2026-12-23; pssn-3-more then
 # trains that stage 1000 steps more, as the one shipped on 2026-12-24 was.)
-# The 4- and 5-finger models come after, on their own data and the shipped gripper encoder's features:
-#   bash training/ship.sh many   (data-many pssn-many accuracy-many export-many: about 1.5 hours)
-# Their stage 1 and the stages 2 and 3 start from the shipped 3-finger network (model_export/recover.py).
+# The 4- and 5-finger models come after: the shipped 3-finger network grown to 4 and 5 fingers (training/grow.py:
+# its three stages as they are, each added stage a copy of its last that does not look at the added member),
+# measured on their own data and exported beside it (the weights they share with it stored once):
+#   bash training/ship.sh many   (data-many grow-many accuracy-many export-many: about 40 minutes, most of it data)
+# pssn-many trains 4- and 5-finger chains on that data instead (from the shipped 3-finger network, every stage
+# retrained): measured below the grown networks and the baseline (docs/design-notes.md "Known gaps").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-data/dataset/cpu}
@@ -17,13 +20,13 @@ RUNS=${RUNS:-runs}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}  # the PSSN chains run side by side, one core each
 
 STEPS=${*:-data autoencoder pssn accuracy export}
-STEPS=$(for s in $STEPS; do [ "$s" = many ] && echo data-many pssn-many accuracy-many export-many || echo "$s"; done)
+STEPS=$(for s in $STEPS; do [ "$s" = many ] && echo data-many grow-many accuracy-many export-many || echo "$s"; done)
 AE=${AE:-$RUNS/autoencoder/last.pt}  # AE=models/gripper_encoder.onnx trains on the shipped encoder's features
 LATER_2=1500  # steps of each later stage (stage 1's are the config's)
 LATER_3=1000
 LATER_4=${LATER_4:-400}  # (4 and 5: override from the environment, e.g. LATER_4=600 LATER_5=600)
 LATER_5=${LATER_5:-400}
-DATA_MANY=${DATA_MANY:-data/dataset/cpu-many}
+DATA_MANY=${DATA_MANY:-data/dataset/cpu-many-wide}
 PSSN_SET=${PSSN_SET:-}  # more --set for every PSSN stage, space-separated, e.g. PSSN_SET="rotate_z=true seed=1"
 EXTRA=()
 for kv in $PSSN_SET; do EXTRA+=(--set "$kv"); done
@@ -108,8 +111,14 @@ for step in $STEPS; do
             --command "bash training/ship.sh" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
     data-many)
-        unigrasp dataset build --config cpu-many --out "$DATA_MANY" --workers 2
+        unigrasp dataset build --config "$(basename "$DATA_MANY")" --out "$DATA_MANY" --workers 2
         unigrasp dataset card "$DATA_MANY"
+        ;;
+    grow-many)  # the shipped 3-finger network grown to 4 and 5 fingers (no training: training/grow.py)
+        mkdir -p "$RUNS/grown"
+        python -m model_export.recover models pssn_3f.onnx "$RUNS/recovered/pssn-3.pt"
+        python -m training.grow "$RUNS/recovered/pssn-3.pt" "$RUNS/grown/pssn-4.pt" --fingers 4
+        python -m training.grow "$RUNS/recovered/pssn-3.pt" "$RUNS/grown/pssn-5.pt" --fingers 5
         ;;
     pssn-many)  # the 4- and 5-finger chains side by side, one core each, from the shipped 3-finger network
         mkdir -p "$RUNS"
@@ -122,15 +131,16 @@ for step in $STEPS; do
         wait $p5
         ;;
     accuracy-many)  # rows added to results/accuracy.json beside the 2- and 3-finger ones
-        python benchmarks/accuracy.py --dataset "$DATA_MANY" --autoencoder "$ENCODER" \
-            --pssn "$(weights "$RUNS/pssn-4/stage4")" --pssn "$(weights "$RUNS/pssn-5/stage5")" --merge --results
+        python benchmarks/accuracy.py --dataset "$DATA_MANY" --autoencoder "$ENCODER" --splits test \
+            --pssn "$RUNS/grown/pssn-4.pt" --pssn "$RUNS/grown/pssn-5.pt" --swap shadow:allegro allegro:shadow --merge
         ;;
     export-many)
-        unigrasp export --out models --add --pssn "$(weights "$RUNS/pssn-4/stage4")" --pssn "$(weights "$RUNS/pssn-5/stage5")" \
-            --k 256 --dataset-card "$DATA_MANY/card.json" --accuracy results/accuracy.json \
+        # their weights are the 3-finger network's, trained on $DATA: its card (they are measured on $DATA_MANY)
+        unigrasp export --out models --add --pssn "$RUNS/grown/pssn-4.pt" --pssn "$RUNS/grown/pssn-5.pt" \
+            --k 256 --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more accuracy export export-3 many)" >&2
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more accuracy export export-3 many data-many grow-many pssn-many accuracy-many export-many)" >&2
        exit 2 ;;
     esac
 done

@@ -53,7 +53,7 @@ def uploads() -> dict[str, Upload]:
     out["proc-2f"] = Upload("proc-2f", urdf.encode(), f"{name}.urdf", {})
     name, urdf = _procedural(1)  # 3 prismatic fingers
     out["proc-3f"] = Upload("proc-3f", _zip({f"gripper/{name}.urdf": urdf.encode()}), f"{name}.zip", {})
-    for cat in ("panda-hand", "allegro-3f"):
+    for cat in ("panda-hand", "allegro-3f", "allegro"):
         hand = load_catalog_hand(cat)
         out[cat] = Upload(cat, export_zip(hand), f"{cat}.zip", export_options(hand))
     return out

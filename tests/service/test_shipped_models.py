@@ -27,20 +27,28 @@ def manifest() -> dict[str, object]:
 
 def test_every_shipped_file_matches_its_manifest_hash(manifest: dict) -> None:
     files = {e["file"] for e in manifest["models"]}
-    assert {"gripper_encoder.onnx", "pssn_2f.onnx", "pssn_3f.onnx"} <= files
+    assert {"gripper_encoder.onnx", "pssn_2f.onnx", "pssn_3f.onnx", "pssn_4f.onnx", "pssn_5f.onnx"} <= files
     for e in manifest["models"]:
         f = MODELS / e["file"]
         assert f.stat().st_size == e["bytes"] and sha256_file(f) == e["sha256"], e["file"]
-        assert e["version"].endswith(e["sha256"][:12])
-    on_disk = {p.name for p in MODELS.iterdir() if p.suffix == ".onnx"}
-    assert on_disk == files, "every ONNX file in models/ is named by the manifest, and only those"
+        # the version names the file's bytes, and those of the shared weights it reads (model_export.manifest)
+        assert e["version"].endswith(e["sha256"][:12]) != bool(e.get("external_data"))
+        assert f"+{e['sha256'][:12]}" in e["version"]
+        for data in e.get("external_data", []):
+            assert data in files, f"{e['file']} reads {data}, which the manifest must name"
+    on_disk = {p.name for p in MODELS.iterdir() if p.name != "manifest.json"}
+    assert on_disk == files, "every file in models/ is named by the manifest, and only those"
     _, good, problems = read_manifest(MODELS)
     assert problems == [] and len(good) == len(manifest["models"])
+    # the 4- and 5-finger graphs are the 3-finger one grown (training/grow.py): its weights are stored once
+    shared = [e for e in manifest["models"] if e["role"] == "weights"]
+    assert len(shared) == 1 and {"pssn_3f.onnx", "pssn_4f.onnx", "pssn_5f.onnx"} <= set(shared[0]["used_by"])
 
 
 def test_the_manifest_says_how_they_were_made_and_what_they_measured(manifest: dict) -> None:
     for e in manifest["models"]:
-        assert e["trained"] is True and e["training"], e["name"]  # a training config, not random weights
+        if e["role"] != "weights":  # the shared weights file has its graphs' records
+            assert e["trained"] is True and e["training"], e["name"]  # a training config, not random weights
     pssn = [e for e in manifest["models"] if e["role"] == "pssn"]
     assert all(e["training"]["verified_only"] for e in pssn)  # oracle-checked labels (dataset card)
     assert any("ship.sh" in c for c in manifest["commands"])
@@ -50,9 +58,15 @@ def test_the_manifest_says_how_they_were_made_and_what_they_measured(manifest: d
     assert acc and acc["rows"], "the accuracy benchmark's result is recorded with the models"
     rows = acc["rows"]
     assert any(k.startswith("2|test|T ") for k in rows) and any(k.startswith("3|test|U ") for k in rows)
+    assert "4|test|T allegro" in rows and "5|test|T shadow" in rows
+    assert "4|test|B allegro" in rows and "5|test|B shadow" in rows  # the baseline on the same cases
     assert all(r["cases"] > 0 for r in rows.values())
     for n in (2, 3):
         assert manifest["metrics"]["parity"][f"pssn_{n}f"]["top10_equal"]
+    for n in (4, 5):  # the grown stages score sets that differ only in an unseen member alike: ties
+        assert manifest["metrics"]["parity"][f"pssn_{n}f"]["top10_equal_up_to_ties"]
+    grown = [e for e in pssn if e["n_fingers"] in (4, 5)]
+    assert len(grown) == 2 and all("grown_from" in e["training"] for e in grown)
 
 
 def test_the_service_loads_the_shipped_models_and_serve_finds_them() -> None:
@@ -62,7 +76,7 @@ def test_the_service_loads_the_shipped_models_and_serve_finds_them() -> None:
     assert shipped_models_dir() == MODELS
     m = load_models(MODELS)
     assert m.problems == [] and m.default_method == "pssn"
-    assert m.describe()["pssn"]["finger_counts"] == [2, 3]
+    assert m.describe()["pssn"]["finger_counts"] == [2, 3, 4, 5]
 
 
 def test_the_shipped_network_ranks_a_box_for_catalog_hands(objects: dict[str, Obj]) -> None:
@@ -93,7 +107,7 @@ def shipped_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[UniGras
         yield c
 
 
-@pytest.mark.parametrize("hand", ["panda-hand", "allegro-3f"])
+@pytest.mark.parametrize("hand", ["panda-hand", "allegro-3f", "allegro"])
 def test_the_service_grasps_with_the_shipped_network_by_default(shipped_client: UniGraspClient,
                                                                 uploads: dict[str, Upload],
                                                                 objects: dict[str, Obj], hand: str) -> None:
@@ -105,6 +119,6 @@ def test_the_service_grasps_with_the_shipped_network_by_default(shipped_client: 
     res = shipped_client.grasps(h["id"], o.points, o.normals, top_k=3, timeout_ms=5000, support_plane=TABLE)
     assert res["model"]["name"] == "unigrasp-pssn"
     assert res["stats"]["candidates"] > 0 and len(res["grasps"]) >= 1, res["stats"]
-    k = 2 if hand == "panda-hand" else 3
+    k = {"panda-hand": 2, "allegro-3f": 3, "allegro": 4}[hand]
     for g in res["grasps"]:
         assert len(g["contacts"]) == k and g["ik_error_mm"] <= 5.0

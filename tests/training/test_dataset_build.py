@@ -132,6 +132,19 @@ def test_the_final_test_build_shares_no_object_with_the_builds_that_chose_the_mo
         dataclasses.replace(final, object_phase=-1)
 
 
+def test_the_many_finger_final_build_shares_no_object_with_the_builds_before_it():
+    """cpu-many-final: cpu-final's objects (none in cpu-many-wide, where the 4- and 5-finger networks were
+    chosen), the allegro and the Shadow on each."""
+    final = load_config(CONFIGS / "cpu-many-final.yaml")
+    instances, pairs = plan(final)
+    assert {i.split for i in instances} == {"test"} and len(instances) == 3 * final.test_objects
+    mine = {i.object_id for i in instances}
+    assert mine == {i.object_id for i in plan(load_config(CONFIGS / "cpu-final.yaml"))[0]}
+    for other in ("cpu-many-wide", "cpu-many", "cpu", "cpu-3f-test"):
+        assert not mine & {i.object_id for i in plan(load_config(CONFIGS / f"{other}.yaml"))[0]}, other
+    assert {h for p in pairs for h in p.hands} == {"allegro", "shadow"}
+
+
 def test_tiny_through_ray(ray_built):
     cfg, report = ray_built
     assert report.workers.startswith("ray local") and not report.failed and not report.stopped_early
