@@ -108,6 +108,35 @@ def test_embree_and_triangle_casters_agree() -> None:
     np.testing.assert_allclose(t_e[ie], t_t[it], atol=1e-9)
 
 
+HIDE_EMBREE = """
+import importlib.abc, json, sys
+
+class HideEmbree(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "embreex" or name.startswith("embreex."):
+            raise ImportError("embreex is hidden from this process")
+        return None
+
+sys.meta_path.insert(0, HideEmbree())
+from unigrasp.clouds.render import has_embree
+from unigrasp.inference.predictor import warm_up
+warm_up()  # a hand prepared (its pads' distal points cast rays) and one grasp planned, as the service starts
+print(json.dumps({"has_embree": has_embree()}))
+"""
+
+
+def test_without_embreex_the_triangle_caster_serves() -> None:
+    """embreex is in the data extra, not the service's install (the image has none): without it the rays go
+    to trimesh's own caster, and a hand is prepared and planned for as at the service's start."""
+    import json
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", HIDE_EMBREE], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == {"has_embree": False}
+
+
 def test_bad_inputs() -> None:
     with pytest.raises(ValueError, match="at least one face"):
         render_cloud(trimesh.Trimesh())

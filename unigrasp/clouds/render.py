@@ -131,9 +131,11 @@ def cast_rays(
 
 
 def has_embree() -> bool:
-    """Whether the Embree ray caster (package ``embreex``) is available."""
+    """Whether the Embree ray caster (package ``embreex``) is available. (``from trimesh.ray import
+    ray_pyembree`` does not say: where the import fails, ``trimesh.ray`` holds an exception wrapper under that
+    name, and the service's image, which has no embreex, failed its warm-up on it.)"""
     try:
-        from trimesh.ray import ray_pyembree  # noqa: F401
+        from trimesh.ray.ray_pyembree import RayMeshIntersector  # noqa: F401
     except ImportError:
         return False
     return True
