@@ -10,7 +10,8 @@
 # The 4- and 5-finger models come after: the shipped 3-finger network grown to 4 and 5 fingers (training/grow.py:
 # its three stages as they are, each added stage a copy of its last that does not look at the added member),
 # measured on their own data and exported beside it (the weights they share with it stored once):
-#   bash training/ship.sh many   (data-many grow-many accuracy-many export-many: about 40 minutes, most of it data)
+#   bash training/ship.sh many   (data-many grow-many accuracy-many export-many: about 50 minutes, nearly all of it
+#   the data, `cpu-many-wide`, on 2 cores)
 # pssn-many trains 4- and 5-finger chains on that data instead (from the shipped 3-finger network, every stage
 # retrained): measured below the grown networks and the baseline (docs/design-notes.md "Known gaps").
 set -euo pipefail
