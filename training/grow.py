@@ -14,7 +14,8 @@ network grown this way keeps its first three stages as they are::
     unigrasp train pssn --config pssn-4 --stage 4 --init runs/grown-4.pt ...   (stages 1-3 frozen)
 
 ``--first S`` rebuilds stages S..N from stage S - 1 of a checkpoint that already has N fingers (e.g. the
-5-finger stage 5 from its trained stage 4).
+5-finger stage 5 from its trained stage 4). ``--unseen first`` makes each added stage look at the set's last
+members instead of its first (measured lower: docs/RESULTS.md "PSSN accuracy", session 24).
 """
 
 from __future__ import annotations
@@ -32,12 +33,18 @@ from training.models.config import PSSNConfig
 KIND = "pssn"
 #: Parameters of a set stage whose columns are laid out per member of the set (one block each).
 PER_MEMBER = ("w_set.weight", "w_geo.weight")
+#: Which member of its sets a made stage does not look at (grow_state).
+UNSEEN = ("last", "first")
 
 
-def grow_state(state: dict[str, torch.Tensor], cfg: PSSNConfig, fingers: int, first: int | None = None
-               ) -> tuple[dict[str, torch.Tensor], PSSNConfig]:
+def grow_state(state: dict[str, torch.Tensor], cfg: PSSNConfig, fingers: int, first: int | None = None,
+               unseen: str = "last") -> tuple[dict[str, torch.Tensor], PSSNConfig]:
     """The state dict and config of ``cfg``'s network grown to ``fingers``: stages ``first`` .. ``fingers``
-    (default: the new ones, n + 1 ..) each made from the stage before it (:mod:`training.grow`)."""
+    (default: the new ones, n + 1 ..) each made from the stage before it (:mod:`training.grow`). ``unseen``:
+    the member of its sets a made stage does not look at, "last" (it scores (p_1 .. p_m) + c as its source
+    does) or "first" (it scores (p_2 .. p_{m+1}) + c as its source scores (p_1 .. p_m) + c)."""
+    if unseen not in UNSEEN:
+        raise ValueError(f"unseen must be one of {', '.join(UNSEEN)}, got {unseen!r}")
     n = cfg.n_fingers
     first = n + 1 if first is None else first
     if fingers < max(n, 3):
@@ -60,7 +67,8 @@ def grow_state(state: dict[str, torch.Tensor], cfg: PSSNConfig, fingers: int, fi
             if name in PER_MEMBER:
                 if w.shape[1] % m:
                     raise ValueError(f"{key}: {tuple(w.shape)} is not {m} blocks of columns")
-                w = torch.cat([w, torch.zeros(w.shape[0], w.shape[1] // m, dtype=w.dtype)], dim=1)
+                zero = torch.zeros(w.shape[0], w.shape[1] // m, dtype=w.dtype)
+                w = torch.cat([w, zero] if unseen == "last" else [zero, w], dim=1)
             out[dst + name] = w
         if widths is not None:
             widths[s - 2:s - 1] = [widths[s - 3]]
@@ -70,15 +78,16 @@ def grow_state(state: dict[str, torch.Tensor], cfg: PSSNConfig, fingers: int, fi
     return out, grown
 
 
-def grow_checkpoint(path: Path, out: Path, fingers: int, first: int | None = None) -> Path:
+def grow_checkpoint(path: Path, out: Path, fingers: int, first: int | None = None, unseen: str = "last") -> Path:
     """Grow the PSSN checkpoint ``path`` to ``fingers`` and save it at ``out`` (its config says how)."""
     ck = load_checkpoint(path, KIND)
     cfg = PSSNConfig(**ck.config["model"])
-    state, grown = grow_state(ck.model, cfg, fingers, first)
+    state, grown = grow_state(ck.model, cfg, fingers, first, unseen)
     model = dataclasses.asdict(grown)
     config: dict[str, Any] = {**ck.config, "model": {**ck.config["model"], **{k: model[k] for k in (
         "n_fingers", "ks", "stage_hidden")}}, "grown_from": f"{path} ({cfg.n_fingers} -> {fingers} fingers"
-        + ("" if first is None else f", stages {first}..{fingers} rebuilt") + ")"}
+        + ("" if first is None else f", stages {first}..{fingers} rebuilt")
+        + ("" if unseen == "last" else f", the {unseen} member unseen") + ")"}
     return Checkpoint(KIND, config, state).save(out)
 
 
@@ -88,8 +97,10 @@ def main() -> None:
     ap.add_argument("out", type=Path)
     ap.add_argument("--fingers", type=int, required=True)
     ap.add_argument("--first", type=int, default=None, help="the first stage made anew (default: the new ones)")
+    ap.add_argument("--unseen", choices=UNSEEN, default="last",
+                    help="the member a made stage does not look at ('first' measured lower, docs/RESULTS.md)")
     args = ap.parse_args()
-    print(f"-> {grow_checkpoint(args.checkpoint, args.out, args.fingers, args.first)}")
+    print(f"-> {grow_checkpoint(args.checkpoint, args.out, args.fingers, args.first, args.unseen)}")
 
 
 if __name__ == "__main__":

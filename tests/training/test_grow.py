@@ -62,6 +62,23 @@ def test_an_added_stage_scores_as_its_source_without_the_added_member() -> None:
     assert torch.equal(state["stages.3.w_cand.weight"], net.state_dict()["stages.1.w_cand.weight"])
 
 
+def test_an_added_stage_can_leave_the_first_member_unseen_instead() -> None:
+    net, cfg = _net()
+    state, grown_cfg = grow_state(net.state_dict(), cfg, 4, unseen="first")
+    grown = PSSN(grown_cfg).eval()
+    grown.load_state_dict(state)
+    g = torch.Generator().manual_seed(2)
+    C = cfg.encoder.feature_dim
+    f_set, f_cand = torch.randn(1, 5, 3 * C, generator=g), torch.randn(1, 6, C, generator=g)
+    geo, hand = torch.randn(1, 5, 6, 12, generator=g), torch.randn(1, 768, generator=g)
+    with torch.no_grad():
+        new = grown.stages[2](f_set, f_cand, geo, hand)
+        old = grown.stages[1](f_set[..., C:], f_cand, geo[..., 4:], hand)  # members 2 and 3 as 1 and 2
+    assert torch.allclose(new, old, atol=1e-5)
+    with pytest.raises(ValueError, match="unseen"):
+        grow_state(net.state_dict(), cfg, 4, unseen="middle")
+
+
 def test_first_rebuilds_later_stages_from_a_trained_one(tmp_path: Path) -> None:
     net, cfg = _net(5)
     with torch.no_grad():
