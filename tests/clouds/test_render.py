@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from tests.hiding import hide_imports
 from unigrasp.clouds.render import camera_rays, cast_rays, has_embree, render_cloud, single_view_cloud
 from unigrasp.constants import N_POINTS, TABLE_EPS_M
 
@@ -108,16 +109,8 @@ def test_embree_and_triangle_casters_agree() -> None:
     np.testing.assert_allclose(t_e[ie], t_t[it], atol=1e-9)
 
 
-HIDE_EMBREE = """
-import importlib.abc, json, sys
-
-class HideEmbree(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name == "embreex" or name.startswith("embreex."):
-            raise ImportError("embreex is hidden from this process")
-        return None
-
-sys.meta_path.insert(0, HideEmbree())
+HIDE_EMBREE = hide_imports("embreex") + """
+import json
 from unigrasp.clouds.render import has_embree
 from unigrasp.inference.predictor import warm_up
 warm_up()  # a hand prepared (its pads' distal points cast rays) and one grasp planned, as the service starts

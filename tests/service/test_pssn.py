@@ -14,6 +14,7 @@ import pytest
 from conftest import TABLE, Obj, Upload
 from servers import ROOT, models_client
 
+from tests.hiding import hide_imports
 from unigrasp.client import UniGraspClient
 
 FILES = ["gripper_encoder.onnx", "pssn_2f.onnx", "pssn_3f.onnx"]
@@ -64,17 +65,10 @@ def test_registration_embeds_and_pssn_answers(pssn_client: UniGraspClient, uploa
     assert base["model"]["name"] == "unigrasp-baseline"
 
 
-HIDE_TORCH = textwrap.dedent("""
-    import importlib.abc, json, sys
+HIDE_TORCH = hide_imports("torch") + textwrap.dedent("""
+    import json
     from pathlib import Path
 
-    class HideTorch(importlib.abc.MetaPathFinder):
-        def find_spec(self, name, path=None, target=None):
-            if name == "torch" or name.startswith("torch."):
-                raise ImportError("torch is hidden from this process")
-            return None
-
-    sys.meta_path.insert(0, HideTorch())
     import unigrasp.inference.network_io, unigrasp.inference.pssn, unigrasp.inference.sessions
     import service.app, service.models
     service.app.create_app()
