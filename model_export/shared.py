@@ -29,6 +29,9 @@ ALIGN = 4096
 _DATA_FIELDS = ("float_data", "int32_data", "int64_data", "double_data", "uint64_data", "string_data")
 
 
+Key = tuple[int, tuple[int, ...], str]  # an initialiser's data type, shape and sha256 of its bytes
+
+
 def share_weights(folder: Path, files: list[str]) -> dict[str, list[str]]:
     """Store the initialisers that two or more of ``folder``'s graphs ``files`` hold with equal bytes once, in
     ``folder/SHARED_FILE`` (rewritten; removed when nothing is shared). -> {file: [the data files it reads]}."""
@@ -38,24 +41,24 @@ def share_weights(folder: Path, files: list[str]) -> dict[str, list[str]]:
     folder = Path(folder)
     models = {f: onnx.load(str(folder / f)) for f in files}  # any external data is read in now ...
     was_shared = set()
+    keys: dict[str, list[Key | None]] = {}  # per graph, per initialiser: its key, None below MIN_SHARED_BYTES
+    owners: dict[Key, set[str]] = {}
+    data: dict[Key, bytes] = {}
     for f, model in models.items():
+        keys[f] = []
         for init in model.graph.initializer:
             if init.data_location == TensorProto.EXTERNAL:  # ... with the tensor still marked external
                 del init.external_data[:]
                 init.data_location = TensorProto.DEFAULT
                 was_shared.add(f)
-    owners: dict[tuple[int, tuple[int, ...], str], set[str]] = {}
-    data: dict[tuple[int, tuple[int, ...], str], bytes] = {}
-    for f, model in models.items():
-        for init in model.graph.initializer:
             raw = numpy_helper.to_array(init).tobytes()
-            if len(raw) < MIN_SHARED_BYTES:
-                continue
             key = (init.data_type, tuple(init.dims), hashlib.sha256(raw).hexdigest())
-            owners.setdefault(key, set()).add(f)
-            data[key] = raw
+            keys[f].append(key if len(raw) >= MIN_SHARED_BYTES else None)
+            if len(raw) >= MIN_SHARED_BYTES:
+                owners.setdefault(key, set()).add(f)
+                data[key] = raw
     shared = sorted(k for k, fs in owners.items() if len(fs) > 1)
-    offsets: dict[tuple[int, tuple[int, ...], str], int] = {}
+    offsets: dict[Key, int] = {}
     tmp = folder / f".{SHARED_FILE}.tmp-{os.getpid()}"
     try:
         with tmp.open("wb") as out:
@@ -63,7 +66,7 @@ def share_weights(folder: Path, files: list[str]) -> dict[str, list[str]]:
                 out.write(b"\0" * (-out.tell() % ALIGN))
                 offsets[key] = out.tell()
                 out.write(data[key])
-        uses = _point_at(models, offsets)
+        uses = _point_at(models, keys, offsets, data)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -78,23 +81,23 @@ def share_weights(folder: Path, files: list[str]) -> dict[str, list[str]]:
     return uses
 
 
-def _point_at(models: dict[str, Any], offsets: dict[tuple[int, tuple[int, ...], str], int]) -> dict[str, list[str]]:
+def _point_at(models: dict[str, Any], keys: dict[str, list[Key | None]], offsets: dict[Key, int],
+              data: dict[Key, bytes]) -> dict[str, list[str]]:
     """Point every initialiser of ``models`` whose bytes are at ``offsets`` of the shared file there."""
-    from onnx import TensorProto, numpy_helper
+    from onnx import TensorProto
     from onnx.external_data_helper import set_external_data
 
     uses: dict[str, list[str]] = {}
     for f, model in models.items():
         uses[f] = []
-        for init in model.graph.initializer:
-            raw = numpy_helper.to_array(init).tobytes()
-            key = (init.data_type, tuple(init.dims), hashlib.sha256(raw).hexdigest())
-            if key in offsets:
-                for name in _DATA_FIELDS:
-                    init.ClearField(name)
-                init.raw_data = raw  # set_external_data asks for it; the bytes then go
-                set_external_data(init, SHARED_FILE, offset=offsets[key], length=len(raw))
-                init.ClearField("raw_data")
-                init.data_location = TensorProto.EXTERNAL
-                uses[f] = [SHARED_FILE]
+        for init, key in zip(model.graph.initializer, keys[f], strict=True):
+            if key is None or key not in offsets:
+                continue
+            for name in _DATA_FIELDS:
+                init.ClearField(name)
+            init.raw_data = data[key]  # set_external_data asks for it; the bytes then go
+            set_external_data(init, SHARED_FILE, offset=offsets[key], length=len(data[key]))
+            init.ClearField("raw_data")
+            init.data_location = TensorProto.EXTERNAL
+            uses[f] = [SHARED_FILE]
     return uses
