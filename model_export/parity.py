@@ -69,12 +69,9 @@ def top_sets_agree(sets: np.ndarray, scores: np.ndarray, ref_sets: np.ndarray, r
     ``tol`` is among the first TOP here, and every one of those the reference scores at least its TOP-th less
     ``tol``. Sets whose scores tie at the cut (a stage that does not look at some member scores the sets
     differing only there alike: :mod:`training.grow`) may come in either order."""
-    def first(st: np.ndarray, sc: np.ndarray) -> list[tuple[int, ...]]:
-        return [tuple(sorted(map(int, s))) for s in st[sc > MASKED_BELOW][:TOP]]
-
     ref = {tuple(sorted(map(int, st))): float(sc) for st, sc in zip(ref_sets, ref_scores, strict=True)
            if sc > MASKED_BELOW}
-    mine, theirs = first(sets, scores), first(ref_sets, ref_scores)
+    mine, theirs = top_sets(sets, scores), top_sets(ref_sets, ref_scores)
     if len(mine) != len(theirs):
         return False
     if not theirs:
