@@ -37,7 +37,6 @@ from unigrasp.grasp.ik import (
     W_N,
     _exp_so3,
     _skew,
-    assignments,
     lm_compiled,
     rank_assignments,
     seed_poses,
@@ -170,7 +169,7 @@ def first_round(hand: Hand, c: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, .
     """solve_ik's first-round problems: the best-ranked assignment, the central seed and its pose (for 2
     fingers the first roll). Returns R0 (N, 3, 3), t0 (N, 3), x0 (N, d), c, m (N, k, 3)."""
     if hand.n_fingers >= 3:
-        a = assignments(hand.n_fingers)[rank_assignments(hand, c, m)[:, 0]]
+        a = rank_assignments(hand, c, m)[:, 0]
         c, m = np.take_along_axis(c, a[..., None], 1), np.take_along_axis(m, a[..., None], 1)
     R0, t0 = seed_poses(hand, c, hand.central[None], normals=m)
     return R0[:, 0], t0[:, 0], np.repeat(hand.central[None], len(c), 0), c, m

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from unigrasp.constants import CONTACT_TOL_M
-from unigrasp.grasp.ik import _exp_so3, assignments, pad_variant, solve_ik
+from unigrasp.grasp.ik import _exp_so3, assignments, other_orders, pad_variant, solve_ik
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
@@ -59,6 +61,41 @@ def test_assignments_are_the_cyclic_shifts_and_their_reversals() -> None:
     assert assignments(3).tolist() == [[0, 1, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0], [1, 0, 2], [0, 2, 1]]
     a5 = assignments(5)
     assert len(a5) == 10 and len({tuple(r) for r in a5.tolist()}) == 10
+
+
+def test_other_orders_are_every_permutation_the_cyclic_shifts_miss() -> None:
+    assert other_orders(3).shape == (0, 3) and other_orders(2).shape == (0, 2)
+    for k in (4, 5):
+        both = np.concatenate([assignments(k), other_orders(k)])
+        assert len({tuple(a) for a in both.tolist()}) == len(both) == math.factorial(k)
+
+
+@pytest.mark.parametrize("name", ["allegro", "shadow"])
+def test_many_finger_contacts_in_any_order_are_solved(name: str) -> None:
+    """Contacts of 4 and 5 fingers listed in an order that is no cyclic shift of the fingers' (nor of its
+    reverse), as a network ranks them: the contacts' order about their centroid gives the assignment."""
+    hand = load_catalog_hand(name)
+    rng = np.random.default_rng(6)
+    B, k = 30, hand.n_fingers
+    x = np.clip(hand.central + 0.1 * rng.normal(size=(B, hand.dof)) * (hand.upper - hand.lower), hand.lower,
+                hand.upper)
+    p, n = hand.tip_frames(x)
+    R = _exp_so3(rng.normal(size=(B, 3)) * 2)
+    c = np.einsum("bij,bkj->bki", R, p)
+    m = -np.einsum("bij,bkj->bki", R, n)
+    cyclic = {tuple(a) for a in assignments(k).tolist()}
+    perms = [q for q in (tuple(rng.permutation(k)) for _ in range(200)) if q not in cyclic][:B]
+    order = np.array(perms)
+    c, m = np.take_along_axis(c, order[..., None], 1), np.take_along_axis(m, order[..., None], 1)
+    res = solve_ik(hand, c, m)
+    assert res.success.mean() >= 0.9, f"{name}: {res.success.mean():.2f} solved"
+    tips = np.concatenate([pad_variant(hand, int(pad)).tip_frames(x[None])[0] for x, pad in zip(res.x, res.pad,
+                                                                                                 strict=True)])
+    err = np.linalg.norm(np.einsum("bij,bkj->bki", res.R, tips) + res.t[:, None]
+                         - np.take_along_axis(c, res.assignment[..., None], 1), axis=-1)
+    assert (err[res.success] < CONTACT_TOL_M).all()  # FK of the answer: every tip on its assigned contact
+    given = solve_ik(hand, c, m, orders="given")
+    assert given.success.mean() <= res.success.mean() - 0.2, f"{name}: the given order's shifts solved as many"
 
 
 @pytest.mark.parametrize("name", ["allegro-3f", "robotiq-3f"])

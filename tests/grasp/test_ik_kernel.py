@@ -7,7 +7,6 @@ import pytest
 
 from unigrasp.grasp.ik import (
     _exp_so3,
-    assignments,
     lm_compiled,
     lm_reference,
     rank_assignments,
@@ -30,7 +29,7 @@ def _problems(hand: Hand, B: int, seed: int) -> tuple[np.ndarray, ...]:
     t = rng.normal(size=(B, 3)) * 0.1
     c = np.einsum("bij,bkj->bki", R, p) + t[:, None] + rng.normal(size=p.shape) * 0.002
     m = -np.einsum("bij,bkj->bki", R, n)
-    a = assignments(hand.n_fingers)[rank_assignments(hand, c, m)[:, 0]]
+    a = rank_assignments(hand, c, m)[:, 0]
     c, m = np.take_along_axis(c, a[..., None], 1), np.take_along_axis(m, a[..., None], 1)
     R0, t0 = seed_poses(hand, c, hand.central[None], normals=m)
     return R0[:, 0], t0[:, 0], np.repeat(hand.central[None], B, 0), c, m

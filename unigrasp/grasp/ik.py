@@ -1,8 +1,9 @@
 """Batched grasp inverse kinematics: hand root pose and joint values that put the fingertips on contacts.
 
 For each candidate contact set (B of them) and each finger-to-contact assignment (cyclic shifts of the
-contacts and, for 3+ fingers, of their reverse: :func:`assignments`) and seed, Levenberg-Marquardt
-solves all problems at once:
+contacts and, for 3+ fingers, of their reverse: :func:`assignments`; from 4 fingers, for the sets those
+leave unsolved, every other order: :func:`other_orders`) and seed, Levenberg-Marquardt solves all
+problems at once:
 
     unknowns   xi = (dv, dw) a world-frame twist on the root pose T = (R, t), and x (d) joint values
     residuals  R p_i(x) + t - c_s(i)                       (3 per finger, metres)
@@ -33,6 +34,7 @@ numpy version over the whole batch, :func:`lm_reference`, is kept as its referen
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -405,22 +407,36 @@ def lm_compiled(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.n
 LM_BACKENDS = {"compiled": lm_compiled, "reference": lm_reference}
 
 
+#: solve_ik's ``orders``.
+ORDERS = ("given", "others", "both")
+
+
+def other_orders(k: int) -> np.ndarray:
+    """(k! - 2k, k) every finger-to-contact assignment of k >= 4 fingers that is not one of :func:`assignments`
+    (empty below 4: up to 3 fingers every order is a cyclic shift of the given one or of its reverse)."""
+    tried = {tuple(a) for a in assignments(k).tolist()}
+    rest = [q for q in itertools.permutations(range(k)) if q not in tried] if k >= 4 else []
+    return np.array(rest, dtype=np.int64).reshape(len(rest), k)
+
+
 def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None,
-                     prefer: np.ndarray | None = None) -> np.ndarray:
-    """(B, A) indices into :func:`assignments`, best rigid fit first: the RMS distance between the hand's
-    tips at the central configuration, aligned by Kabsch, and the contacts (B, k, 3) under each. With the
-    contacts' outward normals ``m`` (B, k, 3), the pad normals are fitted against -m too, as points
-    RANK_NORMAL_M away (most hands' tip polygons alone do not tell their cyclic shifts apart). With
-    ``prefer`` (B, 3), assignments whose fit points the hand's approach against it (from under a table) come
-    after all the others."""
-    assign = assignments(c.shape[1])
-    B, A, k = len(c), len(assign), c.shape[1]
+                     prefer: np.ndarray | None = None, others: bool = False) -> np.ndarray:
+    """(B, A, k) finger-to-contact assignments, best rigid fit first: :func:`assignments` (the given order's cyclic
+    shifts and reversals), or with ``others`` the rest of the permutations (:func:`other_orders`). The fit: the
+    RMS distance between the hand's tips at the central configuration, aligned by Kabsch, and the contacts
+    (B, k, 3) under each. With the contacts' outward normals ``m`` (B, k, 3), the pad normals are fitted against
+    -m too, as points RANK_NORMAL_M away (most hands' tip polygons alone do not tell their cyclic shifts apart).
+    With ``prefer`` (B, 3), assignments whose fit points the hand's approach against it (from under a table)
+    come after all the others."""
+    k = c.shape[1]
+    table = other_orders(k) if others else assignments(k)
+    B, A = len(c), len(table)
     tips, tip_n = hand.tip_frames(hand.central)
-    ca = c[:, assign].reshape(B * A, k, 3)
+    ca = c[:, table].reshape(B * A, k, 3)
     src = np.broadcast_to(tips[0] - tips[0].mean(0), ca.shape)
     dst = ca - ca.mean(1, keepdims=True)
     if m is not None:
-        ma = m[:, assign].reshape(B * A, k, 3)
+        ma = m[:, table].reshape(B * A, k, 3)
         src = np.concatenate([src, np.broadcast_to(RANK_NORMAL_M * tip_n[0], ca.shape)], axis=1)
         dst = np.concatenate([dst, -RANK_NORMAL_M * ma], axis=1)
     R = _kabsch_centred(src, dst)
@@ -429,7 +445,7 @@ def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None,
     if prefer is not None:
         approach = (R @ hand.approach).reshape(B, A, 3)
         rms = rms + np.where(np.einsum("bai,bi->ba", approach, np.asarray(prefer, dtype=float)) < 0, 1e3, 0.0)
-    return np.argsort(rms, axis=1, kind="stable")
+    return table[np.argsort(rms, axis=1, kind="stable")]
 
 
 def _solve_stage(hand: Hand, c: np.ndarray, m: np.ndarray, seeds: np.ndarray, iterations: int, rolls: int,
@@ -511,6 +527,7 @@ def solve_ik(
     support_plane: tuple[np.ndarray, float] | None = None,
     distal: bool = True,
     rolled: bool = True,
+    orders: str = "both",
 ) -> IKResult:
     """IK for B candidate contact sets at once.
 
@@ -528,9 +545,17 @@ def solve_ik(
     taken, with ``pad`` PAD_DISTAL. rolled : candidates still unsolved, or solved only through the plane, whose
     best attempt has every tip within ROLL_GATE_M of its contact, are solved again the same way with the round
     tips rolled (:func:`rolled_hand`), ``pad`` PAD_ROLLED.
+    orders : which finger-to-contact assignments, from 4 fingers on (below, every order is tried): "given" the
+    cyclic shifts of the contacts' order and of its reverse (:func:`assignments`); "others" every other
+    permutation (:func:`other_orders`), the same rounds over them; "both" the given ones, then, for the
+    candidates they leave unsolved or solved only through the plane, the others. A set listed in an order
+    that is not its contacts' order around the hand (a network ranks them so) has its right assignment among
+    the others only.
     """
     if backend not in LM_BACKENDS:
         raise ValueError(f"backend must be one of {sorted(LM_BACKENDS)}, got {backend!r}")
+    if orders not in ORDERS:
+        raise ValueError(f"orders must be one of {', '.join(ORDERS)}, got {orders!r}")
     c = np.asarray(points, dtype=float)
     m = np.asarray(normals, dtype=float)
     if c.ndim != 3 or c.shape != m.shape or c.shape[1] != hand.n_fingers or c.shape[2] != 3:
@@ -543,14 +568,12 @@ def solve_ik(
     k = c.shape[1]
     if k >= 3 and B:
         # Round 0: only the assignment that fits the hand's tip layout best; the others for what it misses.
-        order = rank_assignments(hand, c, m, pref)
-        all_assign = assignments(k)
-        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, all_assign[order[:, :1]], backend,
-                           support_plane)
+        ranked = rank_assignments(hand, c, m, pref, others=orders == "others" and k >= 4)
+        res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, ranked[:, :1], backend, support_plane)
         fail = np.flatnonzero(~res.good)  # unsolved, or solved only through the table
         if len(fail):
             again = _solve_stage(hand, c[fail], m[fail], seeds, iterations, rolls,
-                                 None if pref is None else pref[fail], all_assign[order[fail, 1:k]], backend,
+                                 None if pref is None else pref[fail], ranked[fail, 1:k], backend,
                                  support_plane)
             _merge(res, again, fail)
     else:
@@ -561,19 +584,23 @@ def solve_ik(
         if not len(fail):
             break
         more = _hold(hand, rng.uniform(hand.lower, hand.upper, size=(retry_seeds * (round_ + 1), hand.dof)), free)
-        retry_assign = None if k < 3 else all_assign[order[fail, :k if pref is not None else None]]
+        retry_assign = None if k < 3 else ranked[fail, :k if pref is not None else 2 * k]
         again = _solve_stage(hand, c[fail], m[fail], more, iterations, rolls, None if pref is None else pref[fail],
                              retry_assign, backend, support_plane)
         _merge(res, again, fail)
 
-    def again_with(variant: Hand, rows: np.ndarray, pad: int) -> None:
-        """Solve ``rows`` again, the same way, touching with ``variant``'s pad points; keep what is better."""
+    def again_with(variant: Hand, rows: np.ndarray, pad: int, how: str = orders) -> None:
+        """Solve ``rows`` again, the same way, touching with ``variant``'s pad points (over the assignments of
+        ``how``); keep what is better."""
         if len(rows):
             again = solve_ik(variant, c[rows], m[rows], x_seeds=x_seeds, retry_seeds=retry_seeds,
                              iterations=iterations, rolls=rolls, seed=seed, prefer=None if pref is None else pref[rows],
-                             backend=backend, support_plane=support_plane, distal=False, rolled=False)
+                             backend=backend, support_plane=support_plane, distal=False, rolled=False, orders=how)
             again.pad[:] = pad
             _merge(res, again, rows)
+
+    if orders == "both" and k >= 4:  # the given order's shifts left these: every other order, the same way
+        again_with(hand, np.flatnonzero(~res.good), PAD_CENTRE, "others")
 
     low = distal_hand(hand) if distal and support_plane is not None else None
     if low is not None and res.clear is not None:
