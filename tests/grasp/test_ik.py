@@ -73,7 +73,7 @@ def test_other_orders_are_every_permutation_the_cyclic_shifts_miss() -> None:
 @pytest.mark.parametrize("name", ["allegro", "shadow"])
 def test_many_finger_contacts_in_any_order_are_solved(name: str) -> None:
     """Contacts of 4 and 5 fingers listed in an order that is no cyclic shift of the fingers' (nor of its
-    reverse), as a network ranks them: the contacts' order about their centroid gives the assignment."""
+    reverse), as a network ranks them: the IK's other orders (``orders="both"``) hold the right assignment."""
     hand = load_catalog_hand(name)
     rng = np.random.default_rng(6)
     B, k = 30, hand.n_fingers

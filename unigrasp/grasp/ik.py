@@ -34,6 +34,7 @@ numpy version over the whole batch, :func:`lm_reference`, is kept as its referen
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -411,12 +412,16 @@ LM_BACKENDS = {"compiled": lm_compiled, "reference": lm_reference}
 ORDERS = ("given", "others", "both")
 
 
+@functools.lru_cache(maxsize=8)
 def other_orders(k: int) -> np.ndarray:
     """(k! - 2k, k) every finger-to-contact assignment of k >= 4 fingers that is not one of :func:`assignments`
-    (empty below 4: up to 3 fingers every order is a cyclic shift of the given one or of its reverse)."""
+    (empty below 4: up to 3 fingers every order is a cyclic shift of the given one or of its reverse). Cached,
+    read-only."""
     tried = {tuple(a) for a in assignments(k).tolist()}
     rest = [q for q in itertools.permutations(range(k)) if q not in tried] if k >= 4 else []
-    return np.array(rest, dtype=np.int64).reshape(len(rest), k)
+    out = np.array(rest, dtype=np.int64).reshape(len(rest), k)
+    out.setflags(write=False)
+    return out
 
 
 def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None,
