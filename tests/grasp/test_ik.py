@@ -70,10 +70,12 @@ def test_other_orders_are_every_permutation_the_cyclic_shifts_miss() -> None:
         assert len({tuple(a) for a in both.tolist()}) == len(both) == math.factorial(k)
 
 
+@pytest.mark.parametrize("orders", ["both", "union"])
 @pytest.mark.parametrize("name", ["allegro", "shadow"])
-def test_many_finger_contacts_in_any_order_are_solved(name: str) -> None:
+def test_many_finger_contacts_in_any_order_are_solved(name: str, orders: str) -> None:
     """Contacts of 4 and 5 fingers listed in an order that is no cyclic shift of the fingers' (nor of its
-    reverse), as a network ranks them: the IK's other orders (``orders="both"``) hold the right assignment."""
+    reverse), as a network ranks them: the IK's other orders hold the right assignment, tried after the given
+    ones (``orders="both"``, the oracle) or with them in one pass (``"union"``, the service's quick pass)."""
     hand = load_catalog_hand(name)
     rng = np.random.default_rng(6)
     B, k = 30, hand.n_fingers
@@ -87,7 +89,7 @@ def test_many_finger_contacts_in_any_order_are_solved(name: str) -> None:
     perms = [q for q in (tuple(rng.permutation(k)) for _ in range(200)) if q not in cyclic][:B]
     order = np.array(perms)
     c, m = np.take_along_axis(c, order[..., None], 1), np.take_along_axis(m, order[..., None], 1)
-    res = solve_ik(hand, c, m)
+    res = solve_ik(hand, c, m, orders=orders)
     assert res.success.mean() >= 0.9, f"{name}: {res.success.mean():.2f} solved"
     tips = np.concatenate([pad_variant(hand, int(pad)).tip_frames(x[None])[0] for x, pad in zip(res.x, res.pad,
                                                                                                  strict=True)])

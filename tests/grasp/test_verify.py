@@ -30,7 +30,7 @@ def _spy(monkeypatch: pytest.MonkeyPatch) -> list[dict[str, Any]]:
 
     def recording(hand: Any, cloud: Cloud, sets: np.ndarray, **kw: Any) -> Any:
         calls.append({"sets": np.array(sets), "ik_retry_seeds": kw["ik_retry_seeds"],
-                      "collision_retries": kw["collision_retries"]})
+                      "collision_retries": kw["collision_retries"], "ik_orders": kw["ik_orders"]})
         return validate(hand, cloud, sets, **kw)
 
     monkeypatch.setattr(verify, "validate", recording)
@@ -67,6 +67,8 @@ def test_the_full_search_runs_only_on_what_the_quick_pass_rejected(box: Cloud,
     checked = np.concatenate([c["sets"] for c in quick])
     assert done.evaluated == len(checked)
     assert all(c["ik_retry_seeds"] == verify.FULL_EFFORT.ik_retry_seeds for c in full)
+    # the quick pass tries every finger order in one pass (from 4 fingers); the full search is the oracle's
+    assert all(c["ik_orders"] == "union" for c in quick) and all(c["ik_orders"] == "both" for c in full)
     rejected = np.concatenate([c["sets"] for c in full]) if full else np.zeros((0, 3), dtype=int)
     returned = {tuple(sorted(r.sets[i])) for i in done.order}
     again_checked = {tuple(sorted(s)) for s in rejected}

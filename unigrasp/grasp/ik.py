@@ -409,7 +409,7 @@ LM_BACKENDS = {"compiled": lm_compiled, "reference": lm_reference}
 
 
 #: solve_ik's ``orders``.
-ORDERS = ("given", "others", "both")
+ORDERS = ("given", "others", "both", "union")
 
 
 @functools.lru_cache(maxsize=8)
@@ -425,16 +425,18 @@ def other_orders(k: int) -> np.ndarray:
 
 
 def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None,
-                     prefer: np.ndarray | None = None, others: bool = False) -> np.ndarray:
-    """(B, A, k) finger-to-contact assignments, best rigid fit first: :func:`assignments` (the given order's cyclic
-    shifts and reversals), or with ``others`` the rest of the permutations (:func:`other_orders`). The fit: the
+                     prefer: np.ndarray | None = None, pool: str = "given") -> np.ndarray:
+    """(B, A, k) finger-to-contact assignments, best rigid fit first: of ``pool`` "given" :func:`assignments` (the
+    given order's cyclic shifts and reversals), "others" the rest of the permutations (:func:`other_orders`),
+    "union" both (below 4 fingers each is :func:`assignments`). The fit: the
     RMS distance between the hand's tips at the central configuration, aligned by Kabsch, and the contacts
     (B, k, 3) under each. With the contacts' outward normals ``m`` (B, k, 3), the pad normals are fitted against
     -m too, as points RANK_NORMAL_M away (most hands' tip polygons alone do not tell their cyclic shifts apart).
     With ``prefer`` (B, 3), assignments whose fit points the hand's approach against it (from under a table)
     come after all the others."""
     k = c.shape[1]
-    table = other_orders(k) if others else assignments(k)
+    table = {"given": assignments(k), "others": other_orders(k),
+             "union": np.concatenate([assignments(k), other_orders(k)])}[pool] if k >= 4 else assignments(k)
     B, A = len(c), len(table)
     tips, tip_n = hand.tip_frames(hand.central)
     ca = c[:, table].reshape(B * A, k, 3)
@@ -553,9 +555,11 @@ def solve_ik(
     orders : which finger-to-contact assignments, from 4 fingers on (below, every order is tried): "given" the
     cyclic shifts of the contacts' order and of its reverse (:func:`assignments`); "others" every other
     permutation (:func:`other_orders`), the same rounds over them; "both" the given ones, then, for the
-    candidates they leave unsolved or solved only through the plane, the others. A set listed in an order
-    that is not its contacts' order around the hand (a network ranks them so) has its right assignment among
-    the others only.
+    candidates they leave unsolved or solved only through the plane, the others; "union" one pass, the same
+    rounds over the given and the other orders ranked together (about half the time of "both" on a network's
+    sets, and it finds a few fewer: docs/RESULTS.md "PSSN accuracy", session 25; the service's quick pass). A
+    set listed in an order that is not its contacts' order around the hand (a network ranks them so) has its
+    right assignment among the others only.
     """
     if backend not in LM_BACKENDS:
         raise ValueError(f"backend must be one of {sorted(LM_BACKENDS)}, got {backend!r}")
@@ -573,7 +577,7 @@ def solve_ik(
     k = c.shape[1]
     if k >= 3 and B:
         # Round 0: only the assignment that fits the hand's tip layout best; the others for what it misses.
-        ranked = rank_assignments(hand, c, m, pref, others=orders == "others" and k >= 4)
+        ranked = rank_assignments(hand, c, m, pref, "given" if orders == "both" else orders)
         res = _solve_stage(hand, c, m, seeds, iterations, rolls, pref, ranked[:, :1], backend, support_plane)
         fail = np.flatnonzero(~res.good)  # unsolved, or solved only through the table
         if len(fail):

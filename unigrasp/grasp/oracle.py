@@ -93,14 +93,18 @@ def validate(
     collision_retries: int = COLLISION_RETRIES,
     ik_retry_seeds: int = IK_RETRY_SEEDS,
     closure: tuple[np.ndarray, np.ndarray] | None = None,
+    ik_orders: str = "both",
 ) -> Verdict:
     """Check B candidate contact sets (B, k) of cloud indices, k = hand.n_fingers, in one batch.
 
     IK solutions that collide are re-solved from random joint seeds up to ``collision_retries`` times;
     ``ik_retry_seeds`` is the IK's own retry effort for sets its first seeds do not solve (``solve_ik``'s
     ``retry_seeds``; 0: none). Lower efforts can only find fewer valid sets, never others: the oracle's
-    definition is the default effort. ``closure`` : (fc, quality) of the sets, when the caller already has
-    them with the same ``mu`` (they are not computed again).
+    definition is the default effort. ``ik_orders`` is ``solve_ik``'s ``orders`` (4+ fingers): "union", one
+    pass over every finger order, searches another way (faster; it may find a set the default misses, as a
+    real solution, and miss a few the default finds), so it is for a quick pass, not for the oracle.
+    ``closure`` : (fc, quality) of the sets, when the caller already has them with the same ``mu`` (they are
+    not computed again).
     Collision allows the pad's 5 mm only within CONTACT_REGION_M of each finger's own contact point.
     """
     sets = np.asarray(contact_sets, dtype=int)
@@ -130,7 +134,7 @@ def validate(
         else:
             prefer = cloud.centroid - p[ik_index].mean(1)
         res = solve_ik(hand, p[ik_index], n[ik_index], seed=seed, prefer=prefer, support_plane=support_plane,
-                       retry_seeds=ik_retry_seeds)
+                       retry_seeds=ik_retry_seeds, orders=ik_orders)
         ik_ok[ik_index] = res.success
         solved = np.flatnonzero(res.success)
         pk = p[ik_index]  # (F, k, 3) the contact points of the sets in closure
@@ -146,7 +150,8 @@ def validate(
                 break
             seeds = rng.uniform(hand.lower, hand.upper, size=(RETRY_SEEDS, hand.dof))
             alt = solve_ik(hand, p[ik_index[again]], n[ik_index[again]], x_seeds=seeds, retry_seeds=0,
-                           prefer=prefer[again], seed=int(rng.integers(1 << 31)), support_plane=support_plane)
+                           prefer=prefer[again], seed=int(rng.integers(1 << 31)), support_plane=support_plane,
+                           orders=ik_orders)
             hit_alt = ~alt.success | hand_collides(hand, alt.R, alt.t, alt.x, cloud.points, support_plane,
                                                    contacts=_assigned(pk[again], alt.assignment))
             fixed = np.flatnonzero(~hit_alt)

@@ -39,13 +39,17 @@ class Effort:
 
     ik_retry_seeds: int = IK_RETRY_SEEDS
     collision_retries: int = COLLISION_RETRIES
+    #: The IK's finger orders (``solve_ik``'s ``orders``; they matter from 4 fingers on).
+    ik_orders: str = "both"
 
 
 #: The oracle's own effort: its definition of valid.
 FULL_EFFORT = Effort()
 #: The quick pass of ``verify_ranked(quick_first=True)``: the IK's first seeds (every finger-to-contact
-#: assignment) and no collision retries (:func:`unigrasp.grasp.oracle.validate`).
-QUICK_EFFORT = Effort(ik_retry_seeds=0, collision_retries=0)
+#: assignment, from 4 fingers in one pass over every order) and no collision retries
+#: (:func:`unigrasp.grasp.oracle.validate`). Every grasp it finds is a real solution; what it misses goes to
+#: the full search.
+QUICK_EFFORT = Effort(ik_retry_seeds=0, collision_retries=0, ik_orders="union")
 
 
 def first_batch_for(top_k: int) -> int:
@@ -182,7 +186,7 @@ def verify_ranked(
             chunk = queue[start:start + size]
             verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start,
                                closure=(fc[chunk], quality[chunk]), ik_retry_seeds=effort.ik_retry_seeds,
-                               collision_retries=effort.collision_retries)
+                               collision_retries=effort.collision_retries, ik_orders=effort.ik_orders)
             checked += len(chunk)
             missed.append(chunk[~verdict.valid])
             stats.ik_solved += int(np.count_nonzero(verdict.ik_success & ~solved[chunk]))
