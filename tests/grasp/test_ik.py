@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from unigrasp.constants import CONTACT_TOL_M
-from unigrasp.grasp.ik import _exp_so3, assignments, other_orders, pad_variant, solve_ik
+from unigrasp.grasp.ik import IKResult, _exp_so3, assignments, other_orders, pad_variant, solve_ik
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
 
@@ -27,6 +27,15 @@ def _reachable_targets(hand: Hand, B: int, seed: int) -> tuple[np.ndarray, np.nd
     return np.take_along_axis(c, order[..., None], 1), np.take_along_axis(m, order[..., None], 1), order
 
 
+def _tip_errors(hand: Hand, res: IKResult, c: np.ndarray) -> np.ndarray:
+    """(B, k) distances, by FK of the answer's pose and joints, from each tip (the pad point ``pad`` names) to
+    the contact its assignment gives it."""
+    p = np.concatenate([pad_variant(hand, int(pad)).tip_frames(x[None])[0] for x, pad in zip(res.x, res.pad,
+                                                                                              strict=True)])
+    pw = np.einsum("bij,bkj->bki", res.R, p) + res.t[:, None]
+    return np.linalg.norm(pw - np.take_along_axis(c, res.assignment[..., None], 1), axis=-1)
+
+
 @pytest.mark.parametrize("name", list(catalog()))
 def test_reachable_targets_are_solved(name: str) -> None:
     hand = load_catalog_hand(name)
@@ -35,11 +44,7 @@ def test_reachable_targets_are_solved(name: str) -> None:
     assert res.success.mean() >= 0.99, f"{name}: {res.success.mean():.3f} solved"
     assert np.median(res.residual) < 0.001
     # The reported pose and joints really put the tips on the contacts (the points ``pad`` names).
-    p = np.concatenate([pad_variant(hand, int(pad)).tip_frames(x[None])[0] for x, pad in zip(res.x, res.pad,
-                                                                                              strict=True)])
-    pw = np.einsum("bij,bkj->bki", res.R, p) + res.t[:, None]
-    assigned = np.take_along_axis(c, res.assignment[..., None], 1)
-    err = np.linalg.norm(pw - assigned, axis=-1)
+    err = _tip_errors(hand, res, c)
     np.testing.assert_allclose(err, res.pos_err, atol=1e-9)
     assert np.all(err[res.success] < CONTACT_TOL_M)
     assert np.all((res.x >= hand.lower - 1e-12) & (res.x <= hand.upper + 1e-12))
@@ -91,10 +96,7 @@ def test_many_finger_contacts_in_any_order_are_solved(name: str, orders: str) ->
     c, m = np.take_along_axis(c, order[..., None], 1), np.take_along_axis(m, order[..., None], 1)
     res = solve_ik(hand, c, m, orders=orders)
     assert res.success.mean() >= 0.9, f"{name}: {res.success.mean():.2f} solved"
-    tips = np.concatenate([pad_variant(hand, int(pad)).tip_frames(x[None])[0] for x, pad in zip(res.x, res.pad,
-                                                                                                 strict=True)])
-    err = np.linalg.norm(np.einsum("bij,bkj->bki", res.R, tips) + res.t[:, None]
-                         - np.take_along_axis(c, res.assignment[..., None], 1), axis=-1)
+    err = _tip_errors(hand, res, c)
     assert (err[res.success] < CONTACT_TOL_M).all()  # FK of the answer: every tip on its assigned contact
     given = solve_ik(hand, c, m, orders="given")
     assert given.success.mean() <= res.success.mean() - 0.2, f"{name}: the given order's shifts solved as many"

@@ -424,6 +424,19 @@ def other_orders(k: int) -> np.ndarray:
     return out
 
 
+@functools.lru_cache(maxsize=32)
+def _pool(k: int, pool: str) -> np.ndarray:
+    """The assignments of :func:`rank_assignments`'s ``pool`` for k fingers (cached, read-only)."""
+    if pool not in ("given", "others", "union"):
+        raise ValueError(f"pool must be given, others or union, got {pool!r}")
+    if k < 4 or pool == "given":
+        out = assignments(k)
+    else:
+        out = other_orders(k) if pool == "others" else np.concatenate([assignments(k), other_orders(k)])
+    out.setflags(write=False)
+    return out
+
+
 def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None,
                      prefer: np.ndarray | None = None, pool: str = "given") -> np.ndarray:
     """(B, A, k) finger-to-contact assignments, best rigid fit first: of ``pool`` "given" :func:`assignments` (the
@@ -435,8 +448,7 @@ def rank_assignments(hand: Hand, c: np.ndarray, m: np.ndarray | None = None,
     With ``prefer`` (B, 3), assignments whose fit points the hand's approach against it (from under a table)
     come after all the others."""
     k = c.shape[1]
-    table = {"given": assignments(k), "others": other_orders(k),
-             "union": np.concatenate([assignments(k), other_orders(k)])}[pool] if k >= 4 else assignments(k)
+    table = _pool(k, pool)
     B, A = len(c), len(table)
     tips, tip_n = hand.tip_frames(hand.central)
     ca = c[:, table].reshape(B * A, k, 3)
