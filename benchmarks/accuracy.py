@@ -334,13 +334,17 @@ def main() -> None:
                     help="results/<name>.json (another name keeps a candidate's figures apart from the shipped ones)")
     args = ap.parse_args()
     result = evaluate(args)
-    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()} | {"argv": sys.argv[1:]}
+    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()} | {
+        "argv": sys.argv[1:], "rows": sorted(result["rows"])}
     result["runs"] = [config]
     previous = RESULTS / f"{args.name}.json"
     if args.merge and previous.is_file():
         old = json.loads(previous.read_text())
         result["rows"] = {**old.get("rows", {}), **result["rows"]}
-        result["runs"] = [*old.get("runs", []), config]
+        # a run whose every row this one measured again no longer stands behind the file (older runs, which
+        # do not list their rows, are kept)
+        kept = [r for r in old.get("runs", []) if not set(r.get("rows", [None])) <= set(config["rows"])]
+        result["runs"] = [*kept, config]
     print(table(result))
     write_json(args.name, result)
     if args.results:
