@@ -33,6 +33,7 @@ from common import ROOT, held_out_clouds, write_json, write_section
 
 from unigrasp.hands.model.export import export_options, export_zip
 from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
+from unigrasp.hands.sources.heldout import HELD_OUT_HANDS, held_out_zip
 
 #: The hands of the latency table: fingers -> catalog name.
 LATENCY_HANDS = {2: "panda-hand", 3: "allegro-3f", 4: "allegro", 5: "shadow"}
@@ -79,6 +80,16 @@ def register_all(url: str) -> tuple[list[dict[str, Any]], dict[str, str]]:
             ids[name] = r.json()["id"]
             rows.append({"hand": name, "fingers": hand.n_fingers, "dof": hand.dof, "bundle_kib": len(data) / 1024,
                          "register_ms": ms})
+        for name, entry in HELD_OUT_HANDS.items():  # the vendor's own files, zipped as a user would; no options
+            data = held_out_zip(name)                 # but the root link of a hand cut out of a robot
+            form = {"options": json.dumps({"root_link": entry.root_link})} if entry.root_link else {}
+            t0 = time.perf_counter()
+            r = c.post("/v1/hands", files={"file": (f"{name}.zip", data)}, data=form)
+            ms = (time.perf_counter() - t0) * 1e3
+            assert r.status_code == 201, r.text
+            ids[name] = r.json()["id"]
+            rows.append({"hand": name, "fingers": r.json()["n_fingers"], "dof": r.json()["dof"],
+                         "bundle_kib": len(data) / 1024, "register_ms": ms, "held_out": True})
     return rows, ids
 
 
@@ -141,7 +152,7 @@ def main() -> None:
     ap.add_argument("--models", type=Path, default=ROOT / "models",
                     help="models folder the server loads ('' for the baseline only)")
     ap.add_argument("--hands", nargs="+", default=None,
-                    help="catalog hands whose grasp rows are measured (default: one per finger count, "
+                    help="catalog or held-out hands whose grasp rows are measured (default: one per finger count, "
                          + ", ".join(LATENCY_HANDS.values()) + ")")
     ap.add_argument("--concurrency", type=int, nargs="+", default=[1, 4])
     ap.add_argument("--name", default="service",
@@ -181,10 +192,12 @@ def report(payload: dict[str, Any]) -> None:
     """The "Service" section of docs/RESULTS.md from a results/service.json payload."""
     reg, lat, requests, timeout_ms = payload["registration"], payload["latency"], payload["requests"], payload[
         "timeout_ms"]
-    table = ["Registration (POST /v1/hands, exported catalog bundle, fresh store; client wall time):", "",
+    table = ["Registration (POST /v1/hands, fresh store; client wall time): catalog hands as their exported bundle "
+             "with its options, the held-out hands (marked) as the vendor's own files zipped, with no options but a "
+             "hand's root link where it is cut out of a robot:", "",
              "| hand | fingers | DoF | bundle KiB | register ms |", "| --- | --- | --- | --- | --- |"]
-    table += [f"| {r['hand']} | {r['fingers']} | {r['dof']} | {r['bundle_kib']:.0f} | {r['register_ms']:.0f} |"
-              for r in reg]
+    table += [f"| {r['hand']}{' (held out)' if r.get('held_out') else ''} | {r['fingers']} | {r['dof']} "
+              f"| {r['bundle_kib']:.0f} | {r['register_ms']:.0f} |" for r in reg]
     covered = ", ".join(map(str, payload.get("pssn_fingers") or [])) or "none"
     table += ["", f"POST grasps, L = 2048 (held-out objects, 8-view clouds with normals), top 10, "
               f"timeout {timeout_ms} ms, {requests} requests per row; server workers = CPUs; the network (pssn) "

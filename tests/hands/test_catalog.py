@@ -175,7 +175,7 @@ def test_robosuite_hands_match_mujoco_on_the_vendor_file(name: str) -> None:
     their lock values in both)."""
     mujoco = pytest.importorskip("mujoco")
     hand = _hand(name)
-    grippers = cat._robosuite_grippers(name)
+    grippers = cat.robosuite_grippers(name)
     text = (grippers / ROBOSUITE_FILES[name]).read_text()
     text = text.replace("<asset>", '<compiler angle="radian"/><asset>', 1)
     text = text.replace('<mesh name="robotiq_arg2f_base_link" file="meshes/robotiq_85_gripper/'

@@ -1,4 +1,4 @@
-"""Batched kinematics equal pinocchio's to 1e-9 on every catalog hand and on procedural grippers."""
+"""Batched kinematics equal pinocchio's to 1e-9 on every catalog hand, the held-out hands and procedural grippers."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import pytest
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.model.loader import load_hand
 from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
+from unigrasp.hands.sources.heldout import HELD_OUT_HANDS, load_held_out_hand
 from unigrasp.hands.sources.procedural import generate_gripper, generate_grippers
 
 CATALOG = list(catalog())
@@ -54,6 +55,11 @@ def _check_against_pinocchio(hand: Hand, B: int = 4) -> None:
 @pytest.mark.parametrize("name", CATALOG)
 def test_catalog_hand_matches_pinocchio(name: str) -> None:
     _check_against_pinocchio(load_catalog_hand(name))
+
+
+@pytest.mark.parametrize("name", list(HELD_OUT_HANDS))
+def test_held_out_hand_matches_pinocchio(name: str) -> None:
+    _check_against_pinocchio(load_held_out_hand(name))
 
 
 @pytest.mark.parametrize("i", range(0, 2000, 97))

@@ -18,6 +18,7 @@ from unigrasp.client import UniGraspClient
 from unigrasp.clouds.render import render_cloud
 from unigrasp.hands.model.export import export_options, export_zip
 from unigrasp.hands.sources.catalog import load_catalog_hand
+from unigrasp.hands.sources.heldout import held_out_zip
 from unigrasp.hands.sources.procedural import generate_grippers
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
@@ -47,7 +48,8 @@ def _zip(files: dict[str, bytes]) -> bytes:
 
 @pytest.fixture(scope="session")
 def uploads() -> dict[str, Upload]:
-    """Procedural hands (one as a single URDF, one zipped in a folder) and catalog hands (exported bundles)."""
+    """Procedural hands (one as a single URDF, one zipped in a folder), catalog hands (exported bundles) and a
+    held-out hand (its vendor files)."""
     out = {}
     name, urdf = _procedural(6)  # 2 prismatic jaws
     out["proc-2f"] = Upload("proc-2f", urdf.encode(), f"{name}.urdf", {})
@@ -56,6 +58,8 @@ def uploads() -> dict[str, Upload]:
     for cat in ("panda-hand", "allegro-3f", "allegro"):
         hand = load_catalog_hand(cat)
         out[cat] = Upload(cat, export_zip(hand), f"{cat}.zip", export_options(hand))
+    # a held-out real hand as a user uploads it: the vendor's own MJCF and meshes zipped, no options
+    out["inspire-hand"] = Upload("inspire-hand", held_out_zip("inspire-hand"), "inspire-hand.zip", {})
     return out
 
 

@@ -107,7 +107,7 @@ def shipped_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[UniGras
         yield c
 
 
-@pytest.mark.parametrize("hand", ["panda-hand", "allegro-3f", "allegro"])
+@pytest.mark.parametrize("hand", ["panda-hand", "allegro-3f", "allegro", "inspire-hand"])
 def test_the_service_grasps_with_the_shipped_network_by_default(shipped_client: UniGraspClient,
                                                                 uploads: dict[str, Upload],
                                                                 objects: dict[str, Obj], hand: str) -> None:
@@ -119,6 +119,6 @@ def test_the_service_grasps_with_the_shipped_network_by_default(shipped_client: 
     res = shipped_client.grasps(h["id"], o.points, o.normals, top_k=3, timeout_ms=5000, support_plane=TABLE)
     assert res["model"]["name"] == "unigrasp-pssn"
     assert res["stats"]["candidates"] > 0 and len(res["grasps"]) >= 1, res["stats"]
-    k = {"panda-hand": 2, "allegro-3f": 3, "allegro": 4}[hand]
+    k = {"panda-hand": 2, "allegro-3f": 3, "allegro": 4, "inspire-hand": 5}[hand]
     for g in res["grasps"]:
         assert len(g["contacts"]) == k and g["ik_error_mm"] <= 5.0

@@ -46,7 +46,8 @@ def procedural_id(name: str) -> tuple[int, int] | None:
 
 @lru_cache(maxsize=64)
 def load_dataset_hand(name: str) -> Hand:
-    """A catalog hand (``panda-hand``) or a procedural gripper (``proc_00042``, ``proc7_00042``), cached per process."""
+    """A catalog hand (``panda-hand``), a held-out hand (``inspire-hand``, :mod:`unigrasp.hands.sources.heldout`)
+    or a procedural gripper (``proc_00042``, ``proc7_00042``), cached per process."""
     procedural = procedural_id(name)
     if procedural is not None:
         from unigrasp.hands.model.loader import load_hand
@@ -57,10 +58,15 @@ def load_dataset_hand(name: str) -> Hand:
         hand = load_hand(urdf.encode(), filename=gname + ".urdf")
     else:
         from unigrasp.hands.sources.catalog import catalog, load_catalog_hand
+        from unigrasp.hands.sources.heldout import HELD_OUT_HANDS, load_held_out_hand
 
-        if name not in catalog():
-            raise ValueError(f"unknown hand {name!r}: neither a catalog hand ({', '.join(catalog())}) nor proc_NNNNN")
-        hand = load_catalog_hand(name)
+        if name in HELD_OUT_HANDS:
+            hand = load_held_out_hand(name)
+        elif name in catalog():
+            hand = load_catalog_hand(name)
+        else:
+            raise ValueError(f"unknown hand {name!r}: neither a catalog hand ({', '.join(catalog())}), a held-out "
+                             f"hand ({', '.join(HELD_OUT_HANDS)}) nor proc_NNNNN")
     if not 2 <= hand.n_fingers <= 5:
         raise ValueError(f"{name}: the dataset labels hands with 2 to 5 fingers, this one has {hand.n_fingers}")
     return hand

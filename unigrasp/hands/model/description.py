@@ -90,18 +90,24 @@ class Description:
 _PREFIX_ENDS = "_:/.-"
 
 
-def resolve_joint_name(name: str, names: set[str] | list[str], what: str) -> tuple[str | None, str | None]:
+def resolve_joint_name(name: str, names: set[str] | list[str], what: str,
+                       follower: str | None = None) -> tuple[str | None, str | None]:
     """A joint named in a mimic tag, as a joint of the file: ``(joint, warning)``.
 
     Vendor files prefix their joints (``robotiq_finger_joint``) and leave mimic tags unprefixed
     (``finger_joint``). A missing name is read as the one joint whose name ends with it after a prefix
-    separator (``_:/.-``), with a warning; with several such joints it is refused, naming them; with
-    none it is ignored, with a warning (``joint`` is None).
+    separator (``_:/.-``), with a warning. With several such joints (a robot with two hands:
+    ``Left_index_q1``, ``Right_index_q1``) the one whose prefix the ``follower`` joint's name also starts
+    with is taken, when exactly one does; otherwise it is refused, naming them. With none it is ignored,
+    with a warning (``joint`` is None).
     """
     if name in names:
         return name, None
     matches = sorted(n for n in names if len(n) > len(name) and n.endswith(name)
                      and n[-len(name) - 1] in _PREFIX_ENDS)
+    if len(matches) > 1 and follower is not None:
+        mine = [n for n in matches if follower.startswith(n[:-len(name)])]
+        matches = mine if len(mine) == 1 else matches
     if len(matches) == 1:
         return matches[0], f"{what} names joint {name!r}, which does not exist; read as {matches[0]!r}"
     if matches:
@@ -266,7 +272,7 @@ def parse_urdf(bundle: Bundle) -> Description:
             raise HandFormatError(f"joint {jname} mimic: multiplier and offset must be numbers ({e})") from None
         if not (np.isfinite(mult) and np.isfinite(off)):
             raise HandFormatError(f"joint {jname} mimic: multiplier and offset must be finite")
-        leader, warning = resolve_joint_name(mimic.joint or "", names, f"the mimic tag of joint {jname}")
+        leader, warning = resolve_joint_name(mimic.joint or "", names, f"the mimic tag of joint {jname}", jname)
         if warning:
             log.warning("%s", warning)
             warnings.append(warning)

@@ -71,7 +71,7 @@ def _module_dir(module: str, package: str, hand: str) -> Path:
     return Path(next(iter(spec.submodule_search_locations)))
 
 
-def _example_robot_data(hand: str) -> Path:
+def example_robot_data(hand: str) -> Path:
     """``.../share/example-robot-data`` (a cmeel wheel: data only, no Python module)."""
     try:
         dist = importlib.metadata.distribution("example-robot-data")
@@ -83,7 +83,8 @@ def _example_robot_data(hand: str) -> Path:
     return root
 
 
-def _robosuite_grippers(hand: str) -> Path:
+def robosuite_grippers(hand: str) -> Path:
+    """robosuite's ``models/assets/grippers`` folder (``hand``: who asks, for the error)."""
     return _module_dir("robosuite", "robosuite", hand) / "models" / "assets" / "grippers"
 
 
@@ -98,13 +99,13 @@ def _gym_assets(hand: str) -> Path:
 # ------------------------------------------------------------------------- bundles per source
 def _erd_bundle(rel: str, hand: str) -> Bundle:
     """An example-robot-data URDF; ``package://example-robot-data/robots/...`` resolves under its share."""
-    return Bundle.from_directory(_example_robot_data(hand), rel)
+    return Bundle.from_directory(example_robot_data(hand), rel)
 
 
 def _robosuite_bundle(
     file: str, hand: str, remove: tuple[str, ...] = (), clip: tuple[str, ...] = ()
 ) -> Bundle:
-    grippers = _robosuite_grippers(hand)
+    grippers = robosuite_grippers(hand)
     path = grippers / file
     if not path.is_file():
         raise _missing("robosuite", hand)
