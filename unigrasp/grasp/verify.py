@@ -124,6 +124,11 @@ class Verified:
     stats: VerifyStats
     ms: float = 0.0
     order: list[int] = field(default_factory=list)
+    #: With ``full_search=False``: the ranked sets the quick pass checked and rejected, in rank order (the full
+    #: search's queue, for the caller to run later with :func:`verify_ranked` on ``sets[missed]``), and which
+    #: ranked sets its IK solved (K,) (that later call's ``solved_before``, so that none is counted twice).
+    missed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    solved: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def closure_of(cloud: Cloud, sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -147,6 +152,8 @@ def verify_ranked(
     closure: tuple[np.ndarray, np.ndarray] | None = None,
     first_batch: int | None = None,
     quick_first: bool = False,
+    full_search: bool = True,
+    solved_before: np.ndarray | None = None,
 ) -> Verified:
     """Check ranked sets best first until ``top_k`` are valid or ``time.perf_counter()`` passes ``deadline``.
 
@@ -159,7 +166,9 @@ def verify_ranked(
     retries (:data:`QUICK_EFFORT`); only when the list runs out before ``top_k`` are valid do the sets it
     rejected get the oracle's full search, in rank order, while time remains. A set the quick pass
     rejects costs the full search dozens of IK problems; with a ranked list of hundreds, the next sets
-    are the cheaper place to look. The grasps come back in rank order either way.
+    are the cheaper place to look. The grasps come back in rank order either way. ``full_search=False``
+    stops after the quick pass and returns the sets it rejected (``Verified.missed``) for the caller to search
+    later (``solved_before``: the sets an earlier pass's IK solved, not counted again in ``stats``).
     """
     t0 = time.perf_counter()
     sets = np.asarray(sets, dtype=int).reshape(-1, hand.n_fingers)
@@ -172,7 +181,8 @@ def verify_ranked(
     stats.too_low = int(np.count_nonzero(~clear))
     todo = todo[clear]
     found: dict[int, Grasp] = {}  # ranked set -> its grasp
-    solved = np.zeros(len(sets), dtype=bool)  # sets some pass solved by IK (counted once in stats)
+    # sets some pass (or an earlier call, ``solved_before``) solved by IK: counted once in stats
+    solved = np.zeros(len(sets), dtype=bool) if solved_before is None else np.array(solved_before, dtype=bool)
 
     def check(queue: np.ndarray, effort: Effort) -> tuple[int, np.ndarray]:
         """Verify ``queue`` in batches until top_k are found or time is up -> (sets checked, those not valid)."""
@@ -205,6 +215,10 @@ def verify_ranked(
 
     evaluated, missed = check(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)
     if quick_first and len(found) < top_k and not stats.timed_out and len(missed):
+        if not full_search:
+            order = sorted(found)
+            return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order,
+                            missed, solved)
         check(missed, FULL_EFFORT)  # the full search, where the quick one failed
     order = sorted(found)
     return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order)

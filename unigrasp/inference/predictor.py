@@ -176,6 +176,7 @@ def predict(
     first_batch: int | None = None,
     quick_first: bool = True,
     fallback: bool = True,
+    defer_search: bool = True,
 ) -> Prediction:
     """Up to ``top_k`` grasps of one cloud, IK-verified unless ``ik`` is False.
 
@@ -188,7 +189,9 @@ def predict(
     arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set.
 
     ``fallback``: a ranker other than the baseline is followed by the baseline's ranking while grasps are
-    missing and time is left (:class:`AfterNetwork`).
+    missing and time is left (:class:`AfterNetwork`). ``defer_search`` (with ``fallback`` and ``quick_first``):
+    the full search of the network's sets its quick pass rejected comes after the baseline's rankings
+    (``verify_rankings(defer_first=True)``), not before them.
     """
     t0 = time.perf_counter()
     deadline = (t0 if started is None else started) + timeout_s
@@ -207,7 +210,8 @@ def predict(
         done = verify_rankings(prepared.hand, pre.cloud, ranking, later, top_k=top_k, deadline=deadline,
                                support_plane=support_plane, seed=seed,
                                first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None,
-                               quick_first=quick_first)
+                               quick_first=quick_first,
+                               defer_first=defer_search and not isinstance(ranker, BaselineRanker))
         grasps, evaluated, stats, later_ms = done.grasps, done.evaluated, done.stats, done.rank_ms
         enumerated = done.enumerated
     else:
