@@ -105,60 +105,30 @@ def test_the_quick_pass_alone_when_it_finds_enough(box: Cloud, monkeypatch: pyte
                and c["collision_retries"] == verify.FULL_EFFORT.collision_retries for c in calls[quick_calls:])
 
 
-class _OneMore:
-    """A Later with one ranking after the first."""
 
-    def __init__(self, ranking: Any) -> None:
-        self.ranking: Any = ranking
-
-    def left(self) -> bool:
-        return self.ranking is not None
-
-    def next(self, last: Any, found: int) -> Any:
-        r, self.ranking = self.ranking, None
-        return r
-
-
-@pytest.mark.parametrize("defer", [False, True])
-def test_the_first_rankings_full_search_waits_for_the_later_ones(box: Cloud, monkeypatch: pytest.MonkeyPatch,
-                                                                 defer: bool) -> None:
-    """verify_rankings(defer_first=True), as the service runs the network's list before the baseline's: the
-    first ranking gets its quick pass, the later ranking its quick pass and full search, and only then the
-    first ranking's rejected sets their full search. Without it the first ranking's full search comes second.
-    Either way every set is counted once in the stats, and the grasps are those the oracle accepts."""
-    from unigrasp.grasp.baseline import Ranking, verify_rankings
-
-    hand = load_catalog_hand("allegro-3f")
-    r = rank_baseline(hand, box, max_candidates=500, support_plane=TABLE)
+def test_a_list_out_of_reach_gets_no_full_search_where_asked(monkeypatch: pytest.MonkeyPatch) -> None:
+    """search_unreached=False (the service's network list): where the quick pass's IK solves none of the sets
+    (a 20 cm cube's antipodal pairs for an 8 cm gripper), the full search is not run; with the default it is.
+    A list the quick pass partly solves still gets it (the test above, and here on the small box)."""
+    hand = load_catalog_hand("panda-hand")
+    big = Cloud(*box_on_table((0.2, 0.2, 0.2)))
+    r = rank_baseline(hand, big, max_candidates=2000, support_plane=TABLE)
     n = 40
-
-    def part(lo: int, source: str) -> Ranking:
-        s = slice(lo, lo + n)
-        return Ranking(r.sets[s], r.scores[s], r.fc[s], r.quality[s], n, source)
-
-    first, second = part(0, "first"), part(n, "second")
+    runs = {}
+    for search in (True, False):
+        calls = _spy(monkeypatch)
+        done = verify.verify_ranked(hand, big, r.sets[:n], r.scores[:n], top_k=10,
+                                    deadline=time.perf_counter() + 600, support_plane=TABLE,
+                                    closure=(r.fc[:n], r.quality[:n]), quick_first=True, search_unreached=search)
+        runs[search] = [c["ik_retry_seeds"] == 0 for c in calls]
+        assert done.stats.ik_solved == 0 and not done.grasps and done.stats.force_closure > 0
+    assert runs[False] and all(runs[False])  # the quick pass only
+    assert not all(runs[True])  # the full search ran on the same list
+    small = Cloud(*box_on_table((0.05, 0.04, 0.08)))
+    hand = load_catalog_hand("allegro-3f")
+    r = rank_baseline(hand, small, max_candidates=500, support_plane=TABLE)
     calls = _spy(monkeypatch)
-    done = verify_rankings(hand, box, first, _OneMore(second), top_k=2 * n, deadline=time.perf_counter() + 600,
-                           support_plane=TABLE, defer_first=defer)
-    of_first = {tuple(s) for s in first.sets.tolist()}
-    phases = []  # (ranking, pass) of each oracle call, consecutive repeats merged
-    for c in calls:
-        rows = {tuple(s) for s in c["sets"].tolist()}
-        phase = ("first" if rows <= of_first else "second", "quick" if c["ik_retry_seeds"] == 0 else "full")
-        assert rows <= of_first or not rows & of_first  # a call never mixes the two rankings
-        if not phases or phases[-1] != phase:
-            phases.append(phase)
-    want = [("first", "quick"), ("second", "quick"), ("second", "full"), ("first", "full")] if defer else \
-        [("first", "quick"), ("first", "full"), ("second", "quick"), ("second", "full")]
-    assert phases == want
-    assert done.stats.candidates == 2 * n and done.ranked == 2 * n
-    assert done.stats.collision_free == len(done.grasps) and done.stats.ik_solved <= 2 * n
-    sources = [g.source for g in done.grasps]
-    assert set(sources) == {"first", "second"}
-    for g in done.grasps:  # each a solution the oracle accepts: pads on the contacts, nothing collides
-        assert g.R is not None and g.t is not None and g.x is not None and g.pads is not None
-        Rl, pl = hand.tree.link_poses(g.x[None], hand.tip_links)
-        tips = (np.einsum("kij,kj->ki", Rl[0], g.pads) + pl[0]) @ g.R.T + g.t
-        assert np.linalg.norm(tips - box.points[g.indices], axis=1).max() < CONTACT_TOL_M
-        assert not hand_collides(hand, g.R[None], g.t[None], g.x[None], box.points, TABLE,
-                                 contacts=box.points[g.indices][None])[0]
+    done = verify.verify_ranked(hand, small, r.sets[:n], r.scores[:n], top_k=n, deadline=time.perf_counter() + 600,
+                                support_plane=TABLE, closure=(r.fc[:n], r.quality[:n]), quick_first=True,
+                                search_unreached=False)
+    assert done.stats.ik_solved > 0 and not all(c["ik_retry_seeds"] == 0 for c in calls)

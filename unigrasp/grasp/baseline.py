@@ -27,7 +27,7 @@ tenth or less are valid, so five grasps take several sweeps; the drawn sets are 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from itertools import pairwise
 from typing import Protocol
 
@@ -41,7 +41,7 @@ from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.proposals import MAX_FINGERS, MIN_FINGERS, propose
 from unigrasp.grasp.response import Grasp
-from unigrasp.grasp.verify import BATCH, Verified, VerifyStats, closure_of, verify_ranked
+from unigrasp.grasp.verify import BATCH, VerifyStats, closure_of, verify_ranked
 from unigrasp.hands.model.hand import Hand
 
 #: The paper's time budget per object.
@@ -306,34 +306,26 @@ class Chained:
 def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | None, *, top_k: int,
                     deadline: float, support_plane: tuple[np.ndarray, float] | None = None, seed: int = 0,
                     batch: int = BATCH, first_batch: int | None = None, quick_first: bool = True,
-                    defer_first: bool = False) -> Chained:
+                    search_unreached_first: bool = True) -> Chained:
     """Verify ``first`` (:func:`unigrasp.grasp.verify.verify_ranked`), then while fewer than ``top_k`` are
     valid and there is time for it before ``deadline`` (as long as the last later ranking took), each next
     ranking of ``later``. A grasp's score is at most the one before it (the baseline's score is the
-    quality's running minimum along all its rankings).
-
-    ``defer_first`` (with ``quick_first`` and a ``later``): the full search of the sets ``first``'s quick pass
-    rejected waits until the later rankings have been verified, and runs last while grasps are missing and
-    time is left. The service's network list is followed by the baseline's (:class:`AfterNetwork`): where the
-    hand cannot take the network's sets at all (a hand unlike those it was trained on), searching them harder
-    only spends the budget the baseline's sets, the hand's own, would have used."""
+    quality's running minimum along all its rankings). ``search_unreached_first=False``: ``first`` gets no
+    full search if its quick pass's IK solved none of its sets (``verify_ranked(search_unreached=False)``)."""
     grasps: list[Grasp] = []
     stats = VerifyStats()
     evaluated = enumerated = ranked = 0
     rank_ms = verify_ms = 0.0
     ranking: Ranking | None = first
-    deferred: tuple[Ranking, Verified] | None = None
     last_s = 0.0  # how long the last later ranking took: one that would not end before the deadline is not begun
     while ranking is not None:  # a few rankings, not candidates
         t0 = time.perf_counter()
-        defer = defer_first and quick_first and later is not None and ranking is first
         done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps), deadline=deadline,
                              support_plane=support_plane, seed=seed, batch=batch, closure=(ranking.fc, ranking.quality),
-                             first_batch=first_batch, quick_first=quick_first, full_search=not defer)
+                             first_batch=first_batch, quick_first=quick_first,
+                             search_unreached=search_unreached_first or ranking is not first)
         t1 = time.perf_counter()
         verify_ms += (t1 - t0) * 1e3
-        if defer and len(done.missed):
-            deferred = (ranking, done)
         for g in done.grasps:
             g.source = ranking.source or g.source
         grasps += done.grasps
@@ -349,20 +341,6 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | Non
         ranking = later.next(ranking, len(done.grasps))
         last_s = time.perf_counter() - t1
         rank_ms += last_s * 1e3
-    if deferred is not None and len(grasps) < top_k and not stats.timed_out:
-        t0 = time.perf_counter()
-        ranking, quick = deferred
-        m = quick.missed
-        done = verify_ranked(hand, cloud, ranking.sets[m], ranking.scores[m], top_k=top_k - len(grasps),
-                             deadline=deadline, support_plane=support_plane, seed=seed, batch=batch,
-                             closure=(ranking.fc[m], ranking.quality[m]), first_batch=first_batch,
-                             solved_before=quick.solved[m])
-        verify_ms += (time.perf_counter() - t0) * 1e3
-        for g in done.grasps:
-            g.source = ranking.source or g.source
-        grasps += done.grasps
-        # the same sets again: only what the search added (its IK solutions not solved before, its grasps)
-        stats = stats.merged(replace(done.stats, candidates=0, force_closure=0, below_support=0, too_low=0))
     for a, b in pairwise(grasps):
         b.score = min(b.score, a.score)
     return Chained(grasps, evaluated, stats, enumerated, ranked, rank_ms, verify_ms)

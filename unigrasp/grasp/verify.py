@@ -124,11 +124,6 @@ class Verified:
     stats: VerifyStats
     ms: float = 0.0
     order: list[int] = field(default_factory=list)
-    #: With ``full_search=False``: the ranked sets the quick pass checked and rejected, in rank order (the full
-    #: search's queue, for the caller to run later with :func:`verify_ranked` on ``sets[missed]``), and which
-    #: ranked sets its IK solved (K,) (that later call's ``solved_before``, so that none is counted twice).
-    missed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
-    solved: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def closure_of(cloud: Cloud, sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -152,8 +147,7 @@ def verify_ranked(
     closure: tuple[np.ndarray, np.ndarray] | None = None,
     first_batch: int | None = None,
     quick_first: bool = False,
-    full_search: bool = True,
-    solved_before: np.ndarray | None = None,
+    search_unreached: bool = True,
 ) -> Verified:
     """Check ranked sets best first until ``top_k`` are valid or ``time.perf_counter()`` passes ``deadline``.
 
@@ -166,9 +160,13 @@ def verify_ranked(
     retries (:data:`QUICK_EFFORT`); only when the list runs out before ``top_k`` are valid do the sets it
     rejected get the oracle's full search, in rank order, while time remains. A set the quick pass
     rejects costs the full search dozens of IK problems; with a ranked list of hundreds, the next sets
-    are the cheaper place to look. The grasps come back in rank order either way. ``full_search=False``
-    stops after the quick pass and returns the sets it rejected (``Verified.missed``) for the caller to search
-    later (``solved_before``: the sets an earlier pass's IK solved, not counted again in ``stats``).
+    are the cheaper place to look. The grasps come back in rank order either way.
+
+    ``search_unreached=False`` (the service's network list): no full search where the quick pass's IK solved
+    none of the list's sets. Such a list is out of the hand's reach: the network's lists for hands unlike
+    the ones it was trained on (the held-out Inspire, Fourier and PSYONIC hands: 0 of 256 sets solved on each
+    of 18 clouds, and the full search then solved none either, in 1.1-3.0 s each), where the sets the baseline
+    ranks next, the hand's own, are the place to look.
     """
     t0 = time.perf_counter()
     sets = np.asarray(sets, dtype=int).reshape(-1, hand.n_fingers)
@@ -181,8 +179,7 @@ def verify_ranked(
     stats.too_low = int(np.count_nonzero(~clear))
     todo = todo[clear]
     found: dict[int, Grasp] = {}  # ranked set -> its grasp
-    # sets some pass (or an earlier call, ``solved_before``) solved by IK: counted once in stats
-    solved = np.zeros(len(sets), dtype=bool) if solved_before is None else np.array(solved_before, dtype=bool)
+    solved = np.zeros(len(sets), dtype=bool)  # sets some pass solved by IK (counted once in stats)
 
     def check(queue: np.ndarray, effort: Effort) -> tuple[int, np.ndarray]:
         """Verify ``queue`` in batches until top_k are found or time is up -> (sets checked, those not valid)."""
@@ -214,11 +211,8 @@ def verify_ranked(
         return checked, np.concatenate(missed) if missed else np.zeros(0, dtype=int)
 
     evaluated, missed = check(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)
-    if quick_first and len(found) < top_k and not stats.timed_out and len(missed):
-        if not full_search:
-            order = sorted(found)
-            return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order,
-                            missed, solved)
+    reached = search_unreached or bool(solved.any())
+    if quick_first and len(found) < top_k and not stats.timed_out and len(missed) and reached:
         check(missed, FULL_EFFORT)  # the full search, where the quick one failed
     order = sorted(found)
     return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order)

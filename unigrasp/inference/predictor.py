@@ -176,7 +176,7 @@ def predict(
     first_batch: int | None = None,
     quick_first: bool = True,
     fallback: bool = True,
-    defer_search: bool = True,
+    search_unreached: bool = False,
 ) -> Prediction:
     """Up to ``top_k`` grasps of one cloud, IK-verified unless ``ik`` is False.
 
@@ -189,9 +189,9 @@ def predict(
     arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set.
 
     ``fallback``: a ranker other than the baseline is followed by the baseline's ranking while grasps are
-    missing and time is left (:class:`AfterNetwork`). ``defer_search`` (with ``fallback`` and ``quick_first``):
-    the full search of the network's sets its quick pass rejected comes after the baseline's rankings
-    (``verify_rankings(defer_first=True)``), not before them.
+    missing and time is left (:class:`AfterNetwork`). Unless ``search_unreached``, such a ranker's list gets
+    no full search when the quick pass's IK solved none of its sets (``verify_ranked(search_unreached=False)``:
+    the list is out of the hand's reach, and the baseline's sets come next).
     """
     t0 = time.perf_counter()
     deadline = (t0 if started is None else started) + timeout_s
@@ -211,7 +211,8 @@ def predict(
                                support_plane=support_plane, seed=seed,
                                first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None,
                                quick_first=quick_first,
-                               defer_first=defer_search and not isinstance(ranker, BaselineRanker))
+                               search_unreached_first=search_unreached or isinstance(ranker, BaselineRanker)
+                               or not fallback)
         grasps, evaluated, stats, later_ms = done.grasps, done.evaluated, done.stats, done.rank_ms
         enumerated = done.enumerated
     else:

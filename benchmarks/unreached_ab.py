@@ -1,16 +1,17 @@
-"""The network's full search before or after the baseline's rankings, paired request by request.
+"""The network's list searched hard or given up where the IK reaches none of it, paired request by request.
 
 With ``method: pssn`` the service checks the network's ranked sets with a quick pass, and the sets it rejects
 get the oracle's full search; while grasps are missing the baseline's ranking follows (``AfterNetwork``).
-``predict(defer_search=False)`` runs that full search before the baseline's ranking, ``True`` (the service's
-default since session 26) after it. Both run here in one process on the same hands, clouds and seeds, the
-two alternating request by request (which goes first alternates too), through the service's own
-``predict`` with the shipped models, so the machine's drift cancels out of the ratio::
+``predict(search_unreached=True)`` runs that full search whatever the quick pass found, ``False`` (the
+service's default since session 26) only where the quick pass's IK solved at least one of the network's sets.
+Both run here in one process on the same hands, clouds and seeds, the two alternating request by request
+(which goes first alternates too), through the service's own ``predict`` with the shipped models, so the
+machine's drift cancels out of the ratio::
 
-    python benchmarks/defer_ab.py --hands inspire-hand fourier-hand psyonic-hand g1-dex3-hand shadow allegro
+    python benchmarks/unreached_ab.py --hands inspire-hand fourier-hand psyonic-hand g1-dex3-hand shadow allegro
 
 Hands: catalog names or the held-out hands (``unigrasp.hands.sources.heldout``). Writes
-results/defer_ab.json and the section "Deferred full search" of docs/RESULTS.md.
+results/unreached_ab.json and the section "Unreached network lists" of docs/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def main() -> None:
     ap.add_argument("--objects", type=int, default=6, help="held-out objects (the service benchmark's clouds)")
     ap.add_argument("--rounds", type=int, default=2, help="passes over the clouds (requests = objects x rounds)")
     ap.add_argument("--timeout-ms", type=int, default=5000)
-    ap.add_argument("--name", default="defer_ab")
+    ap.add_argument("--name", default="unreached_ab")
     args = ap.parse_args()
 
     sys.path.insert(0, str(ROOT))
@@ -51,15 +52,16 @@ def main() -> None:
         prepared = prepare_hand(hand, models.embedder)
         prepare_s = time.perf_counter() - t0
         ranker = models.ranker("pssn", hand.n_fingers)
+        # before: every list searched (search_unreached=True); after: an unreached network list given up
         out: dict[bool, dict[str, list[float]]] = {d: {"ms": [], "grasps": [], "baseline": []} for d in (False, True)}
         for i, (_, p, n) in enumerate(clouds):
-            for defer in ((False, True) if i % 2 == 0 else (True, False)):
+            for after in ((False, True) if i % 2 == 0 else (True, False)):
                 t0 = time.perf_counter()
                 res = predict(prepared, p, n, ranker, top_k=10, timeout_s=args.timeout_ms / 1e3,
-                              support_plane=TABLE, seed=i, defer_search=defer)
-                out[defer]["ms"].append((time.perf_counter() - t0) * 1e3)
-                out[defer]["grasps"].append(len(res.grasps))
-                out[defer]["baseline"].append(sum(g.source == "baseline" for g in res.grasps))
+                              support_plane=TABLE, seed=i, search_unreached=not after)
+                out[after]["ms"].append((time.perf_counter() - t0) * 1e3)
+                out[after]["grasps"].append(len(res.grasps))
+                out[after]["baseline"].append(sum(g.source == "baseline" for g in res.grasps))
         before, after = np.array(out[False]["ms"]), np.array(out[True]["ms"])
         row = {"hand": name, "fingers": hand.n_fingers, "requests": len(clouds), "prepare_s": prepare_s,
                **{f"{k}_{w}": v for w, d in (("before", False), ("after", True)) for k, v in (
@@ -85,11 +87,12 @@ def main() -> None:
                      f"{r['baseline_grasps_after']:.0f} of {r['grasps_total_after']:.0f} |")
     lines += ["", f"method pssn through `predict` (the service's path) with the shipped models, top 10, budget "
               f"{args.timeout_ms} ms, table at z = 0, {args.objects} held-out objects' 8-view clouds x {args.rounds}; "
-              "'before': the network's full search ahead of the baseline's rankings (`defer_search=False`), "
-              "'after': behind them (the default); the two alternate request by request in one process."]
+              "'before': the network's list always gets the full search of what its quick pass rejected "
+              "(`search_unreached=True`); 'after': not where the quick pass's IK solved none of its sets (the "
+              "default); the two alternate request by request in one process."]
     table = "\n".join(lines)
     print(table)
-    publish(args.name, "Deferred full search", {"rows": rows, "timeout_ms": args.timeout_ms,
+    publish(args.name, "Unreached network lists", {"rows": rows, "timeout_ms": args.timeout_ms,
                                                 "objects": args.objects, "rounds": args.rounds}, table)
 
 
