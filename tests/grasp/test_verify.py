@@ -132,3 +132,29 @@ def test_a_list_out_of_reach_gets_no_full_search_where_asked(monkeypatch: pytest
                                 support_plane=TABLE, closure=(r.fc[:n], r.quality[:n]), quick_first=True,
                                 search_unreached=False)
     assert done.stats.ik_solved > 0 and not all(c["ik_retry_seeds"] == 0 for c in calls)
+
+
+def test_a_batch_is_cut_to_what_fits_before_the_deadline(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a clock where checking a set takes 2 ms, a 100 ms budget and batches of 20, 40, 64: the second batch
+    is cut to the 30 sets that fit (29 where the quotient rounds down), and the verification ends at most one
+    set past the deadline (before, the 40-set batch ran 20 ms over; a 5-finger batch of 64 runs a second)."""
+    from types import SimpleNamespace
+
+    hand = load_catalog_hand("allegro-3f")
+    r = rank_baseline(hand, box, max_candidates=500, support_plane=TABLE)
+    clock = {"now": 1000.0}
+    sizes: list[int] = []
+
+    def timed(h: Any, cloud: Cloud, sets: np.ndarray, **kw: Any) -> Any:
+        sizes.append(len(sets))
+        clock["now"] += 0.002 * len(sets)
+        return validate(h, cloud, sets, **kw)
+
+    monkeypatch.setattr(verify, "validate", timed)
+    monkeypatch.setattr(verify, "time", SimpleNamespace(perf_counter=lambda: clock["now"]))
+    n = 200
+    deadline = clock["now"] + 0.1
+    done = verify.verify_ranked(hand, box, r.sets[:n], r.scores[:n], top_k=n, deadline=deadline,
+                                support_plane=TABLE, closure=(r.fc[:n], r.quality[:n]), first_batch=20)
+    assert sizes[0] == 20 and sizes[1] in (29, 30) and sum(sizes) <= 51  # 29: the float quotient of 60 by 2 ms
+    assert clock["now"] <= deadline + 0.002 + 1e-9 and done.stats.timed_out

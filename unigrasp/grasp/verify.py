@@ -184,16 +184,27 @@ def verify_ranked(
     def check(queue: np.ndarray, effort: Effort) -> tuple[int, np.ndarray]:
         """Verify ``queue`` in batches until top_k are found or time is up -> (sets checked, those not valid)."""
         missed: list[np.ndarray] = []
-        checked = 0
-        sizes = np.asarray(batch_sizes(len(queue), batch, first_batch), dtype=int)
-        for start, size in zip((np.cumsum(sizes) - sizes).tolist(), sizes.tolist(), strict=True):
-            if time.perf_counter() > deadline:
+        checked = start = 0
+        size = batch if first_batch is None else max(1, min(batch, first_batch))  # as batch_sizes
+        # seconds per set, the least of the batches so far (a small batch's share of the call's fixed cost makes
+        # it look dearer): a batch is cut to what fits before the deadline at that rate
+        per_set = 0.0
+        while start < len(queue):
+            now = time.perf_counter()
+            if now > deadline:
                 stats.timed_out = True
                 break
-            chunk = queue[start:start + size]
+            n = min(size, len(queue) - start)
+            if per_set > 0.0:
+                n = max(1, min(n, int((deadline - now) / per_set)))
+            chunk = queue[start:start + n]
             verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start,
                                closure=(fc[chunk], quality[chunk]), ik_retry_seeds=effort.ik_retry_seeds,
                                collision_retries=effort.collision_retries, ik_orders=effort.ik_orders)
+            took = (time.perf_counter() - now) / len(chunk)
+            per_set = took if per_set == 0.0 else min(per_set, took)
+            start += len(chunk)
+            size = min(batch, 2 * size)
             checked += len(chunk)
             missed.append(chunk[~verdict.valid])
             stats.ik_solved += int(np.count_nonzero(verdict.ik_success & ~solved[chunk]))
