@@ -11,7 +11,15 @@ import pytest
 import trimesh
 from lxml import etree
 
-from unigrasp.hands.sources.procedural import generate_gripper, generate_grippers, gripper_name, sample_spec, to_urdf
+from unigrasp.hands.sources.linkage import generate_linkage_gripper
+from unigrasp.hands.sources.procedural import (
+    MANY_FINGER_STREAM,
+    generate_gripper,
+    generate_grippers,
+    gripper_name,
+    sample_spec,
+    to_urdf,
+)
 from unigrasp.hands.sources.procedural_spec import (
     CLOSED_GAP_MAX,
     DIAMETER_RANGE,
@@ -240,3 +248,66 @@ def test_all_2000_load_through_the_hand_loader() -> None:
         if (hand.n_fingers, hand.dof) != (spec.n_fingers, spec.n_independent):
             bad.append((name, hand.n_fingers, hand.dof, spec.n_fingers, spec.n_independent))
     assert not bad, bad[:5]
+
+
+#: The many-finger family's grippers checked (stream MANY_FINGER_STREAM).
+MANY = 60
+
+
+@pytest.fixture(scope="module")
+def many() -> list[tuple[GripperSpec, str]]:
+    out = []
+    for i in range(MANY):
+        spec = sample_spec(i, MANY_FINGER_STREAM)
+        out.append((spec, to_urdf(spec, gripper_name(i, MANY_FINGER_STREAM))))
+    return out
+
+
+def test_the_streams_before_the_many_finger_family_are_unchanged() -> None:
+    """Datasets name procedural grippers by stream and seed: the 2- and 3-finger streams must not move. The
+    digest is of streams 0, 7 and 9 (400 each) as they were before the many-finger family was added."""
+    h = hashlib.sha256()
+    for stream in (0, 7, 9):
+        for i in range(400):
+            h.update(generate_gripper(i, stream)[1].encode())
+    for i in range(50):
+        h.update(generate_linkage_gripper(i, 0)[1].encode())
+    assert h.hexdigest() == "13269af0b70366c77fe4c9251b17fe0b38daabdb1dbb724e20ba62c8490c344e"
+    assert {sample_spec(i, MANY_FINGER_STREAM - 1).n_fingers for i in range(100)} == {2, 3}
+
+
+def test_the_many_finger_family(many: list[tuple[GripperSpec, str]]) -> None:
+    """4 and 5 fingers, a thumb (finger 0) opposing a row side by side; pinocchio reads every one; the open
+    span is in the paper's range; closed, every pad reaches the plane across the grasp axis in front of the
+    palm; the open fingers' primitives do not overlap; the hand loader finds every finger."""
+    from unigrasp.hands.model.loader import load_hand
+
+    lo, hi = DIAMETER_RANGE
+    assert Counter(spec.n_fingers for spec, _ in many).keys() == {4, 5}
+    assert any(spec.fingers[1].spread > 0 for spec, _ in many) and any(spec.fingers[1].spread == 0 for spec, _ in
+                                                                       many)
+    for i, (spec, text) in enumerate(many):
+        n = spec.n_fingers
+        assert spec.layout == "row" and spec.family == "revolute" and spec.n_joints <= MAX_JOINTS
+        assert spec.fingers[0].angle == 0.0 and all(f.angle == np.pi for f in spec.fingers[1:])
+        lateral = np.array([f.lateral for f in spec.fingers[1:]])
+        assert np.all(np.diff(lateral) > 2 * 0.5 * np.hypot(spec.link_thickness, spec.link_width)), i
+        model = pin.buildModelFromXML(text)
+        tips = [f"finger{k}_tip" for k in range(n)]
+        pts, _ = pad_contacts(spec)
+        oMt = _poses(model, _q(model, open_configuration(spec)), tips)
+        pads = np.array([T.act(p) for T, p in zip(oMt, pts, strict=True)])
+        assert abs(np.linalg.norm(pads[:, None] - pads[None], axis=-1).max() - spec.diameter) < 1e-5
+        assert lo <= spec.diameter <= hi and abs(open_span(spec) - spec.diameter) < 1e-9
+        cMt = _poses(model, _q(model, closed_configuration(spec)), tips)
+        closed = np.array([T.act(p) for T, p in zip(cMt, pts, strict=True)])
+        assert np.abs(closed[:, 0]).max() <= CLOSED_GAP_MAX + 1e-6, i  # the row's plane: x = 0
+        assert closed[:, 2].min() > spec.palm_size[2]
+        prims = [p for p in _primitives(text, model, _q(model, open_configuration(spec))) if p[0] != "palm"]
+        surfaces = [_surface(*p[1:]) for p in prims]
+        owner = np.concatenate([[p[0]] * len(v) for p, v in zip(prims, surfaces, strict=True)])
+        every = np.concatenate(surfaces)
+        for finger, shape, size, M in prims:
+            assert not _inside(shape, size, M, every[owner != finger]).any(), i
+        hand = load_hand(text.encode(), filename=f"{gripper_name(i, MANY_FINGER_STREAM)}.urdf")
+        assert hand.n_fingers == n and sorted(f.tip_link for f in hand.fingers) == sorted(tips)

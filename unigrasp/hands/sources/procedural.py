@@ -11,6 +11,11 @@ grippers from a seed, in two families that cover the real hands of the catalog:
   proximal one (underactuated fingers); three fingers either on a circle or in a Barrett / Robotiq-3F
   layout (a thumb opposing two fingers, which may have a spread joint about z, maybe coupled).
 
+The streams from :data:`MANY_FINGER_STREAM` on draw a third family for 4 and 5 fingers, beyond the paper's:
+``revolute`` fingers in the ``row`` layout, a thumb opposing a row of 3 or 4 fingers whose bases sit side by
+side (``FingerSpec.lateral``) and curl in parallel planes, as the Inspire, Fourier and PSYONIC hands' do,
+each maybe on a spread joint of its own, as the allegro's and the Shadow's.
+
 Conventions the rest of the hands layer relies on:
 
 - the root link is ``palm``, its frame at the origin; the palm fills ``0 <= z <= palm height``;
@@ -53,6 +58,10 @@ from unigrasp.hands.sources.procedural_spec import (
 from unigrasp.hands.sources.urdf_text import geometry, inertial, num, vec
 
 _MAX_TRIES = 500
+#: Streams from this one on draw the many-finger family: revolute hands with a thumb opposing a row of 3 or
+#: 4 fingers side by side (layout "row", 4 or 5 fingers), curling in parallel planes, maybe spreading apart
+#: on a joint each. Every stream below it draws the 2- and 3-finger families, byte for byte as before.
+MANY_FINGER_STREAM = 100
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.-]*$")
 
 
@@ -77,19 +86,29 @@ def _phalanges(rng: np.random.Generator, n: int, reach: float,
 
 def _draw(rng: np.random.Generator, seed: int, stream: int) -> GripperSpec | None:
     """One try: a spec, or None when the draw breaks a constraint."""
-    family = "parallel" if rng.random() < 0.35 else "revolute"
-    n = 2 if rng.random() < (0.7 if family == "parallel" else 0.5) else 3
-    if n == 2:
-        layout, angles = "opposed", [0.0, np.pi]
-    elif family == "parallel" or rng.random() < 0.5:
-        layout, angles = "circle", [0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0]
+    if stream >= MANY_FINGER_STREAM:  # a thumb opposing a row of 3 or 4 fingers side by side
+        family, n = "revolute", 4 if rng.random() < 0.5 else 5
+        layout, angles = "row", [0.0] + [np.pi] * (n - 1)
     else:
-        a = np.radians(_u(rng, 25.0, 60.0))
-        layout, angles = "barrett", [0.0, np.pi - a, np.pi + a]
+        family = "parallel" if rng.random() < 0.35 else "revolute"
+        n = 2 if rng.random() < (0.7 if family == "parallel" else 0.5) else 3
+        if n == 2:
+            layout, angles = "opposed", [0.0, np.pi]
+        elif family == "parallel" or rng.random() < 0.5:
+            layout, angles = "circle", [0.0, 2.0 * np.pi / 3.0, 4.0 * np.pi / 3.0]
+        else:
+            a = np.radians(_u(rng, 25.0, 60.0))
+            layout, angles = "barrett", [0.0, np.pi - a, np.pi + a]
     u = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (n, 2) outward directions of the bases
     link_shape = str(rng.choice(["box", "cylinder", "capsule"]))
     t = _u(rng, 0.012, 0.028)
     w = _u(rng, 0.012, 0.03) if link_shape == "box" else t
+    # the row's bases side by side (across the radial direction), a knuckle apart and a little more
+    lateral = np.zeros(n)
+    if layout == "row":
+        gap = float(np.hypot(t, w)) + _u(rng, 0.005, 0.015)
+        lateral[1:] = (np.arange(n - 1) - 0.5 * (n - 2)) * gap
+    perp = np.stack([-u[:, 1], u[:, 0]], axis=1) * lateral[:, None]  # (n, 2) the bases' lateral offsets
     if rng.random() < 0.6:
         pad_shape, pad = "box", (_u(rng, 0.002, 0.006), w * _u(rng, 0.6, 1.0), _u(rng, 0.01, 0.03))
     else:
@@ -97,7 +116,7 @@ def _draw(rng: np.random.Generator, seed: int, stream: int) -> GripperSpec | Non
         pad_shape, pad = "sphere", (r, r, r)
     nominal = _u(rng, *DIAMETER_RANGE)
     p_open = nominal / max_pair(u)  # radius of the open pads' circle, as if the pads were level
-    jam = 0.5 * w / np.sqrt(3.0) + 0.001 if n == 3 else 0.0  # three jaws meet at this radius
+    jam = 0.5 * w / np.sqrt(3.0) + 0.001 if n == 3 else 0.0  # three jaws meet at this radius (a row: none)
     p_closed = max(_u(rng, 0.001, 0.008), jam)
 
     spread, couple_spread = 0.0, False
@@ -116,10 +135,12 @@ def _draw(rng: np.random.Generator, seed: int, stream: int) -> GripperSpec | Non
     else:
         if layout == "barrett" and rng.random() < 0.6:
             spread, couple_spread = np.radians(_u(rng, 10.0, 45.0)), bool(rng.random() < 0.6)
+        elif layout == "row" and rng.random() < 0.5:  # the row's fingers spread apart, each on its own
+            spread = np.radians(_u(rng, 5.0, 20.0))
         p4 = [0.2, 0.3, 0.3, 0.2]
         counts = ([int(rng.choice(4, p=p4)) + 1] * n if rng.random() < 0.7
                   else (rng.choice(4, size=n, p=p4) + 1).tolist())
-        while sum(counts) + (2 if spread else 0) > MAX_JOINTS:
+        while sum(counts) + (n - 1 if spread else 0) > MAX_JOINTS:
             counts[int(np.argmax(counts))] -= 1
         uniform = len(set(counts)) == 1
         couple = uniform and bool(rng.random() < 0.3)
@@ -133,8 +154,8 @@ def _draw(rng: np.random.Generator, seed: int, stream: int) -> GripperSpec | Non
     tip_min = min(sh[0][-1] for sh in shapes)  # the pad must fit on the shortest tip segment
     pad = (pad[0], pad[1], min(pad[2], 0.8 * tip_min)) if pad_shape == "box" else (min(pad[0], 0.4 * tip_min),) * 3
 
-    fingers = tuple(FingerSpec(float(angles[i]), 0.0, spread if i > 0 else 0.0, stroke, *shapes[i])
-                    for i in range(n))
+    fingers = tuple(FingerSpec(float(angles[i]), 0.0, spread if i > 0 else 0.0, stroke, *shapes[i],
+                               lateral=float(lateral[i])) for i in range(n))
     spec = GripperSpec(
         seed=seed, stream=stream, family=family, layout=layout, diameter=0.0,
         palm_shape="box" if rng.random() < (0.6 if n == 2 else 0.4) else "cylinder",
@@ -153,8 +174,8 @@ def _draw(rng: np.random.Generator, seed: int, stream: int) -> GripperSpec | Non
     radial0 = np.einsum("fi,fi->f", pads[:, :2], u)
     delta = np.einsum("fi,fi->f", tips[:, :2], u) - radial0
     p = np.linspace(p_closed + 0.02, 0.4, 761)
-    pad_span = spans(p[:, None, None] * u, pads[:, 2])
-    tip_span = spans((p[:, None] + delta)[:, :, None] * u, tips[:, 2])
+    pad_span = spans(p[:, None, None] * u + perp, pads[:, 2])
+    tip_span = spans((p[:, None] + delta)[:, :, None] * u + perp, tips[:, 2])
     lo, hi = DIAMETER_RANGE[0] + 1e-6, DIAMETER_RANGE[1] - 1e-6
     ok = (pad_span >= lo) & (pad_span <= hi) & (tip_span >= lo) & (tip_span <= hi)
     if not ok.any():
@@ -187,7 +208,7 @@ def _draw(rng: np.random.Generator, seed: int, stream: int) -> GripperSpec | Non
             for i, f in enumerate(fingers))
 
     # Fingers must not touch at the base; the palm covers every base.
-    bases = np.array([[f.radius * np.cos(f.angle), f.radius * np.sin(f.angle)] for f in fingers])
+    bases = np.array([[f.radius * np.cos(f.angle), f.radius * np.sin(f.angle)] for f in fingers]) + perp
     foot = knuckle_radius(spec)
     if min(np.linalg.norm(bases[a] - bases[b]) for a, b in combinations(range(n), 2)) < 2.0 * foot + 0.004:
         return None

@@ -38,6 +38,9 @@ class FingerSpec:
     lengths: tuple[float, ...]
     curl_open: tuple[float, ...]  # lower limits of the curl joints (rad)
     curl_close: tuple[float, ...]  # upper limits of the curl joints (rad)
+    #: offset of the base across the radial direction, along (-sin angle, cos angle) (m): the "row" layout's
+    #: fingers side by side, curling in parallel planes; 0.0 for every other layout
+    lateral: float = 0.0
 
     @property
     def n_joints(self) -> int:
@@ -52,7 +55,7 @@ class GripperSpec:
     seed: int
     stream: int
     family: str  # "parallel" or "revolute"
-    layout: str  # "opposed" (2 fingers), "circle" or "barrett" (3 fingers)
+    layout: str  # "opposed" (2 fingers), "circle" or "barrett" (3 fingers), "row" (4 or 5: a thumb and a row)
     diameter: float  # max distance between the pads' contact points at the open configuration (m)
     palm_shape: str  # "box" or "cylinder"
     palm_size: tuple[float, float, float]  # box sizes (x, y, z), or cylinder (radius, radius, height)
@@ -71,7 +74,7 @@ class GripperSpec:
 
     @property
     def n_fingers(self) -> int:
-        """Number of fingers (2 or 3)."""
+        """Number of fingers (2 or 3; 4 or 5 in the "row" layout)."""
         return len(self.fingers)
 
     @property
@@ -91,6 +94,7 @@ class GripperSpec:
                           *self.effort, *self.velocity]
         for f in self.fingers:
             v += [f.angle, f.radius, f.spread, f.stroke, *f.lengths, *f.curl_open, *f.curl_close]
+            v += [f.lateral] if f.lateral else []
         return tuple(np.round(np.asarray(v, dtype=float), DECIMALS).tolist())
 
 
@@ -165,7 +169,8 @@ def build(spec: GripperSpec) -> tuple[list[JointSpec], dict[str, list[Geom]]]:
                 m = (f"finger{i}_curl0", r, lo - r * f.curl_open[0])
             chain.append((f"curl{c}", "revolute", (0, 1, 0), lo, hi, lo, segs[c], m))
         parent, yaw = "palm", f.angle + np.pi
-        xyz = (f.radius * np.cos(f.angle), f.radius * np.sin(f.angle), h)
+        xyz = (f.radius * np.cos(f.angle) - f.lateral * np.sin(f.angle),
+               f.radius * np.sin(f.angle) + f.lateral * np.cos(f.angle), h)
         for k, (tag, kind, axis, lo, hi, q0, length, m) in enumerate(chain):
             name = f"finger{i}_{tag}"
             child = f"finger{i}_tip" if k == len(chain) - 1 else f"finger{i}_link{k}"
