@@ -2,8 +2,9 @@
 
 The catalog's hands (:mod:`.catalog`) come with options someone chose for them (root links, finger names,
 couplings, contact frames) and are what the networks train and are chosen on. The hands here are loaded
-the way a user's upload is: the vendor file as it is installed, no :class:`HandOptions` beyond a name, so
-the fingers, pads and limits are whatever the loader finds. No training config, tuning run or threshold
+the way a user's upload is: the vendor file as it is installed, no :class:`HandOptions` beyond a name and,
+for a hand cut out of a whole robot, its root link, so the fingers, pads and limits are whatever the loader
+finds. No training config, tuning run or threshold
 may use them; they appear only as held-out (U) rows of test builds (``training/data/configs``) and in the
 benchmarks that report on them.
 
