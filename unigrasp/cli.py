@@ -210,7 +210,7 @@ def hands_render(
 def hands_generate(
     count: Annotated[int, typer.Option(help="how many grippers")] = 10,
     out: Annotated[Path, typer.Option("--out", help="folder for the URDF files")] = Path("grippers"),
-    seed: Annotated[int, typer.Option(help="base seed")] = 0,
+    seed: Annotated[int, typer.Option(help="base seed (the stream: from 100 on, 4- and 5-finger hands)")] = 0,
     linkage_share: Annotated[float, typer.Option(min=0.0, max=1.0, help="share of 4-bar linkage grippers "
                                                  "(0: the historical grippers, byte for byte)")] = 0.0,
 ) -> None:
