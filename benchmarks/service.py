@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -67,29 +68,30 @@ def clouds(n: int) -> list[dict[str, Any]]:
     return [{"id": i, "points": p.tolist(), "normals": nrm.tolist()} for i, p, nrm in held_out_clouds(n)]
 
 
+def uploads() -> Iterator[tuple[str, bytes, dict[str, Any] | None, bool]]:
+    """(name, zip bytes, options or None, held out) of every hand the benchmark registers: the catalog hands as
+    their exported bundle with its options, then the held-out hands as the vendor's own files zipped as a user
+    would, with no options but the root link of a hand cut out of a robot."""
+    for name in catalog():
+        hand = load_catalog_hand(name)
+        yield name, export_zip(hand), export_options(hand), False
+    for name, entry in HELD_OUT_HANDS.items():
+        yield name, held_out_zip(name), {"root_link": entry.root_link} if entry.root_link else None, True
+
+
 def register_all(url: str) -> tuple[list[dict[str, Any]], dict[str, str]]:
     rows, ids = [], {}
     with httpx.Client(base_url=url, timeout=300) as c:
-        for name in catalog():
-            hand = load_catalog_hand(name)
-            data, options = export_zip(hand), export_options(hand)
-            t0 = time.perf_counter()
-            r = c.post("/v1/hands", files={"file": (f"{name}.zip", data)}, data={"options": json.dumps(options)})
-            ms = (time.perf_counter() - t0) * 1e3
-            assert r.status_code == 201, r.text
-            ids[name] = r.json()["id"]
-            rows.append({"hand": name, "fingers": hand.n_fingers, "dof": hand.dof, "bundle_kib": len(data) / 1024,
-                         "register_ms": ms})
-        for name, entry in HELD_OUT_HANDS.items():  # the vendor's own files, zipped as a user would; no options
-            data = held_out_zip(name)                 # but the root link of a hand cut out of a robot
-            form = {"options": json.dumps({"root_link": entry.root_link})} if entry.root_link else {}
+        for name, data, options, held_out in uploads():  # each made before its clock starts
+            form = {"options": json.dumps(options)} if options is not None else {}
             t0 = time.perf_counter()
             r = c.post("/v1/hands", files={"file": (f"{name}.zip", data)}, data=form)
             ms = (time.perf_counter() - t0) * 1e3
             assert r.status_code == 201, r.text
-            ids[name] = r.json()["id"]
-            rows.append({"hand": name, "fingers": r.json()["n_fingers"], "dof": r.json()["dof"],
-                         "bundle_kib": len(data) / 1024, "register_ms": ms, "held_out": True})
+            h = r.json()
+            ids[name] = h["id"]
+            rows.append({"hand": name, "fingers": h["n_fingers"], "dof": h["dof"], "bundle_kib": len(data) / 1024,
+                         "register_ms": ms} | ({"held_out": True} if held_out else {}))
     return rows, ids
 
 

@@ -207,16 +207,19 @@ def _inside(shape: str, size: np.ndarray, M: np.ndarray, pts: np.ndarray, tol: f
     return np.linalg.norm(p, axis=1) < size[0] - tol
 
 
+def _open_fingers_apart(spec: GripperSpec, text: str) -> bool:
+    """No open finger's primitive holds another finger's surface points (palm aside)."""
+    model = pin.buildModelFromXML(text)
+    prims = [p for p in _primitives(text, model, _q(model, open_configuration(spec))) if p[0] != "palm"]
+    surfaces = [_surface(*p[1:]) for p in prims]
+    owner = np.concatenate([[p[0]] * len(v) for p, v in zip(prims, surfaces, strict=True)])
+    pts = np.concatenate(surfaces)
+    return not any(_inside(shape, size, M, pts[owner != finger]).any() for finger, shape, size, M in prims)
+
+
 def test_open_fingers_do_not_overlap(specs: list[GripperSpec], texts: list[str]) -> None:
     for i in SAMPLE:
-        model = pin.buildModelFromXML(texts[i])
-        prims = [p for p in _primitives(texts[i], model, _q(model, open_configuration(specs[i])))
-                 if p[0] != "palm"]
-        surfaces = [_surface(*p[1:]) for p in prims]
-        owner = np.concatenate([[p[0]] * len(v) for p, v in zip(prims, surfaces, strict=True)])
-        pts = np.concatenate(surfaces)
-        for finger, shape, size, M in prims:
-            assert not _inside(shape, size, M, pts[owner != finger]).any(), i
+        assert _open_fingers_apart(specs[i], texts[i]), i
 
 
 def test_mimic_limits_consistent(texts: list[str]) -> None:
@@ -303,11 +306,6 @@ def test_the_many_finger_family(many: list[tuple[GripperSpec, str]]) -> None:
         closed = np.array([T.act(p) for T, p in zip(cMt, pts, strict=True)])
         assert np.abs(closed[:, 0]).max() <= CLOSED_GAP_MAX + 1e-6, i  # the row's plane: x = 0
         assert closed[:, 2].min() > spec.palm_size[2]
-        prims = [p for p in _primitives(text, model, _q(model, open_configuration(spec))) if p[0] != "palm"]
-        surfaces = [_surface(*p[1:]) for p in prims]
-        owner = np.concatenate([[p[0]] * len(v) for p, v in zip(prims, surfaces, strict=True)])
-        every = np.concatenate(surfaces)
-        for finger, shape, size, M in prims:
-            assert not _inside(shape, size, M, every[owner != finger]).any(), i
+        assert _open_fingers_apart(spec, text), i
         hand = load_hand(text.encode(), filename=f"{gripper_name(i, MANY_FINGER_STREAM)}.urdf")
         assert hand.n_fingers == n and sorted(f.tip_link for f in hand.fingers) == sorted(tips)

@@ -57,11 +57,16 @@ def first_batch_for(top_k: int) -> int:
     return max(MIN_FIRST_BATCH, FIRST_BATCH_PER_GRASP * top_k)
 
 
+def _first_size(batch: int, first: int | None) -> int:
+    """The first batch's size: ``batch``, or ``first`` clipped to 1..batch; each next one doubles, up to ``batch``."""
+    return batch if first is None else max(1, min(batch, first))
+
+
 def batch_sizes(total: int, batch: int = BATCH, first: int | None = None) -> list[int]:
     """The sizes of the successive batches that cover ``total`` ranked sets: all ``batch``, or from ``first``
     doubling up to ``batch``."""
     sizes: list[int] = []
-    size = batch if first is None else max(1, min(batch, first))
+    size = _first_size(batch, first)
     done = 0
     while done < total:
         sizes.append(min(size, total - done))
@@ -185,7 +190,7 @@ def verify_ranked(
         """Verify ``queue`` in batches until top_k are found or time is up -> (sets checked, those not valid)."""
         missed: list[np.ndarray] = []
         checked = start = 0
-        size = batch if first_batch is None else max(1, min(batch, first_batch))  # as batch_sizes
+        size = _first_size(batch, first_batch)  # batch_sizes' schedule, each batch cut to the time left
         # seconds per set, the least of the batches so far (a small batch's share of the call's fixed cost makes
         # it look dearer): a batch is cut to what fits before the deadline at that rate
         per_set = 0.0

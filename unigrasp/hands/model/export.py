@@ -21,6 +21,7 @@ import io
 import json
 import re
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
 from lxml import etree
@@ -130,16 +131,21 @@ def export_options(hand: Hand) -> dict[str, object]:
     }
 
 
-def export_zip(hand: Hand) -> bytes:
-    """A .zip of :func:`export_hand`'s files (deflated, fixed timestamps: the same hand gives the same bytes)."""
+def zip_files(files: Mapping[str, bytes]) -> bytes:
+    """A .zip of relative path -> bytes (deflated, fixed timestamps and modes: the same files give the same bytes)."""
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for rel, data in export_hand(hand).items():
+        for rel, data in files.items():
             info = zipfile.ZipInfo(rel, date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
             zf.writestr(info, data)
     return buf.getvalue()
+
+
+def export_zip(hand: Hand) -> bytes:
+    """A .zip of :func:`export_hand`'s files (:func:`zip_files`: the same hand gives the same bytes)."""
+    return zip_files(export_hand(hand))
 
 
 def write_export(hand: Hand, out: Path) -> list[Path]:

@@ -21,11 +21,10 @@ benchmarks that report on them.
 from __future__ import annotations
 
 import functools
-import io
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from unigrasp.hands.model.export import zip_files
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.model.loader import load_hand
 from unigrasp.hands.model.options import HandOptions
@@ -96,14 +95,7 @@ def held_out_options(name: str) -> HandOptions:
 
 def held_out_zip(name: str) -> bytes:
     """The vendor's files as a user would upload them: a .zip of the installed description and every file it
-    references, at their paths relative to the package folder (fixed timestamps: the same bytes each time)."""
+    references, at their paths relative to the package folder (:func:`zip_files`: the same bytes each time)."""
     bundle = held_out_bundle(name)
     files = {bundle.description} | {r.path for r in bundle.references() if r.path is not None and r.path.is_file()}
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-        for path in sorted(files):
-            info = zipfile.ZipInfo(str(path.relative_to(bundle.root)), date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, path.read_bytes())
-    return buf.getvalue()
+    return zip_files({str(path.relative_to(bundle.root)): path.read_bytes() for path in sorted(files)})
