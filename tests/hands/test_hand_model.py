@@ -62,6 +62,21 @@ def test_fingers_tips_and_default_contact_frames() -> None:
     np.testing.assert_allclose(n[0], [[0, 1, 0], [0, -1, 0]], atol=1e-9)
 
 
+def test_a_joint_moving_only_a_marker_is_no_finger() -> None:
+    """A motor joint whose link carries a 1 mm sphere (TIAGo's Hey5 hand has three) is not a third finger;
+    the loader says so. A small real fingertip (5 mm) still is one."""
+    def motor(size: str) -> str:
+        return (f'<link name="motor">{INERTIAL}<collision><geometry><box size="{size}"/></geometry></collision>'
+                '</link><joint name="motor_joint" type="revolute"><parent link="palm"/><child link="motor"/>'
+                '<axis xyz="0 0 1"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint>')
+
+    hand = _load(two_finger_urdf(extra_joint=motor("0.002 0.002 0.002")))
+    assert [f.tip_link for f in hand.fingers] == ["left_tip", "right_tip"]
+    assert any("motor_joint" in w and "not a finger" in w for w in hand.info["warnings"])  # type: ignore[attr-defined]
+    hand = _load(two_finger_urdf(extra_joint=motor("0.005 0.005 0.005")))
+    assert "motor" in [f.tip_link for f in hand.fingers]
+
+
 def test_contact_frame_override_and_finger_order() -> None:
     opts = HandOptions(fingers=("right_tip", "left_tip"), finger_names=("r", "l"),
                        contact_frames={"left_tip": ContactFrameSpec((0.0, 0.0, 0.01), (0.0, 2.0, 0.0))})

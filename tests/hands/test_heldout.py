@@ -36,6 +36,8 @@ EXPECTED = {
                           "R_ring_intermediate_link", "R_thumb_distal_link")),
     "psyonic-hand": (6, ("Right_index_L2", "Right_middle_L2", "Right_pinky_L2", "Right_ring_L2", "Right_thumb_L2")),
     "g1-dex3-hand": (7, ("right_hand_index_1_link", "right_hand_middle_1_link", "right_hand_thumb_2_link")),
+    "tiago-hand": (36, ("hand_index_flex_3_link", "hand_little_flex_3_link", "hand_middle_flex_3_link",
+                        "hand_ring_flex_3_link", "hand_thumb_flex_2_link")),
 }
 MJCF = [n for n, h in HELD_OUT_HANDS.items() if h.package == "robosuite"]
 
@@ -113,11 +115,14 @@ def test_no_training_config_uses_a_held_out_hand() -> None:
         if set(cfg.held_out_hands) & set(HELD_OUT_HANDS):
             assert cfg.train_objects == 0 and not cfg.test_with_train_hands, path.name
             seen.append(path.stem)
-    assert seen == ["cpu-3f-heldout", "cpu-many-heldout"]
+    assert seen == ["cpu-3f-heldout", "cpu-many-heldout", "cpu-many-heldout2"]
     mine = load_config(CONFIGS / "cpu-many-heldout.yaml")
     final = load_config(CONFIGS / "cpu-many-final.yaml")
     three = load_config(CONFIGS / "cpu-3f-heldout.yaml")
-    assert set(mine.held_out_hands) | set(three.held_out_hands) == set(HELD_OUT_HANDS)
+    later = load_config(CONFIGS / "cpu-many-heldout2.yaml")
+    assert set(mine.held_out_hands) | set(three.held_out_hands) | set(later.held_out_hands) == set(HELD_OUT_HANDS)
+    assert (later.test_objects, later.object_phase, later.scales, later.seed) == (
+        final.test_objects, final.object_phase, final.scales, final.seed)
     assert (three.test_objects, three.object_phase, three.scales) == (final.test_objects, final.object_phase,
                                                                       final.scales)
     assert (mine.test_objects, mine.object_phase, mine.scales, mine.seed) == (

@@ -20,6 +20,9 @@ def _link_area(mesh: trimesh.Trimesh | None) -> float:
 PIN_TOL_M = 0.003
 #: Surface samples per link for the pin test (bounded whatever the mesh size).
 PIN_SAMPLES = 1024
+#: A link whose geometry fits in a box this wide on every side is a marker (a simulator's stand-in for a
+#: motor or a frame: TIAGo's Hey5 hand puts a 1 mm sphere on each actuated joint's link), not a fingertip.
+MARKER_EXTENT_M = 0.004
 
 
 def _samples(mesh: trimesh.Trimesh, R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -65,13 +68,19 @@ def linkage_links(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh],
     return out
 
 
+def _is_marker(mesh: trimesh.Trimesh) -> bool:
+    return bool(np.all(mesh.extents < MARKER_EXTENT_M))
+
+
 def find_fingers(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], depth: dict[str, int],
-                 chosen: tuple[str, ...] | None) -> list[tuple[str, tuple[str, ...]]]:
+                 chosen: tuple[str, ...] | None,
+                 warnings: list[str] | None = None) -> list[tuple[str, tuple[str, ...]]]:
     """Fingers as (tip link, movable joints root->tip).
 
     Automatic rule (docs/design-notes.md): one finger per leaf of the movable-joint tree, its tip the
-    deepest link moved by that joint carrying geometry, except leaves that close a linkage
-    (:func:`linkage_links`). ``chosen`` names tip links (any link moved by a joint) in order.
+    deepest link moved by that joint carrying geometry larger than a marker (:data:`MARKER_EXTENT_M`),
+    except leaves that close a linkage (:func:`linkage_links`). A leaf whose links carry only markers is no
+    finger (said in ``warnings``). ``chosen`` names tip links (any link moved by a joint) in order.
     """
     def chain(j: int) -> tuple[str, ...]:
         mask = tree.ancestors(j)
@@ -88,6 +97,11 @@ def find_fingers(tree: KinematicTree, meshes: dict[str, trimesh.Trimesh], depth:
     out = []
     for j in np.flatnonzero(~has_child):
         moved = [n for n, lj in zip(tree.link_names, tree.link_joint, strict=True) if lj == j and n in meshes]
+        markers = [n for n in moved if _is_marker(meshes[n])]
+        if markers and len(markers) == len(moved) and warnings is not None:
+            warnings.append(f"joint {tree.joint_names[j]!r} moves only marker geometry (links {markers}, under "
+                            f"{MARKER_EXTENT_M * 1e3:.0f} mm on every side): not a finger")
+        moved = [n for n in moved if n not in markers]
         if not moved:
             continue
         tip = max(moved, key=lambda n: (depth.get(n, 0), _link_area(meshes.get(n))))

@@ -86,7 +86,7 @@ def _load(bundle: Bundle, options: HandOptions) -> Hand:
     if not meshes:
         raise HandFormatError("the hand has no collision or visual geometry")
     depth = link_depths(urdf)
-    fingers = find_fingers(tree, meshes, depth, options.fingers)
+    fingers = find_fingers(tree, meshes, depth, options.fingers, warnings)
     if len(fingers) < 2:
         raise HandFormatError(
             f"a hand needs at least 2 contact fingers (chains of movable joints ending in a link with "

@@ -17,6 +17,10 @@ benchmarks that report on them.
   its hand's base link: the one option someone cutting a hand out of a robot description has to give.
 * ``g1-dex3-hand``: the Dex3-1 right hand of example-robot-data's Unitree G1 (3 fingers, 7 joints), cut at
   its palm link likewise.
+* ``tiago-hand``: the Hey5 hand of example-robot-data's TIAGo (5 fingers; added in session 27, after the
+  others' results, and looked at only as a loader check). The URDF has no mimic tags (Gazebo couples the
+  joints), so as uploaded every one of the fingers' 33 joints is its own, and each of its three motors is a
+  joint moving a 1 mm sphere: markers, which the loader does not take for fingers.
 """
 from __future__ import annotations
 
@@ -58,6 +62,9 @@ HELD_OUT_HANDS: dict[str, HeldOutHand] = {
                     "robots/g1_description/urdf/g1_29dof_with_hand_rev_1_0.urdf",
                     "Unitree Dex3-1 right hand of the G1 humanoid, 3 fingers, 7 joints",
                     root_link="right_hand_palm_link"),
+        HeldOutHand("tiago-hand", 5, "example-robot-data", "robots/tiago_description/robots/tiago.urdf",
+                    "PAL Hey5 hand of the TIAGo robot, 5 fingers, 36 joints (33 in the fingers)",
+                    root_link="hand_palm_link"),
     )
 }
 
