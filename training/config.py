@@ -47,7 +47,7 @@ class PSSNTrainConfig:
 
     name: str
     out: str
-    dataset: str
+    dataset: str  # a dataset folder, or several separated by commas (their samples together)
     autoencoder: str | None = None  # checkpoint whose encoder gives the hand features (None: zeros, tests)
     init: str | None = None  # checkpoint of the earlier stages
     stage: int = 1

@@ -120,6 +120,18 @@ def test_samples_read_the_shard_schema(tmp_path: Path) -> None:
     assert not np.allclose(np.asarray(turned[0]["points"]), pb, atol=1e-4)  # a fresh angle per draw
 
 
+def test_several_dataset_folders_give_their_samples_together(tmp_path: Path) -> None:
+    _synthetic_dataset(tmp_path / "a")
+    _synthetic_dataset(tmp_path / "b")
+    one = PSSNDataset(tmp_path / "a", "train", 3, [512, 128], lambda name: np.ones(768, np.float32))
+    both = PSSNDataset(f"{tmp_path / 'a'},{tmp_path / 'b'}", "train", 3, [512, 128],
+                       lambda name: np.ones(768, np.float32))
+    assert len(one) == 1 and len(both) == 2
+    assert [Path(r.pair_path).parents[3] for r in both.refs] == [tmp_path / "a", tmp_path / "b"]
+    with pytest.raises(ValueError, match="empty dataset folder"):
+        PSSNDataset(f"{tmp_path / 'a'},", "train", 3, [512], lambda name: np.ones(768, np.float32))
+
+
 def test_balanced_draws_give_each_catalog_hand_and_the_procedural_family_one_share(tmp_path: Path) -> None:
     _synthetic_dataset(tmp_path / "data")
     ds = PSSNDataset(tmp_path / "data", "train", 3, [512, 128], lambda name: np.ones(768, np.float32))

@@ -22,6 +22,7 @@ class PSSNDataset(Dataset[dict[str, object]]):
     positives are the sets the oracle checked (no relaxation labels), and samples without one are left out.
     rotate_z : each item is the sample turned about the vertical through its centroid by an angle drawn
     from ``seed``'s stream (points and normals; the positives, sets of point indices, stay as they are).
+    root : a dataset folder, or several separated by commas (their samples together).
     pads : with ``verified_only``, only the positives of these pad kinds (training.data.samples.pad_kinds),
     and only the samples that have one.
     """
@@ -31,7 +32,9 @@ class PSSNDataset(Dataset[dict[str, object]]):
                  rotate_z: bool = False, seed: int = 0, pads: tuple[int, ...] | None = None) -> None:
         if pads is not None and not verified_only:
             raise ValueError("positive_pads filters the oracle-verified positives: set verified_only too")
-        self.refs: list[SampleRef] = index_samples(root, split, n_fingers, verified_only=verified_only, pads=pads)
+        self.refs: list[SampleRef] = [ref for r in dataset_roots(root)
+                                      for ref in index_samples(r, split, n_fingers, verified_only=verified_only,
+                                                               pads=pads)]
         if not self.refs:
             raise ValueError(f"no {n_fingers}-finger samples with positives in {root} ({split})"
                              + (f" of pad kinds {list(pads)}" if pads is not None else ""))
@@ -63,6 +66,14 @@ class PSSNDataset(Dataset[dict[str, object]]):
                 "positives": [torch.from_numpy(p) for p in s.positives],
                 "negatives": torch.from_numpy(s.negatives),
                 "name": f"{s.ref.instance}/{s.ref.hand}"}
+
+
+def dataset_roots(root: str | Path) -> list[Path]:
+    """The dataset folders ``root`` names: one path, or several separated by commas."""
+    parts = [p.strip() for p in str(root).split(",")]
+    if not all(parts):
+        raise ValueError(f"an empty dataset folder in {str(root)!r}: name folders separated by single commas")
+    return [Path(p) for p in parts]
 
 
 def hand_group(hand: str) -> str:
