@@ -5,6 +5,7 @@ test_kinematics.py), and kept out of every training configuration."""
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +63,20 @@ def test_held_out_hands_load_with_default_options(name: str) -> None:
     assert again.dof == dof and tuple(f.tip_link for f in again.fingers) == tips
     x = np.random.default_rng(0).uniform(hand.lower, hand.upper, (3, hand.dof))
     np.testing.assert_allclose(again.tip_frames(x)[0], hand.tip_frames(x)[0], atol=1e-12)
+
+
+def test_joints_moving_only_markers_are_held_at_their_lower_limit_quietly() -> None:
+    """The TIAGo hand's three motor joints move 1 mm spheres and no surface sample: held away at their lower
+    limits without numpy's empty-mean warnings (warnings are errors here)."""
+    _hand("tiago-hand")
+    hand = load_hand(held_out_bundle("tiago-hand"), held_out_options("tiago-hand"))  # a fresh hand: no cache
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        x = hand.held_away
+    names = list(hand.tree.independent)
+    for j in ("hand_thumb_joint", "hand_index_joint", "hand_mrl_joint"):
+        assert x[names.index(j)] == hand.lower[names.index(j)]
+    assert np.isfinite(x).all()
 
 
 def test_a_mimic_tag_naming_two_hands_joints_takes_its_own_hands() -> None:

@@ -144,7 +144,8 @@ class Hand:
         """(d,) the configuration the free joints are held at: each, root to tip, at the limit (lower or
         upper) that puts the links it moves farther on average from the contacts' centroid at the central
         configuration, so a finger that does not touch stays out of the object's way. The contact
-        fingers' joints are central (they are solved, not held)."""
+        fingers' joints are central (they are solved, not held). A free joint that moves no surface sample
+        is held at its lower limit."""
         x = self.central.copy()
         free = np.flatnonzero(self.free_joints)
         if not len(free):
@@ -155,6 +156,9 @@ class Hand:
         anc = np.stack([self.tree.ancestors(int(lj)) for lj in self.tree.link_joint])
         for j in free:  # root to tip, each given the earlier ones' choice (a few joints, not candidates)
             moved = anc[link][:, np.abs(self.tree.A[:, j]) > 0].any(1)  # samples on links j moves
+            if not moved.any():  # it moves no surface (a marker's joint): nothing to hold away, the lower limit
+                x[j] = self.lower[j]
+                continue
             trials = np.repeat(x[None], 2, axis=0)
             trials[:, j] = self.lower[j], self.upper[j]
             R, p = self.tree.link_poses(trials)
