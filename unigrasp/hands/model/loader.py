@@ -23,7 +23,7 @@ import trimesh
 from unigrasp.errors import HandFormatError
 from unigrasp.hands.model.description import Description, parse_description
 from unigrasp.hands.model.edits import edit_tree, resolve_couplings
-from unigrasp.hands.model.fingers import find_fingers, link_depths
+from unigrasp.hands.model.fingers import MARKER_EXTENT_M, find_fingers, link_depths
 from unigrasp.hands.model.hand import Finger, Hand, JointInfo
 from unigrasp.hands.model.kinematics import compile_tree
 from unigrasp.hands.model.options import HandOptions
@@ -90,7 +90,8 @@ def _load(bundle: Bundle, options: HandOptions) -> Hand:
     if len(fingers) < 2:
         raise HandFormatError(
             f"a hand needs at least 2 contact fingers (chains of movable joints ending in a link with "
-            f"geometry); found {len(fingers)}: check joint types and that fingertip links have geometry"
+            f"geometry wider than {MARKER_EXTENT_M * 1e3:.0f} mm); found {len(fingers)}: check joint types and "
+            "that fingertip links have geometry, or name the fingertip links in options.fingers"
         )
     tips = [t for t, _ in fingers]
     missing = [t for t in tips if t not in meshes and t not in options.contact_frames]
