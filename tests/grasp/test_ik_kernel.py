@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 
@@ -15,10 +13,9 @@ from unigrasp.grasp.ik import (
     seed_poses,
     solve_ik,
 )
-from unigrasp.grasp.ik_kernel import _arrow_solve, joint_blocks, kabsch_centred, kernel_data
+from unigrasp.grasp.ik_kernel import kabsch_centred
 from unigrasp.hands.model.hand import Hand
 from unigrasp.hands.sources.catalog import load_catalog_hand
-from unigrasp.hands.sources.heldout import load_held_out_hand
 
 
 def _problems(hand: Hand, B: int, seed: int) -> tuple[np.ndarray, ...]:
@@ -104,37 +101,3 @@ def test_kabsch_is_the_best_proper_rotation() -> None:
         D[:, 2] = np.sign(np.linalg.det(U @ Vt))
         ref = np.einsum("bji,bj,bkj->bik", Vt, D, U)
         np.testing.assert_allclose(Rk, ref, atol=1e-8)
-
-
-def test_joint_blocks_join_the_joints_a_finger_moves_with() -> None:
-    """Fingers (0, 1), (2,), (1, 3) and a joint no finger moves: blocks {0, 1, 3}, {2}, {4}."""
-    fcols = np.array([[0, 1], [2, -1], [1, 3]])
-    bperm, bstart = joint_blocks(fcols, np.array([2, 1, 2]), 5)
-    assert [sorted(bperm[a:b].tolist()) for a, b in itertools.pairwise(bstart)] == [[0, 1, 3], [2], [4]]
-    kd = kernel_data(load_held_out_hand("tiago-hand"))  # five fingers apart, three motor joints on their own
-    assert sorted(np.diff(kd.bstart).tolist()) == [1, 1, 1, 5, 7, 7, 7, 7]
-    kd = kernel_data(load_catalog_hand("robotiq-3f"))  # its fingers share the coupled joints: one block of 3
-    assert sorted(np.diff(kd.bstart).tolist()) == [1, 3]
-
-
-def test_the_block_solve_is_the_dense_solve() -> None:
-    """An SPD matrix with an arrow's zeros (the twist against blocks of joints), a joint held (zero row, unit
-    diagonal, as the kernel freezes one): the block solve equals numpy's dense one."""
-    rng = np.random.default_rng(0)
-    blocks = [[0, 3, 4], [1], [2, 5, 6, 7]]
-    d = 8
-    J = np.zeros((30, 6 + d))
-    for i, b in enumerate(blocks):  # each block's rows touch the twist and the block's joints only
-        rows = slice(10 * i, 10 * i + 10)
-        J[rows, :6] = rng.normal(size=(10, 6))
-        J[rows, [6 + a for a in b]] = rng.normal(size=(10, len(b)))
-    A = J.T @ J + 1e-3 * np.eye(6 + d)
-    A[6 + 5, :] = A[:, 6 + 5] = 0.0
-    A[6 + 5, 6 + 5] = 1.0
-    b = rng.normal(size=6 + d)
-    bperm = np.array([a for blk in blocks for a in blk], dtype=np.int64)
-    bstart = np.array([0, 3, 4, 8], dtype=np.int64)
-    out = np.empty(6 + d)
-    _arrow_solve(A, b, out, bperm, bstart, np.empty((4, 1)), np.zeros((4, 4)), np.empty(4), np.empty((d, 7)),
-                 np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6))
-    np.testing.assert_allclose(out, np.linalg.solve(A, b), rtol=1e-8, atol=1e-10)

@@ -373,11 +373,10 @@ def lm_reference(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.
 
 
 def lm_compiled(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.ndarray, m: np.ndarray,
-                iterations: int, group: np.ndarray | None = None, *, dense: bool = False
+                iterations: int, group: np.ndarray | None = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`lm_reference`'s algorithm, compiled (:mod:`unigrasp.grasp.ik_kernel`); same arguments and
-    returns. ``group`` ids must be sorted (each group's problems contiguous). ``dense``: each step's normal
-    equations in one dense factorisation instead of by blocks (the same steps to rounding; for comparison)."""
+    returns. ``group`` ids must be sorted (each group's problems contiguous)."""
     N = len(x)
     R = np.ascontiguousarray(R, dtype=float).copy()
     t = np.ascontiguousarray(t, dtype=float).copy()
@@ -398,8 +397,7 @@ def lm_compiled(hand: Hand, R: np.ndarray, t: np.ndarray, x: np.ndarray, c: np.n
     iters = np.empty(N, dtype=np.int64)
     params = np.array([W_N, DAMP0, DAMP_UP, DAMP_DOWN, DONE_POS * CONTACT_TOL_M,
                        np.cos(np.radians(DONE_ANG * NORMAL_TOL_DEG)), STALL_ITERATIONS, CONTACT_TOL_M,
-                       np.cos(np.radians(NORMAL_TOL_DEG)), SETTLE_GAIN, SETTLE_ITERATIONS, float(dense)],
-                      dtype=float)
+                       np.cos(np.radians(NORMAL_TOL_DEG)), SETTLE_GAIN, SETTLE_ITERATIONS], dtype=float)
     kd = kernel_data(hand)
     lm_kernel(R, t, x, c, m, starts, int(iterations), np.asarray(hand.lower, dtype=float),
               np.asarray(hand.upper, dtype=float), params, as_tuple(kd), pos, cosang, iters)

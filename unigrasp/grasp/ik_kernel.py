@@ -37,10 +37,7 @@ class KernelData:
     ``q = mult * x[leader] + offset``; tip_joint : (k,) joint moving each tip (-1: fixed on the root);
     tip_p, tip_n : (k, 3) contact point and pad normal in that joint's frame; anc : (k, n) the joints
     moving each tip (padded -1); anc_slot : (k, n) each one's column among the finger's own columns;
-    fcols : (k, dmax) the finger's independent joints (padded -1); n_fcols : (k,); bperm : (d,) the
-    independent joints grouped in blocks, bstart : (blocks + 1,) where each block starts in bperm: two joints
-    share a block when some finger moves with both (joined through the fingers that share a joint), so the
-    normal equations' joint part is block diagonal in them (:func:`_arrow_solve`).
+    fcols : (k, dmax) the finger's independent joints (padded -1); n_fcols : (k,).
     """
 
     parent: np.ndarray
@@ -59,38 +56,12 @@ class KernelData:
     anc_slot: np.ndarray
     fcols: np.ndarray
     n_fcols: np.ndarray
-    bperm: np.ndarray
-    bstart: np.ndarray
 
 
 def as_tuple(kd: KernelData) -> tuple[np.ndarray, ...]:
     """The arrays of ``kd`` in field order, as :func:`lm_kernel` takes them."""
     return (kd.parent, kd.M, kd.pl, kd.axis, kd.travel, kd.prism, kd.leader, kd.mult, kd.offset, kd.tip_joint,
-            kd.tip_p, kd.tip_n, kd.anc, kd.anc_slot, kd.fcols, kd.n_fcols, kd.bperm, kd.bstart)
-
-
-def joint_blocks(fcols: np.ndarray, n_fcols: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
-    """(bperm, bstart) of :class:`KernelData`: the d joints' blocks, the connected components of "some
-    finger moves with both" (a joint no finger moves is a block of its own), in order of first joint."""
-    root = list(range(d))
-
-    def find(a: int) -> int:
-        while root[a] != a:
-            root[a] = root[root[a]]
-            a = root[a]
-        return a
-
-    for f in range(len(n_fcols)):
-        cols = [int(c) for c in fcols[f, : n_fcols[f]]]
-        for c in cols[1:]:
-            root[find(c)] = find(cols[0])
-    blocks: dict[int, list[int]] = {}
-    for a in range(d):
-        blocks.setdefault(find(a), []).append(a)
-    ordered = sorted(blocks.values(), key=lambda b: b[0])
-    bperm = np.array([a for b in ordered for a in b], dtype=np.int64)
-    bstart = np.cumsum([0] + [len(b) for b in ordered]).astype(np.int64)
-    return bperm, bstart
+            kd.tip_p, kd.tip_n, kd.anc, kd.anc_slot, kd.fcols, kd.n_fcols)
 
 
 def kernel_data(hand: Hand) -> KernelData:
@@ -123,14 +94,13 @@ def kernel_data(hand: Hand) -> KernelData:
         anc_slot[f, : len(joints)] = [cols.index(int(leader[j])) for j in joints]
         fcols[f, : len(cols)] = cols
         n_fcols[f] = len(cols)
-    bperm, bstart = joint_blocks(fcols, n_fcols, d)
     data = KernelData(
         parent=tree.parent.astype(np.int64), M=np.ascontiguousarray(M),
         pl=np.ascontiguousarray(tree.placement[:, :3, 3]),
         axis=np.ascontiguousarray(tree.axis, dtype=float), travel=np.ascontiguousarray(travel),
         prism=tree.prismatic.astype(np.bool_), leader=leader.astype(np.int64), mult=mult.astype(float),
         offset=tree.b.astype(float), tip_joint=tip_joint, tip_p=tip_p, tip_n=tip_n, anc=anc, anc_slot=anc_slot,
-        fcols=fcols, n_fcols=n_fcols, bperm=bperm, bstart=bstart,
+        fcols=fcols, n_fcols=n_fcols,
     )
     hand.info["ik_kernel"] = (key, data)
     return data
@@ -316,59 +286,6 @@ def _cholesky_solve(A, b, out, L):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, fastmath=True, nogil=True)
-def _arrow_solve(A, b, out, bperm, bstart, Cb, Lb, inv, Y, S, L6, r6, s6):  # type: ignore[no-untyped-def]
-    """Solve A out = b for the normal equations' symmetric positive definite A (D, D), D = 6 + d, whose joint
-    part A[6:, 6:] is block diagonal in the blocks (bperm, bstart) (:func:`joint_blocks`): each block C is
-    factored on its own, Y = C^-1 [A[6:, :6] | b[6:]] over it, the root twist solves the 6 x 6 Schur complement
-    S = A[:6, :6] - sum B Y, and the joints follow from Y. The dense solve's result to rounding, in a few
-    block-sized factorisations instead of one of size D. Scratch: Cb, Lb (bmax, bmax), inv (bmax,), Y (d, 7),
-    S, L6 (6, 6), r6, s6 (6,)."""
-    for a in range(6):
-        r6[a] = b[a]
-        for c in range(6):
-            S[a, c] = A[a, c]
-    for q in range(bstart.shape[0] - 1):
-        s0, m = bstart[q], bstart[q + 1] - bstart[q]
-        for i in range(m):
-            gi = 6 + bperm[s0 + i]
-            for j in range(i + 1):
-                acc = A[gi, 6 + bperm[s0 + j]]
-                for e in range(j):
-                    acc -= Lb[i, e] * Lb[j, e]
-                if i == j:
-                    Lb[i, i] = np.sqrt(max(acc, 1e-300))
-                    inv[i] = 1.0 / Lb[i, i]
-                else:
-                    Lb[i, j] = acc * inv[j]
-        for c in range(7):  # the block's right-hand sides: A[block, c] for the twist's columns, then b[block]
-            for i in range(m):
-                gi = 6 + bperm[s0 + i]
-                acc = A[gi, c] if c < 6 else b[gi]
-                for e in range(i):
-                    acc -= Lb[i, e] * Cb[e, 0]
-                Cb[i, 0] = acc * inv[i]
-            for i in range(m - 1, -1, -1):
-                acc = Cb[i, 0]
-                for e in range(i + 1, m):
-                    acc -= Lb[e, i] * Y[s0 + e, c]
-                Y[s0 + i, c] = acc * inv[i]
-        for a in range(6):
-            for i in range(m):
-                ba = A[a, 6 + bperm[s0 + i]]
-                for c in range(6):
-                    S[a, c] -= ba * Y[s0 + i, c]
-                r6[a] -= ba * Y[s0 + i, 6]
-    _cholesky_solve(S, r6, s6, L6)
-    for a in range(6):
-        out[a] = s6[a]
-    for p in range(bperm.shape[0]):
-        acc = Y[p, 6]
-        for c in range(6):
-            acc -= Y[p, c] * s6[c]
-        out[6 + bperm[p]] = acc
-
-
-@nb.njit(cache=True, fastmath=True, nogil=True)
 def _exp_rot(w, out, K):  # type: ignore[no-untyped-def]
     """Rodrigues: rotation vector (3,) -> (3, 3) into out; K (3, 3) scratch."""
     th = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
@@ -389,9 +306,7 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
     """LM on N problems in place: R (N, 3, 3), t (N, 3), x (N, d); contacts c, outward normals m (N, k, 3).
 
     Problems starts[g] .. starts[g + 1] - 1 form group g (solved in lockstep, stopped together).
-    params = (w_n, damp0, damp_up, damp_down, done_pos_m, done_cos, stall_iterations, ok_pos, ok_cos,
-    settle_gain, settle_iterations[, dense]): with dense > 0 each step solves the normal equations in one
-    dense factorisation, else by blocks (:func:`_arrow_solve`, the default); kd: the arrays of
+    params = (w_n, damp0, damp_up, damp_down, done_pos_m, done_cos, stall_iterations); kd: the arrays of
     :class:`KernelData` as a tuple, in field order. Writes pos (N, k) tip errors, cosang (N, k) cosines of
     the pad-normal errors and iters (N,) the steps each problem took.
     """
@@ -420,15 +335,7 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
     pos_t, cos_t = np.empty(k), np.empty(k)
     Jl, Jv, Jw = np.empty((6 + dmax, 6)), np.empty((dmax, 3)), np.empty((dmax, 3))
     gidx = np.empty(6 + dmax, dtype=np.int64)
-    Hd, gd, step = np.empty((D, D)), np.empty(D), np.empty(D)
-    bperm, bstart = kd[16], kd[17]
-    bmax = 1
-    for q in range(bstart.shape[0] - 1):
-        bmax = max(bmax, bstart[q + 1] - bstart[q])
-    Cb, Lb, binv, Yb = np.empty((bmax, 1)), np.zeros((bmax, bmax)), np.empty(bmax), np.empty((max(d, 1), 7))
-    S6, L6, r6, s6 = np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6)
-    dense = params.shape[0] > 11 and params[11] > 0.0  # the one dense solve (benchmarks/ik_solve.py compares)
-    Lc = np.zeros((D, D)) if dense else np.zeros((1, 1))
+    Hd, gd, step, Lc = np.empty((D, D)), np.empty(D), np.empty(D), np.zeros((D, D))
     frozen = np.empty(D, dtype=np.bool_)
     Rot, K3, Rn, tn, xn = np.empty((3, 3)), np.zeros((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(d)
     for gi in range(G):
@@ -474,10 +381,7 @@ def lm_kernel(R, t, x, c, m, starts, iterations, lower, upper, params, kd, pos, 
                         Hd[a, b] = 0.0 if (frozen[a] or frozen[b]) else Hs[u, a, b]
                 for a in range(D):
                     Hd[a, a] += damp[u] * Hd[a, a] + 1e-12 + (1.0 if frozen[a] else 0.0)
-                if dense:
-                    _cholesky_solve(Hd, gd, step, Lc)
-                else:
-                    _arrow_solve(Hd, gd, step, bperm, bstart, Cb, Lb, binv, Yb, S6, L6, r6, s6)
+                _cholesky_solve(Hd, gd, step, Lc)
                 for a in range(D):
                     step[a] = -step[a]
                 _exp_rot(step[3:6], Rot, K3)
