@@ -23,6 +23,10 @@ A case is one (object instance, hand) of the dataset's split with at least one o
 - T+shape, U+shape, B+shape (3 fingers): the same ranked lists (the network's last stage, the baseline's first
   SHAPE_LIST sets) with the sets the hand's fingertips can take first (``unigrasp.grasp.reach.shape_order``,
   what the service's network ranker does), checked by the same oracle.
+- B+net (3 fingers on): the baseline's ranking with its first NETWORK_ORDER_HEAD sets in force closure in the
+  order of the network's stage-1 point scores summed over each set (``unigrasp.grasp.baseline.by_point_scores``):
+  what the service verifies after the network's list, from NETWORK_ORDER_FINGERS fingers on; B+net+shape (3
+  fingers): that list's first SHAPE_LIST sets in shape order.
 
 The network runs in PyTorch from the checkpoints; `unigrasp export` checks that ONNX Runtime gives the
 same scores (1e-4) and top-10 sets, so the shipped graphs rank as measured here.
@@ -137,6 +141,11 @@ class Network:
 
     def stages(self, points: np.ndarray, normals: np.ndarray, feature: np.ndarray) -> list[np.ndarray]:
         """Per stage s = 1..N the ranked sets (K_s', s) that passed the masks, best first."""
+        return self.run(points, normals, feature)[0]
+
+    def run(self, points: np.ndarray, normals: np.ndarray, feature: np.ndarray
+            ) -> tuple[list[np.ndarray], np.ndarray]:
+        """:meth:`stages` and stage 1's logit per point (L,), the graph's ``point_scores``."""
         from model_export.graphs import model_args
         from unigrasp.inference.network_io import MASKED_BELOW, network_inputs
 
@@ -149,7 +158,7 @@ class Network:
         for s in range(2, self.n + 1):
             sets, scores = out[f"sets{s}"][0].numpy(), out[f"scores{s}"][0].numpy()
             ranked.append(sets[scores > MASKED_BELOW])
-        return ranked
+        return ranked, out["logits1"][0].numpy()
 
 
 def pick_cases(refs: list[Any], max_cases: int) -> list[Any]:
@@ -190,11 +199,16 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from training.data.hands import load_dataset_hand
     from training.data.samples import load_sample
     from training.train_pssn import hand_features
-    from unigrasp.grasp.baseline import rank_baseline
+    from unigrasp.grasp.baseline import by_point_scores, rank_baseline
     from unigrasp.grasp.oracle import Cloud, validate
     from unigrasp.grasp.reach import FINGERS as SHAPE_FINGERS
     from unigrasp.grasp.reach import shape_order
-    from unigrasp.inference.predictor import PLANE_AWARE_FINGERS, SERVICE_CANDIDATES, SERVICE_CANDIDATES_MANY
+    from unigrasp.inference.predictor import (
+        NETWORK_ORDER_HEAD,
+        PLANE_AWARE_FINGERS,
+        SERVICE_CANDIDATES,
+        SERVICE_CANDIDATES_MANY,
+    )
 
     cfg = json.loads((Path(args.dataset) / "config.json").read_text())
     train_hands, held_hands = set(cfg["train_hands"]), set(cfg["held_out_hands"])
@@ -224,7 +238,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                 kind = "T" if ref.hand in train_hands else "U" if ref.hand in held_hands else "T"
                 row = rows.setdefault(f"{n}|{split}|{kind} {ref.hand}", Tally())
                 t0 = time.perf_counter()
-                ranked = net.stages(s.points, s.normals, feature(ref.hand))
+                ranked, point_scores = net.run(s.points, s.normals, feature(ref.hand))
                 row.seconds.append(time.perf_counter() - t0)
                 row.cases += 1
                 for st, sets in enumerate(ranked, start=1):
@@ -263,10 +277,16 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                     lab = label_hits(s.points, top, s.positives[n - 1])
                     b.add(f"s{n}_label_top1", bool(lab[:1].any()))
                     b.add(f"s{n}_label_top10", bool(lab.any()))
+                    ordered = by_point_scores(rk, point_scores, NETWORK_ORDER_HEAD)
+                    if n >= 3:  # the service's fallback after the network's list (from NETWORK_ORDER_FINGERS)
+                        rows.setdefault(f"{n}|{split}|B+net {ref.hand}", Tally()).case(
+                            n, oracle(hand, cloud, ordered.sets[ordered.fc][:TOP]))
                     if args.shape_order and n in SHAPE_FINGERS:
-                        head = rk.sets[rk.fc][:SHAPE_LIST]
-                        rows.setdefault(f"{n}|{split}|B+shape {ref.hand}", Tally()).case(
-                            n, oracle(hand, cloud, head[shape_order(hand, cloud.points, cloud.normals, head)][:TOP]))
+                        for tag, listed in (("B+shape", rk), ("B+net+shape", ordered)):
+                            head = listed.sets[listed.fc][:SHAPE_LIST]
+                            fit = head[shape_order(hand, cloud.points, cloud.normals, head)]
+                            row_of = rows.setdefault(f"{n}|{split}|{tag} {ref.hand}", Tally())
+                            row_of.case(n, oracle(hand, cloud, fit[:TOP]))
                 for g1, g2 in swaps:
                     if split != "test" or ref.hand != g2:  # G1 may have another finger count: a feature is a feature
                         continue

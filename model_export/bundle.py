@@ -154,9 +154,9 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
         net = PSSN(PSSNConfig(n_fingers=n, ks=ks or [256], normals_input=True, set_geometry=True,
                           masks="recall")).eval()  # as the shipped
         metrics.setdefault("untrained_normal_cosine", {})[f"pssn_{n}f"] = calibrate_untrained(net, clouds, hands)
-        nets[n] = (net, None, None)
-    for _, entry in sorted(nets.items()):
-        models.append(_export_pssn_entry(out, *entry, clouds, hand, metrics, weights=weights))
+        nets[n] = (net, None, None, None)
+    for _, (net, training, run, _card_of_entry) in sorted(nets.items()):
+        models.append(_export_pssn_entry(out, net, training, run, clouds, hand, metrics, weights=weights))
     card = _card(dataset_card)
     if accuracy is not None:
         metrics["accuracy"] = json.loads(Path(accuracy).read_text())
@@ -164,7 +164,8 @@ def export_models(out: Path, *, autoencoder: Path | None = None, pssn: list[Path
                           commands=commands)
 
 
-Loaded = tuple[PSSN, dict[str, Any] | None, dict[str, Any] | None]  # network, training config, run metrics
+#: network, training config, run metrics, the dataset card of the entry a recovered checkpoint came from
+Loaded = tuple[PSSN, dict[str, Any] | None, dict[str, Any] | None, Any]
 
 
 def _load_pssn(checkpoints: list[Path], ks: list[int] | None) -> dict[int, Loaded]:
@@ -177,9 +178,10 @@ def _load_pssn(checkpoints: list[Path], ks: list[int] | None) -> dict[int, Loade
         net.load_state_dict(ck.model)
         if cfg.n_fingers in nets:
             raise ValueError(f"two PSSN checkpoints for {cfg.n_fingers} fingers")
-        # a checkpoint recovered from a graph (model_export.recover) carries that entry's metrics
+        # a checkpoint recovered from a graph (model_export.recover) carries that entry's metrics and card
         run = _run_metrics(ckpath) or ck.config.get("recovered_metrics")
-        nets[cfg.n_fingers] = (net, ck.config, run)
+        training = {k: v for k, v in ck.config.items() if k != "recovered_dataset_card"}
+        nets[cfg.n_fingers] = (net, training, run, ck.config.get("recovered_dataset_card"))
     return nets
 
 
@@ -252,8 +254,9 @@ def add_models(out: Path, pssn: list[Path], *, ks: list[int] | None = None, data
     clouds = fixture_clouds()
     nets = _load_pssn(pssn, ks)
     card = _card(dataset_card)
-    added = [_export_pssn_entry(out, *entry, clouds, hand, metrics, weights=weights, dataset_card=card)
-             for _, entry in sorted(nets.items())]
+    added = [_export_pssn_entry(out, net, training, run, clouds, hand, metrics, weights=weights,
+                                dataset_card=card if card is not None else own)
+             for _, (net, training, run, own) in sorted(nets.items())]
     kept = [m for m in manifest["models"] if m["role"] != SHARED_ROLE
             and not (m["role"] == "pssn" and m.get("n_fingers") in nets)]
     if accuracy is not None:

@@ -22,15 +22,15 @@ def model_args(feeds: dict[str, np.ndarray]) -> tuple[torch.Tensor, list[torch.T
 
 class PSSNGraph(nn.Module):
     """points (B, L, 3), hand (B, 768), [point_normals (B, L, 3)], centres1..centres5 -> sets (B, K, n),
-    scores (B, K), normals (B, L, 3)."""
+    scores (B, K), normals (B, L, 3), point_scores (B, L) (stage 1's logits)."""
 
     def __init__(self, model: PSSN) -> None:
         super().__init__()
         self.model = model
 
     def forward(self, points: torch.Tensor, hand: torch.Tensor, *rest: torch.Tensor
-                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+                ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """rest: (normals, centres...) for a network with ``normals_input``, else (centres...)."""
         normals, centres = (rest[0], rest[1:]) if self.model.cfg.normals_input else (None, rest)
         out = self.model(points, list(centres), hand, normals=normals)
-        return out["sets"], out["scores"], out["normals"]
+        return out["sets"], out["scores"], out["normals"], out["logits1"]

@@ -96,18 +96,19 @@ def same_set_error(sets: np.ndarray, scores: np.ndarray, ref_sets: np.ndarray, r
 
 def pssn_parity(model: PSSN, path: Path, clouds: dict[str, tuple[np.ndarray, np.ndarray]], hand: np.ndarray
                 ) -> dict[str, Any]:
-    """Run both on every cloud (batch of one) -> {max_score_error, max_normal_error, top10_equal (exactly),
-    top10_equal_up_to_ties (:func:`top_sets_agree`, what ok asks), unmasked,
-    ort_ms, ok}: scores compared where the masks let a set through, normals everywhere."""
+    """Run both on every cloud (batch of one) -> {max_score_error, max_normal_error, max_point_score_error,
+    top10_equal (exactly), top10_equal_up_to_ties (:func:`top_sets_agree`, what ok asks), unmasked,
+    ort_ms, ok}: scores compared where the masks let a set through, normals and point scores everywhere (a
+    graph without the point-score output, exported before it existed, has no point error: None)."""
     from unigrasp.inference.network_io import network_inputs
 
     sess = session(path)
     model.eval()
-    errs, nerrs, same, agree, unmasked, ms = [], [], [], [], [], []
+    errs, nerrs, perrs, same, agree, unmasked, ms = [], [], [], [], [], [], []
     with_normals = model.cfg.normals_input
     for pts, nrm in clouds.values():
         feeds = network_inputs(pts, hand, model.cfg.encoder.npoints, nrm if with_normals else None)
-        sets, scores, normals = sess.run(None, feeds)
+        sets, scores, normals, *rest = sess.run(None, feeds)
         t0 = time.perf_counter()
         sess.run(None, feeds)
         ms.append((time.perf_counter() - t0) * 1e3)
@@ -116,14 +117,19 @@ def pssn_parity(model: PSSN, path: Path, clouds: dict[str, tuple[np.ndarray, np.
             out = model(points, centres, hand_t, normals=normals_t)
         ref_sets, ref_scores = out["sets"][0].numpy(), out["scores"][0].numpy()
         nerrs.append(float(np.abs(normals[0] - out["normals"][0].numpy()).max()))
+        if rest:
+            perrs.append(float(np.abs(rest[0][0] - out["logits1"][0].numpy()).max()))
         ok = ref_scores > MASKED_BELOW
         unmasked.append(int(ok.sum()))
         errs.append(same_set_error(sets[0], scores[0], ref_sets, ref_scores))
         same.append(top_sets(sets[0], scores[0]) == top_sets(ref_sets, ref_scores))
         agree.append(top_sets_agree(sets[0], scores[0], ref_sets, ref_scores))
+    perr = max(perrs) if perrs else None
     return {"clouds": list(clouds), "max_score_error": max(errs), "max_normal_error": max(nerrs),
-            "top10_equal": all(same), "top10_equal_up_to_ties": all(agree), "unmasked": unmasked, "ort_ms": ms,
-            "ok": max(errs) <= SCORE_TOL and max(nerrs) <= NORMAL_TOL and all(agree)}
+            "max_point_score_error": perr, "top10_equal": all(same), "top10_equal_up_to_ties": all(agree),
+            "unmasked": unmasked, "ort_ms": ms,
+            "ok": max(errs) <= SCORE_TOL and max(nerrs) <= NORMAL_TOL and (perr is None or perr <= SCORE_TOL)
+            and all(agree)}
 
 
 def encoder_parity(encoder: GripperEncoder, path: Path, clouds: np.ndarray) -> dict[str, Any]:

@@ -48,8 +48,9 @@ def recover_pssn(folder: Path, file: str) -> tuple[PSSN, dict[str, Any]]:
 
 def write_recovered(folder: Path, file: str, out: Path) -> dict[str, Any]:
     """The checkpoint of ``folder/file`` at ``out``, once its weights pass the parity test (else SystemExit);
-    its config is the entry's training config with the entry's model config, where it came from, and the
-    entry's training metrics (``recovered_metrics``: an export of it records them). -> the parity result."""
+    its config is the entry's training config with the entry's model config, where it came from, the
+    entry's training metrics (``recovered_metrics``: an export of it records them) and its dataset card
+    (``recovered_dataset_card``: an export of it without ``--dataset-card`` keeps it). -> the parity result."""
     net, entry = recover_pssn(folder, file)
     par = pssn_parity(net, folder / file, fixture_clouds(), fixture_hand_feature(folder))
     print(f"parity against {file}: max score error {par['max_score_error']:.3g}, "
@@ -57,8 +58,11 @@ def write_recovered(folder: Path, file: str, out: Path) -> dict[str, Any]:
     if not par["ok"]:
         raise SystemExit("the recovered weights do not reproduce the graph: no checkpoint written")
     training = dict(entry.get("training") or {})
-    config = {**training, "model": entry["config"], "recovered_from": f"{folder / file} (sha256 {entry['sha256']})",
-              "recovered_metrics": entry.get("training_metrics")}
+    source = f"{folder / file} (sha256 {entry['sha256']})"
+    if training.get("recovered_from"):  # a network recovered before (grown from another graph): keep its origin
+        source += f", itself from {training['recovered_from']}"
+    config = {**training, "model": entry["config"], "recovered_from": source,
+              "recovered_metrics": entry.get("training_metrics"), "recovered_dataset_card": entry.get("dataset_card")}
     Checkpoint("pssn", config, net.state_dict()).save(out)
     return par
 

@@ -101,3 +101,25 @@ def test_plan_cli_refuses_bad_input(tmp_path: Path) -> None:
     assert r.exit_code == 2
     r = CliRunner().invoke(app, ["grasp", "plan", "panda-hand", str(bad), "--support-plane", "0,0,0,1", "-o", "x"])
     assert r.exit_code == 2 and "support-plane" in r.output
+
+
+def test_by_point_scores_orders_the_head_in_closure_by_summed_point_scores() -> None:
+    """The baseline's head in the order of its sets' summed point scores (the network's stage-1 logits, as the
+    service's fallback after the network's list): the head counts sets in force closure, those not in closure
+    among them move with it, the tail keeps its order, and the scores stay non-increasing."""
+    from unigrasp.grasp.baseline import Ranking, by_point_scores
+
+    sets = np.array([[0, 1], [2, 3], [4, 5], [6, 7], [8, 9], [1, 2]])
+    fc = np.array([True, False, True, True, True, True])
+    quality = np.array([0.9, 0.8, 0.7, 0.6, 0.5, 0.4])
+    r = Ranking(sets, quality.copy(), fc, quality, 6, "baseline")
+    points = np.zeros(10)
+    points[[6, 7]] = 5.0  # set 3 sums highest, then set 1 (not in closure), then set 2
+    points[[2, 3]] = 2.0
+    points[[4, 5]] = 1.0
+    out = by_point_scores(r, points, head=3)  # the first 3 in closure: rows 0, 2, 3 (and row 1 among them)
+    assert out.sets.tolist() == [[6, 7], [2, 3], [4, 5], [0, 1], [8, 9], [1, 2]]
+    assert out.fc.tolist() == [True, False, True, True, True, True]
+    assert out.quality.tolist() == [0.6, 0.8, 0.7, 0.9, 0.5, 0.4]
+    assert (np.diff(out.scores) <= 0).all() and out.source == "baseline" and out.enumerated == 6
+    assert by_point_scores(r, points, head=1) is r  # nothing to reorder

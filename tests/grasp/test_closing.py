@@ -229,6 +229,40 @@ def test_a_network_list_without_grasps_is_followed_by_the_baseline(box: Cloud) -
     assert pred.stats.collision_free >= 3
 
 
+def test_after_the_network_the_baseline_head_goes_in_the_network_point_order(box: Cloud) -> None:
+    """From NETWORK_ORDER_FINGERS fingers on, the baseline's first ranking after the network's list has its head
+    in the order of the network's stage-1 point scores (``by_point_scores``; for 3 fingers before the shape
+    order); with fewer fingers, or a graph without point scores, it is the baseline's own order."""
+    from unigrasp.grasp.baseline import by_point_scores
+    from unigrasp.inference.hands import prepare_hand
+    from unigrasp.inference.predictor import NETWORK_ORDER_FINGERS, NETWORK_ORDER_HEAD, AfterNetwork, BaselineRanker
+
+    assert NETWORK_ORDER_FINGERS == 3
+    scores = np.random.default_rng(0).normal(size=len(box.points))
+    for name in ("allegro", "allegro-3f", "panda-hand"):
+        prepared = prepare_hand(load_catalog_hand(name))
+        k = prepared.hand.n_fingers
+        listed = Ranking(np.zeros((0, k), dtype=np.int64), np.zeros(0), np.zeros(0, dtype=bool), np.zeros(0), 0)
+        plain = AfterNetwork(prepared, box, support_plane=TABLE).next(listed, 0)
+        got = AfterNetwork(prepared, box, support_plane=TABLE, point_scores=scores).next(listed, 0)
+        assert plain is not None and got is not None and len(plain.sets) > NETWORK_ORDER_HEAD // 4
+        if k < NETWORK_ORDER_FINGERS:
+            assert np.array_equal(got.sets, plain.sets)
+            continue
+        assert not np.array_equal(got.sets, plain.sets)
+        if k == 3:  # point order, then the shape order (whose misfits allegro-3f keeps: its index is not dense)
+            raw = BaselineRanker(shape_order=False).rank(prepared, box, seed=0)
+            again = BaselineRanker(shape_order=False).rank(prepared, box, seed=0, point_scores=scores)
+            assert np.array_equal(again.sets, by_point_scores(raw, scores, NETWORK_ORDER_HEAD).sets)
+            ordered = BaselineRanker().rank(prepared, box, seed=0, point_scores=scores)
+            assert np.array_equal(got.sets, ordered.sets)
+            continue
+        assert np.array_equal(got.sets, by_point_scores(plain, scores, NETWORK_ORDER_HEAD).sets)
+        head = got.sets[got.fc][:10]
+        assert (np.diff(scores[head].sum(axis=1)) <= 1e-12).all()  # best summed point score first
+        assert sorted(map(tuple, got.sets.tolist())) == sorted(map(tuple, plain.sets.tolist()))
+
+
 def test_pose_rotations_point_the_approach_and_roll_about_it() -> None:
     rng = np.random.default_rng(0)
     a = np.array([0.0, 0.0, 1.0])

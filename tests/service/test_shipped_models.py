@@ -101,6 +101,28 @@ def test_the_shipped_network_ranks_a_box_for_catalog_hands(objects: dict[str, Ob
     assert np.linalg.norm(features[0] - features[1]) > 1e-3  # two different hands, two different features
 
 
+def test_the_shipped_graphs_from_three_fingers_on_score_every_point(objects: dict[str, Obj]) -> None:
+    """The 3- to 5-finger graphs' ``point_scores`` output is stage 1's logit per point: every member of every
+    set they return is among the K1 best-scored points (stage 1's list is the later stages' pool). The 2-finger
+    graph, exported before that output, has none; its ranker still runs."""
+    from service.models import load_models
+
+    ranker = load_models(MODELS).rankers["pssn"]
+    cloud = objects["box"]
+    feature = np.random.default_rng(0).normal(size=768).astype(np.float32)
+    for n, net in sorted(ranker.networks.items()):
+        sets, _, point_scores = net.run(cloud.points.astype(np.float32), feature,
+                                        cloud.normals.astype(np.float32))
+        assert len(sets) > 0 and sets.shape[1] == n
+        if n == 2:
+            assert point_scores is None
+            continue
+        assert point_scores is not None and point_scores.shape == (len(cloud.points),)
+        assert np.isfinite(point_scores).all()
+        pool = np.argsort(-point_scores)[: net.ks[0]]
+        assert np.isin(sets, pool).all(), n
+
+
 @pytest.fixture(scope="module")
 def shipped_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[UniGraspClient]:
     with models_client(MODELS, tmp_path_factory.mktemp("shipped-server")) as c:

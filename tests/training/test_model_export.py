@@ -90,14 +90,16 @@ def test_onnx_equals_torch_on_another_cloud_batch_and_size(tmp_path: Path, set_s
     cs = [sample_centres(p, net.cfg.encoder.npoints) for p in pts]
     for i in range(5):
         feeds[f"centres{i + 1}"] = np.stack([c[i] for c in cs])
-    sets, scores, normals = session(path).run(None, feeds)
+    sets, scores, normals, point_scores = session(path).run(None, feeds)
     assert sets.shape == (2, 32, 3) and scores.shape == (2, 32) and normals.shape == (2, 1500, 3)
+    assert point_scores.shape == (2, 1500)
     with torch.no_grad():
         t = {k: torch.from_numpy(v) for k, v in feeds.items()}
         ref = net(t["points"], [t[f"centres{i + 1}"] for i in range(5)], t["hand"], normals=t["point_normals"])
     ok = ref["scores"].numpy() > MASKED_BELOW
     assert ok.sum() > 0
     assert np.abs(scores[ok] - ref["scores"].numpy()[ok]).max() <= SCORE_TOL
+    assert np.abs(point_scores - ref["logits1"].numpy()).max() <= SCORE_TOL  # stage 1's logits
     for b in range(2):
         top = lambda s, c: {tuple(sorted(x)) for x in s[c > MASKED_BELOW][:10].tolist()}  # noqa: E731
         assert top(sets[b], scores[b]) == top(ref["sets"][b].numpy(), ref["scores"][b].numpy())

@@ -95,7 +95,8 @@ SOURCE = "baseline"
 @dataclass
 class Ranking:
     """Contact sets best first. sets : (K, k) cloud indices; scores : (K,); fc, quality : (K,) force closure;
-    source : the ranker that made it, given to its grasps by :func:`verify_rankings` ("" leaves them as they are)."""
+    source : the ranker that made it, given to its grasps by :func:`verify_rankings` ("" leaves them as they are);
+    point_scores : (L,) a score per cloud point where the ranker has one (the network's stage 1), else None."""
 
     sets: np.ndarray
     scores: np.ndarray
@@ -103,6 +104,7 @@ class Ranking:
     quality: np.ndarray
     enumerated: int
     source: str = ""
+    point_scores: np.ndarray | None = None
 
 
 def draw_sets(L: int, k: int, n: int, seed: int) -> np.ndarray:
@@ -278,6 +280,20 @@ def excluding(ranking: Ranking, ranked: np.ndarray) -> Ranking:
     q = ranking.quality[keep]
     return Ranking(ranking.sets[keep], np.minimum.accumulate(q) if len(q) else q, ranking.fc[keep], q,
                    ranking.enumerated, ranking.source)
+
+
+def by_point_scores(ranking: Ranking, point_scores: np.ndarray, head: int) -> Ranking:
+    """``ranking`` with its first ``head`` sets in force closure (and those not in closure among them) in the
+    order of the sum of their points' ``point_scores`` (L,), highest first (stable), the rest after them as
+    they were; the scores made non-increasing along it (a running minimum), as every ranker's."""
+    closed = np.flatnonzero(ranking.fc)
+    if len(closed) < 2 or head < 2:
+        return ranking
+    n = int(closed[min(head, len(closed)) - 1]) + 1
+    total = np.asarray(point_scores, dtype=float)[ranking.sets[:n]].sum(axis=1)
+    order = np.concatenate([np.argsort(-total, kind="stable"), np.arange(n, len(ranking.sets))])
+    return Ranking(ranking.sets[order], np.minimum.accumulate(ranking.scores[order]), ranking.fc[order],
+                   ranking.quality[order], ranking.enumerated, ranking.source)
 
 
 class Later(Protocol):

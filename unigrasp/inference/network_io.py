@@ -5,7 +5,8 @@ unit outward normals (only a network trained with ``normals_input`` has this inp
 ``centresN`` (B, npoints[l]) int64, the farthest-point samples of each set-abstraction level as indices
 into the level below (computed here, outside the graph: see training/models/pointnet2.py for why).
 Outputs: ``sets`` (B, K, n) int64 cloud indices best first, ``scores`` (B, K) float32 logits
-(:data:`MASKED_LOGIT` where a set failed the masks) and ``normals`` (B, L, 3) float32 predicted normals.
+(:data:`MASKED_LOGIT` where a set failed the masks), ``normals`` (B, L, 3) float32 predicted normals and
+``point_scores`` (B, L) float32, stage 1's logit of every point (graphs exported before session 28, 2026-12-24, lack it).
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ MASKED_BELOW = -1.0e8
 ENCODER_INPUT = "clouds"
 ENCODER_OUTPUT = "feature"
 
-OUTPUTS = ("sets", "scores", "normals")
+#: Stage 1's logit per point: how much the network would start a set there (:data:`OUTPUTS`' last).
+POINT_SCORES_OUTPUT = "point_scores"
+OUTPUTS = ("sets", "scores", "normals", POINT_SCORES_OUTPUT)
 #: The input of the cloud's normals (ONNX names are unique across inputs and outputs: not "normals").
 NORMALS_INPUT = "point_normals"
 

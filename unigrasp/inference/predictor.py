@@ -20,7 +20,15 @@ from unigrasp.clouds.check import check_cloud, check_units
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
-from unigrasp.grasp.baseline import SHAPE_HEAD, LaterRankings, Ranking, excluding, rank_baseline, verify_rankings
+from unigrasp.grasp.baseline import (
+    SHAPE_HEAD,
+    LaterRankings,
+    Ranking,
+    by_point_scores,
+    excluding,
+    rank_baseline,
+    verify_rankings,
+)
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.reach import in_shape_order
 from unigrasp.grasp.response import Grasp
@@ -50,6 +58,14 @@ SERVICE_CANDIDATES_MANY = 500
 #: without (p50 2034 against 2617 ms); panda-hand (p50 609 against 435 ms) and allegro-3f (1088 against
 #: 960 ms) paid for the table test in their ranking and found as many (the verifier sees the plane anyway).
 PLANE_AWARE_FINGERS = 4
+#: After the network's list, the baseline's first NETWORK_ORDER_HEAD sets in force closure go in the order of
+#: the network's stage-1 point scores summed over each set's points (:func:`by_point_scores`; for 3 fingers then
+#: in shape order), from NETWORK_ORDER_FINGERS fingers on (a graph without point scores, the 2-finger one, leaves
+#: the baseline's order). Chosen on the catalog hands of the choosing builds (docs/RESULTS.md "Network order of
+#: the baseline's sets"), Top1 of the first set: allegro-3f 13.5 -> 63.1 %, jaco-3f 9.4 -> 20.8, robotiq-3f
+#: 10.8 -> 21.6 (in shape order both ways), the allegro 13.3 -> 36.7, the Shadow 3.8 -> 15.4.
+NETWORK_ORDER_FINGERS = 3
+NETWORK_ORDER_HEAD = 256
 
 
 @dataclass
@@ -65,13 +81,18 @@ class BaselineRanker:
     drop_misfits: bool = True  # and those that do not fit left out, where the shape index covers the hand
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
-             support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+             support_plane: tuple[np.ndarray, float] | None = None, point_scores: np.ndarray | None = None
+             ) -> Ranking:
         """For hands of PLANE_AWARE_FINGERS or more the hand's own sets are those it can take from above
-        ``support_plane`` (when given); with fewer the plane is left to the verifier."""
+        ``support_plane`` (when given); with fewer the plane is left to the verifier. ``point_scores`` (L,),
+        where given: the first NETWORK_ORDER_HEAD sets in force closure go in the order of their summed point
+        scores (:func:`by_point_scores`) before the shape order."""
         k = prepared.hand.n_fingers
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
         plane = support_plane if k >= PLANE_AWARE_FINGERS else None
         ranking = rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
+        if point_scores is not None:
+            ranking = by_point_scores(ranking, point_scores, NETWORK_ORDER_HEAD)
         return (in_shape_order(prepared.hand, cloud, ranking, SHAPE_HEAD, drop=self.drop_misfits) if self.shape_order
                 else ranking)
 
@@ -89,13 +110,17 @@ class AfterNetwork:
     baseline's ranking less the sets the network ranked, then the baseline's own later rankings. So method
     pssn finds no fewer grasps than the baseline would in what is left of the budget; each grasp's ``source``
     says which ranked it. Measured 2026-12-21 (docs/RESULTS.md "Service"): without it, the network's 256 sets
-    held a median of 0.5 valid grasps for jaco-3f and 1 for robotiq-3f, where the baseline found 10 and 5.5."""
+    held a median of 0.5 valid grasps for jaco-3f and 1 for robotiq-3f, where the baseline found 10 and 5.5.
+    ``point_scores`` (L,): the network's stage-1 scores; from NETWORK_ORDER_FINGERS fingers on, the baseline's
+    first ranking's head goes in their order (:func:`unigrasp.grasp.baseline.by_point_scores`, before the shape
+    order of 3 fingers)."""
 
     prepared: PreparedHand
     cloud: Cloud
     seed: int = 0
     support_plane: tuple[np.ndarray, float] | None = None
     baseline: BaselineRanker = field(default_factory=BaselineRanker)
+    point_scores: np.ndarray | None = None
     _later: LaterRankings | None = None
 
     def left(self) -> bool:
@@ -105,7 +130,9 @@ class AfterNetwork:
         if self._later is None:  # ``last`` is the network's ranking
             plane = self.support_plane
             self._later = self.baseline.later(self.prepared, self.cloud, seed=self.seed, support_plane=plane)
-            first = self.baseline.rank(self.prepared, self.cloud, seed=self.seed, support_plane=plane)
+            order = self.point_scores if self.prepared.hand.n_fingers >= NETWORK_ORDER_FINGERS else None
+            first = self.baseline.rank(self.prepared, self.cloud, seed=self.seed, support_plane=plane,
+                                       point_scores=order)
             return excluding(first, last.sets)
         return self._later.next(last, found)
 
@@ -177,6 +204,7 @@ def predict(
     quick_first: bool = True,
     fallback: bool = True,
     search_unreached: bool = False,
+    network_order: bool = True,
 ) -> Prediction:
     """Up to ``top_k`` grasps of one cloud, IK-verified unless ``ik`` is False.
 
@@ -191,7 +219,9 @@ def predict(
     ``fallback``: a ranker other than the baseline is followed by the baseline's ranking while grasps are
     missing and time is left (:class:`AfterNetwork`). Unless ``search_unreached``, such a ranker's list gets
     no full search when the quick pass's IK solved none of its sets (``verify_ranked(search_unreached=False)``:
-    the list is out of the hand's reach, and the baseline's sets come next).
+    the list is out of the hand's reach, and the baseline's sets come next). ``network_order``: the baseline's
+    sets after the network's list go in the order of the network's point scores (:class:`AfterNetwork`, from
+    NETWORK_ORDER_FINGERS fingers on, where the graph has them); False keeps the baseline's own order.
     """
     t0 = time.perf_counter()
     deadline = (t0 if started is None else started) + timeout_s
@@ -206,7 +236,8 @@ def predict(
         # left to find; after the network's list, the baseline's (AfterNetwork).
         later = (ranker.later(prepared, pre.cloud, seed=seed, support_plane=support_plane)
                  if isinstance(ranker, BaselineRanker) else
-                 AfterNetwork(prepared, pre.cloud, seed=seed, support_plane=support_plane) if fallback else None)
+                 AfterNetwork(prepared, pre.cloud, seed=seed, support_plane=support_plane,
+                              point_scores=ranking.point_scores if network_order else None) if fallback else None)
         done = verify_rankings(prepared.hand, pre.cloud, ranking, later, top_k=top_k, deadline=deadline,
                                support_plane=support_plane, seed=seed,
                                first_batch=first_batch_for(top_k) if first_batch is None else first_batch or None,

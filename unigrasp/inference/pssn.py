@@ -8,7 +8,7 @@ the cloud's normals (``closure_of``), so the IK filter gets them in rank order.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -67,19 +67,27 @@ class PSSNNetwork:
     def __call__(self, points: np.ndarray, hand: np.ndarray, normals: np.ndarray | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
         """points (L, 3), hand (768,), normals (L, 3) unit (used by a graph that takes them) -> sets (K, n)
-        int cloud indices, scores (K,) of the unmasked sets, best first. A cloud with fewer points than K1
-        is padded by repeating points (a repeated point fails every mask, so no set uses one twice)."""
+        int cloud indices, scores (K,) of the unmasked sets, best first (:meth:`run`'s first two)."""
+        sets, scores, _ = self.run(points, hand, normals)
+        return sets, scores
+
+    def run(self, points: np.ndarray, hand: np.ndarray, normals: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """As :meth:`__call__`, and stage 1's logit of each of the L points (None from a graph exported
+        without that output). A cloud with fewer points than K1 is padded by repeating points (a repeated
+        point fails every mask, so no set uses one twice)."""
         L = len(points)
         index = np.resize(np.arange(L), max(L, self.ks[0]))
         if self.takes_normals and normals is None:
             raise ValueError(f"{self.model.name} takes the cloud's normals")
         nrm = np.asarray(normals)[index] if self.takes_normals and normals is not None else None
-        sets, scores, _ = self.session.run(None, network_inputs(points[index], hand, self.npoints, nrm))
+        sets, scores, _, *rest = self.session.run(None, network_inputs(points[index], hand, self.npoints, nrm))
         sets, scores = index[sets[0]], scores[0]
         keep = scores > MASKED_BELOW
         sets, scores = sets[keep], scores[keep]
         distinct = (np.diff(np.sort(sets, axis=1), axis=1) > 0).all(axis=1)
-        return sets[distinct].astype(np.int64), scores[distinct].astype(np.float64)
+        point_scores = np.asarray(rest[0][0][:L], dtype=np.float64) if rest else None  # index[:L] is 0..L-1
+        return sets[distinct].astype(np.int64), scores[distinct].astype(np.float64), point_scores
 
 
 @dataclass
@@ -117,10 +125,11 @@ class PSSNRanker:
             if self.embedder is None:
                 raise MethodUnavailableError("this hand has no feature and the deployment no gripper encoder")
             prepared.embedding = np.asarray(self.embedder.embed(prepared.clouds), dtype=np.float32)
-        sets, scores = self.networks[n](cloud.points.astype(np.float32), prepared.embedding,
-                                        cloud.normals.astype(np.float32))
+        sets, scores, point_scores = self.networks[n].run(cloud.points.astype(np.float32), prepared.embedding,
+                                                          cloud.normals.astype(np.float32))
         fc, quality = closure_of(cloud, sets)
         ranking = Ranking(sets, scores, fc, quality, len(sets), "pssn")
         # the sets the hand's fingertips can take first (unigrasp.grasp.reach.shape_order)
-        return (in_shape_order(prepared.hand, cloud, ranking, drop=self.drop_misfits) if self.shape_order
-                else ranking)
+        if self.shape_order:
+            ranking = in_shape_order(prepared.hand, cloud, ranking, drop=self.drop_misfits)
+        return replace(ranking, point_scores=point_scores)
