@@ -3,8 +3,10 @@
 Reads the results/*.json that benchmarks/accuracy.py wrote for the shipped models on one dataset (one file per
 finger count, or one with both) and writes, per hand, the last stage's Top1 and Top10 of the network, of the
 network's list in the service's order (for 3 fingers: the hand's shape order, the +shape rows), of the
-baseline and of the baseline in shape order, each Top1 with its 95 % Wilson interval, and the served order's
-Top1 less the baseline's; a table in docs/RESULTS.md and a bar chart (``--png``)::
+baseline, of the baseline in shape order and of the baseline in the network's order (from 3 fingers: the
+B+net+shape or B+net rows, where the file has them; what the service verifies after the network's list), each
+Top1 with its 95 % Wilson interval, and the served order's Top1 less the baseline's; a table in docs/RESULTS.md
+and a bar chart (``--png``)::
 
     python benchmarks/final_test.py --section "Final test" --name final_test --png docs/network/final_test.png \\
         results/accuracy_s22_final_2f.json results/accuracy_s22_final_3f.json \\
@@ -61,10 +63,11 @@ def collect(files: list[Path], chosen: list[Path]) -> dict[str, object]:
         served = last_stage(rows, served_key) or net
         base = last_stage(rows, f"{n}|test|B {hand}")
         base_shape = last_stage(rows, f"{n}|test|B+shape {hand}")
+        base_net = last_stage(rows, f"{n}|test|B+net+shape {hand}") or last_stage(rows, f"{n}|test|B+net {hand}")
         entry: dict[str, object] = {"hand": hand, "kind": kind, "fingers": int(n), "cases": net["cases"],
                                     "network": net, "served": served, "served_is_shape": served is not net,
-                                    "baseline": base, "baseline_shape": base_shape}
-        for r in (net, served, base, base_shape):
+                                    "baseline": base, "baseline_shape": base_shape, "baseline_network_order": base_net}
+        for r in (net, served, base, base_shape, base_net):
             if r is not None:
                 if r["cases"] != net["cases"]:
                     raise ValueError(f"{hand}: rows on different cases ({r['cases']} against {net['cases']})")
@@ -91,14 +94,15 @@ def markdown(result: dict[str, object]) -> str:
     hands: list[dict] = result["hands"]  # type: ignore[assignment]
     chosen = any("chosen_on" in e for e in hands)
     head = ["hand", "cases", "network", "served order", "baseline", "baseline, shape order",
-            "served - baseline, Top1"] + (["served Top1 where chosen (cases)"] if chosen else [])
+            "baseline, network order", "served - baseline, Top1"]
+    head += ["served Top1 where chosen (cases)"] if chosen else []
     lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     for e in hands:
         served = e["served"] if e["served_is_shape"] else None
         diff = e.get("served_minus_baseline")
         cells = [f"{e['kind']} {e['hand']}", str(e["cases"]), _cell(e["network"]),
                  _cell(served) if served else "as network", _cell(e["baseline"]), _cell(e["baseline_shape"]),
-                 "-" if diff is None else f"{100 * diff:+.1f}"]
+                 _cell(e.get("baseline_network_order")), "-" if diff is None else f"{100 * diff:+.1f}"]
         if chosen:
             c = e.get("chosen_on")
             cells.append("-" if c is None else f"{100 * c['top1']:.1f} ({c['cases']})")
@@ -106,8 +110,10 @@ def markdown(result: dict[str, object]) -> str:
     lines += ["", "Last stage Top1 [its 95 % Wilson interval] / Top10, % of the cases; every row on "
               + ", ".join(f"`{d}`" for d in result["datasets"]) + " (test split). 'served order': the network's "
               "list in the order the service checks it (3 fingers: the sets the hand's fingertips can take first, "
-              "`unigrasp.grasp.reach.shape_order`; 2 fingers: the network's own order). The intervals are per "
-              "figure: two rows on the same cases are correlated."]
+              "`unigrasp.grasp.reach.shape_order`; 2 fingers: the network's own order). 'baseline, network order': "
+              "the baseline's first 256 sets in force closure by the network's summed stage-1 point scores (3 "
+              "fingers: then in shape order), as the service verifies them after the network's list; '-' where "
+              "the file has no such row. The intervals are per figure: two rows on the same cases are correlated."]
     return "\n".join(lines)
 
 
@@ -120,16 +126,18 @@ def plot(result: dict[str, object], path: Path) -> None:
 
     hands: list[dict] = result["hands"]  # type: ignore[assignment]
     series = [("served", "network, served order"), ("baseline", "baseline")]
+    if any(e.get("baseline_network_order") for e in hands):
+        series.append(("baseline_network_order", "baseline, network order"))
     fig, ax = plt.subplots(figsize=(max(7, 0.8 * len(hands)), 4.5))
     x = np.arange(len(hands))
-    width = 0.38
+    width = 0.8 / len(series)
     for i, (key, label) in enumerate(series):
-        vals = [e[key] for e in hands]
+        vals = [e.get(key) for e in hands]
         top1 = np.array([100 * v["top1"] if v else 0.0 for v in vals])
         lo = np.array([100 * v["top1_ci"][0] if v else 0.0 for v in vals])
         hi = np.array([100 * v["top1_ci"][1] if v else 0.0 for v in vals])
-        ax.bar(x + (i - 0.5) * width, top1, width, yerr=[top1 - lo, hi - top1], capsize=2, label=label,
-               color=plt.get_cmap("tab10")(i))
+        ax.bar(x + (i - (len(series) - 1) / 2) * width, top1, width, yerr=[top1 - lo, hi - top1], capsize=2,
+               label=label, color=plt.get_cmap("tab10")(i))
     ax.set_xticks(x, [f"{e['kind']} {e['hand']} ({e['cases']})" for e in hands], fontsize=7, rotation=30,
                   ha="right")
     ax.set_ylabel("last stage Top1 (%), 95 % interval")

@@ -31,6 +31,8 @@ def test_served_order_is_the_shape_row_for_3_fingers_and_the_network_for_2(tmp_p
         "3|test|U+shape shadow-3f": {"cases": 100, "rates": _rates(3, 0.7, 0.85)},
         "3|test|B shadow-3f": {"cases": 100, "rates": _rates(3, 0.3, 0.9)},
         "3|test|B+shape shadow-3f": {"cases": 100, "rates": _rates(3, 0.4, 0.9)},
+        "3|test|B+net shadow-3f": {"cases": 100, "rates": _rates(3, 0.45, 0.9)},
+        "3|test|B+net+shape shadow-3f": {"cases": 100, "rates": _rates(3, 0.55, 0.95)},
         "3|test|swap a/b": {"cases": 100, "rates": _rates(3, 0.0, 0.0)},
     })
     chosen = _file(tmp_path / "c.json", {"3|test|U+shape shadow-3f": {"cases": 108, "rates": _rates(3, 0.8, 0.9)}},
@@ -43,7 +45,11 @@ def test_served_order_is_the_shape_row_for_3_fingers_and_the_network_for_2(tmp_p
     assert hands["shadow-3f"]["served_minus_baseline"] == pytest.approx(0.4)  # 0.7 served against B's 0.3
     assert hands["shadow-3f"]["chosen_on"]["top1"] == pytest.approx(0.8)
     assert "chosen_on" not in hands["panda-hand"]
+    # the baseline in the network's order: for 3 fingers the one the service verifies, then in shape order
+    assert hands["shadow-3f"]["baseline_network_order"]["top1"] == pytest.approx(0.55)
+    assert hands["panda-hand"]["baseline_network_order"] is None
     table = markdown(result)
+    assert "| 55.0 [" in table and "/ 95.0 | +40.0 |" in table
     assert "| U shadow-3f | 100 | 60.0 [" in table and "| +40.0 | 80.0 (108) |" in table
     assert "| T panda-hand | 40 | 75.0 [" in table and "as network" in table
 
