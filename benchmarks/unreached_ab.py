@@ -1,4 +1,6 @@
-"""The network's list searched hard or given up where the IK reaches none of it, paired request by request.
+"""Two settings of the service's network path, paired request by request: the network's list searched hard or
+given up where the IK reaches none of it (``--compare unreached``), or the baseline's sets after the network's
+list in the baseline's own order or the network's (``--compare network-order``).
 
 With ``method: pssn`` the service checks the network's ranked sets with a quick pass, and the sets it rejects
 get the oracle's full search; while grasps are missing the baseline's ranking follows (``AfterNetwork``).
@@ -10,8 +12,21 @@ machine's drift cancels out of the ratio::
 
     python benchmarks/unreached_ab.py --hands inspire-hand fourier-hand psyonic-hand g1-dex3-hand shadow allegro
 
-Hands: catalog names or the held-out hands (``unigrasp.hands.sources.heldout``). Writes
-results/unreached_ab.json and the section "Unreached network lists" of docs/RESULTS.md.
+``predict(network_order=False)`` verifies the baseline's ranking after the network's list in the baseline's order,
+``True`` (the default since session 28) with its head in the order of the network's stage-1 point scores
+(``AfterNetwork``, from 4 fingers on)::
+
+    python benchmarks/unreached_ab.py --compare network-order --hands inspire-hand fourier-hand psyonic-hand \
+        tiago-hand shadow allegro --name network_order_ab
+
+``--compare near-first``: the full search after the quick pass in rank order, or with the quick pass's near
+misses first (``unigrasp.grasp.verify.NEAR_MISS_M``, the default since session 28); every method's requests::
+
+    python benchmarks/unreached_ab.py --compare near-first --methods pssn baseline --hands shadow tiago-hand \
+        allegro inspire-hand --name near_first_ab
+
+Hands: catalog names or the held-out hands (``unigrasp.hands.sources.heldout``). Writes results/<name>.json and
+the section "Unreached network lists" (or "Network order of the baseline's sets") of docs/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -19,12 +34,39 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from common import ROOT, held_out_clouds, publish
 
+from unigrasp.grasp.verify import NEAR_MISS_M
+
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
+def _near_first(after: bool) -> dict[str, Any]:
+    """The full search's order: rank order before (NEAR_MISS_M = 0), the quick pass's near misses first after."""
+    import unigrasp.grasp.verify as verify
+
+    verify.NEAR_MISS_M = NEAR_MISS_M if after else 0.0
+    return {}
+
+
+#: --compare: the predict keywords (and module settings) of each setting, before and after; the section; what
+#: each means.
+COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
+    "unreached": (lambda after: {"search_unreached": not after}, "Unreached network lists",
+                  "'before': the network's list always gets the full search of what its quick pass rejected "
+                  "(`search_unreached=True`); 'after': not where the quick pass's IK solved none of its sets (the "
+                  "default)"),
+    "network-order": (lambda after: {"network_order": after}, "Network order of the baseline's sets",
+                      "'before': the baseline's sets after the network's list in the baseline's order "
+                      "(`network_order=False`); 'after': their first 256 in force closure in the order of the "
+                      "network's summed stage-1 point scores (the default, from 4 fingers on)"),
+    "near-first": (_near_first, "Full search order",
+                   "'before': the full search after the quick pass in rank order (`NEAR_MISS_M = 0`); 'after': "
+                   "the sets whose quick attempt came within 5 mm of every contact first, each part in rank order "
+                   "(the default)"),
+}
 
 
 def main() -> None:
@@ -33,8 +75,11 @@ def main() -> None:
     ap.add_argument("--objects", type=int, default=6, help="held-out objects (the service benchmark's clouds)")
     ap.add_argument("--rounds", type=int, default=2, help="passes over the clouds (requests = objects x rounds)")
     ap.add_argument("--timeout-ms", type=int, default=5000)
+    ap.add_argument("--compare", choices=sorted(COMPARE), default="unreached")
+    ap.add_argument("--methods", nargs="+", default=["pssn"], choices=["pssn", "baseline"])
     ap.add_argument("--name", default="unreached_ab")
     args = ap.parse_args()
+    setting, section, meaning = COMPARE[args.compare]
 
     sys.path.insert(0, str(ROOT))
     from service.models import load_models
@@ -46,24 +91,24 @@ def main() -> None:
     models = load_models(ROOT / "models")
     clouds = held_out_clouds(args.objects) * args.rounds
     rows: list[dict[str, Any]] = []
-    for name in args.hands:
+    for name, method in ((h, m) for h in args.hands for m in args.methods):
         hand = load_dataset_hand(name)
         t0 = time.perf_counter()
         prepared = prepare_hand(hand, models.embedder)
         prepare_s = time.perf_counter() - t0
-        ranker = models.ranker("pssn", hand.n_fingers)
-        # before: every list searched (search_unreached=True); after: an unreached network list given up
+        ranker = models.ranker(method, hand.n_fingers)
         out: dict[bool, dict[str, list[float]]] = {d: {"ms": [], "grasps": [], "baseline": []} for d in (False, True)}
         for i, (_, p, n) in enumerate(clouds):
             for after in ((False, True) if i % 2 == 0 else (True, False)):
                 t0 = time.perf_counter()
                 res = predict(prepared, p, n, ranker, top_k=10, timeout_s=args.timeout_ms / 1e3,
-                              support_plane=TABLE, seed=i, search_unreached=not after)
+                              support_plane=TABLE, seed=i, **setting(after))
                 out[after]["ms"].append((time.perf_counter() - t0) * 1e3)
                 out[after]["grasps"].append(len(res.grasps))
                 out[after]["baseline"].append(sum(g.source == "baseline" for g in res.grasps))
         before, after = np.array(out[False]["ms"]), np.array(out[True]["ms"])
-        row = {"hand": name, "fingers": hand.n_fingers, "requests": len(clouds), "prepare_s": prepare_s,
+        row = {"hand": name, "method": method, "fingers": hand.n_fingers, "requests": len(clouds),
+               "prepare_s": prepare_s,
                **{f"{k}_{w}": v for w, d in (("before", False), ("after", True)) for k, v in (
                    ("p50_ms", float(np.median(out[d]["ms"]))), ("p99_ms", float(np.percentile(out[d]["ms"], 99))),
                    ("grasps_median", float(np.median(out[d]["grasps"]))),
@@ -74,26 +119,25 @@ def main() -> None:
                "pairs_ms": [[b, a] for b, a in zip(before.tolist(), after.tolist(), strict=True)]}
         rows.append(row)
         print({k: v for k, v in row.items() if k != "pairs_ms"}, flush=True)
-    head = ("| hand | fingers | requests | before: p50 / p99 ms | after: p50 / p99 ms | paired after/before, median "
-            "| grasps median, before / after | all 10, before / after | grasps from the baseline, before / after |")
-    lines = [head, "|" + " --- |" * 9]
+    head = ("| hand | method | fingers | requests | before: p50 / p99 ms | after: p50 / p99 ms "
+            "| paired after/before, median | grasps median, before / after | all 10, before / after "
+            "| grasps from the baseline, before / after |")
+    lines = [head, "|" + " --- |" * 10]
     for r in rows:
-        lines.append(f"| {r['hand']} | {r['fingers']} | {r['requests']} | {r['p50_ms_before']:.0f} / "
+        lines.append(f"| {r['hand']} | {r['method']} | {r['fingers']} | {r['requests']} | {r['p50_ms_before']:.0f} / "
                      f"{r['p99_ms_before']:.0f} | {r['p50_ms_after']:.0f} / {r['p99_ms_after']:.0f} | "
                      f"{r['paired_ratio_median']:.2f} | {r['grasps_median_before']:.0f} / "
                      f"{r['grasps_median_after']:.0f} | {100 * r['all10_before']:.0f} / "
                      f"{100 * r['all10_after']:.0f} % | "
                      f"{r['baseline_grasps_before']:.0f} of {r['grasps_total_before']:.0f} / "
                      f"{r['baseline_grasps_after']:.0f} of {r['grasps_total_after']:.0f} |")
-    lines += ["", f"method pssn through `predict` (the service's path) with the shipped models, top 10, budget "
+    lines += ["", "through `predict` (the service's path) with the shipped models, top 10, budget "
               f"{args.timeout_ms} ms, table at z = 0, {args.objects} held-out objects' 8-view clouds x {args.rounds}; "
-              "'before': the network's list always gets the full search of what its quick pass rejected "
-              "(`search_unreached=True`); 'after': not where the quick pass's IK solved none of its sets (the "
-              "default); the two alternate request by request in one process."]
+              f"{meaning}; the two alternate request by request in one process."]
     table = "\n".join(lines)
     print(table)
-    publish(args.name, "Unreached network lists", {"rows": rows, "timeout_ms": args.timeout_ms,
-                                                "objects": args.objects, "rounds": args.rounds}, table)
+    publish(args.name, section, {"rows": rows, "timeout_ms": args.timeout_ms, "compare": args.compare,
+                                 "objects": args.objects, "rounds": args.rounds}, table)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ from boxes import box_on_table
 
 import unigrasp.grasp.verify as verify
 from unigrasp.constants import CONTACT_TOL_M
-from unigrasp.grasp.baseline import rank_baseline
+from unigrasp.grasp.baseline import Ranking, rank_baseline
 from unigrasp.grasp.collision import hand_collides
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.hands.sources.catalog import load_catalog_hand
@@ -86,6 +86,41 @@ def test_the_full_search_runs_only_on_what_the_quick_pass_rejected(box: Cloud,
         assert np.linalg.norm(tips - box.points[g.indices], axis=1).max() < CONTACT_TOL_M
         assert not hand_collides(hand, g.R[None], g.t[None], g.x[None], box.points, TABLE,
                                  contacts=box.points[g.indices][None])[0]
+
+
+def test_the_full_search_takes_the_quick_passs_near_misses_first(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The sets the quick pass rejected go to the full search with those whose best attempt came within
+    NEAR_MISS_M of every contact first, each group in rank order; NEAR_MISS_M = 0 keeps the rank order."""
+    hand = load_catalog_hand("jaco-3f")  # on this box its quick pass misses some sets by more, some by less
+    r = rank_baseline(hand, box, max_candidates=500, support_plane=TABLE)
+    r = Ranking(r.sets[r.fc], r.scores[r.fc], r.fc[r.fc], r.quality[r.fc], r.enumerated)
+    n = 96
+    for near_m in (verify.NEAR_MISS_M, 0.0):
+        monkeypatch.setattr(verify, "NEAR_MISS_M", near_m)
+        calls: list[tuple[bool, np.ndarray, np.ndarray, np.ndarray]] = []
+
+        def recording(hand: Any, cloud: Cloud, sets: np.ndarray, calls: list[Any] = calls, **kw: Any) -> Any:
+            v = validate(hand, cloud, sets, **kw)
+            miss = np.full(len(sets), np.inf)
+            if v.ik is not None:
+                miss[v.ik_index] = v.ik.residual
+            calls.append((kw["ik_retry_seeds"] == 0, np.array(sets), miss, v.valid))
+            return v
+
+        monkeypatch.setattr(verify, "validate", recording)
+        verify.verify_ranked(hand, box, r.sets[:n], r.scores[:n], top_k=n, deadline=time.perf_counter() + 600,
+                             support_plane=TABLE, closure=(r.fc[:n], r.quality[:n]), quick_first=True)
+        rank = {tuple(sorted(x)): i for i, x in enumerate(r.sets[:n].tolist())}
+        quick_miss = {tuple(sorted(x)): m for q, sets, miss, valid in calls if q
+                      for x, m, ok in zip(sets.tolist(), miss, valid, strict=True) if not ok}
+        full = [tuple(sorted(x)) for q, sets, _, _ in calls if not q for x in sets.tolist()]
+        assert sorted(full) == sorted(quick_miss)  # every rejected set, once
+        near = [quick_miss[x] < near_m for x in full]
+        assert 0 < sum(near) < len(near) or near_m == 0.0
+        assert near == sorted(near, reverse=True)  # the near misses first
+        for part in (True, False):
+            ranks = [rank[x] for x, is_near in zip(full, near, strict=True) if is_near == part]
+            assert ranks == sorted(ranks)
 
 
 def test_the_quick_pass_alone_when_it_finds_enough(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -52,6 +52,13 @@ FULL_EFFORT = Effort()
 QUICK_EFFORT = Effort(ik_retry_seeds=0, collision_retries=0, ik_orders="union")
 
 
+#: The full search after the quick pass takes first the sets whose quick attempt brought every fingertip within
+#: this of its contact (the IK's best attempt's ``residual``: solved but colliding, or missed by the normals or
+#: by little), each group in rank order; 0 keeps plain rank order. Measured on the service benchmark's clouds
+#: (docs/RESULTS.md "Full search order"): most of the full search's valid sets are among them.
+NEAR_MISS_M = CONTACT_TOL_M
+
+
 def first_batch_for(top_k: int) -> int:
     """The service's first batch size for a request of ``top_k`` grasps."""
     return max(MIN_FIRST_BATCH, FIRST_BATCH_PER_GRASP * top_k)
@@ -165,7 +172,8 @@ def verify_ranked(
     retries (:data:`QUICK_EFFORT`); only when the list runs out before ``top_k`` are valid do the sets it
     rejected get the oracle's full search, in rank order, while time remains. A set the quick pass
     rejects costs the full search dozens of IK problems; with a ranked list of hundreds, the next sets
-    are the cheaper place to look. The grasps come back in rank order either way.
+    are the cheaper place to look. The full search takes the quick pass's near misses first (NEAR_MISS_M).
+    The grasps come back in rank order either way.
 
     ``search_unreached=False`` (the service's network list): no full search where the quick pass's IK solved
     none of the list's sets. Such a list is out of the hand's reach: the network's lists for hands unlike
@@ -186,9 +194,11 @@ def verify_ranked(
     found: dict[int, Grasp] = {}  # ranked set -> its grasp
     solved = np.zeros(len(sets), dtype=bool)  # sets some pass solved by IK (counted once in stats)
 
-    def check(queue: np.ndarray, effort: Effort) -> tuple[int, np.ndarray]:
-        """Verify ``queue`` in batches until top_k are found or time is up -> (sets checked, those not valid)."""
+    def check(queue: np.ndarray, effort: Effort) -> tuple[int, np.ndarray, np.ndarray]:
+        """Verify ``queue`` in batches until top_k are found or time is up -> (sets checked, those not valid,
+        their IK's best attempt's largest tip-to-contact miss in metres)."""
         missed: list[np.ndarray] = []
+        misses: list[np.ndarray] = []
         checked = start = 0
         size = _first_size(batch, first_batch)  # batch_sizes' schedule, each batch cut to the time left
         # seconds per set, the least of the batches so far (a small batch's share of the call's fixed cost makes
@@ -212,6 +222,10 @@ def verify_ranked(
             size = min(batch, 2 * size)
             checked += len(chunk)
             missed.append(chunk[~verdict.valid])
+            miss = np.full(len(chunk), np.inf)
+            if verdict.ik is not None:
+                miss[verdict.ik_index] = verdict.ik.residual
+            misses.append(miss[~verdict.valid])
             stats.ik_solved += int(np.count_nonzero(verdict.ik_success & ~solved[chunk]))
             solved[chunk] |= verdict.ik_success
             stats.collision_free += int(np.count_nonzero(verdict.valid))
@@ -223,13 +237,16 @@ def verify_ranked(
                 found[c] = Grasp(indices=sets[c][assign], R=R, t=t, x=x, quality=float(quality[c]),
                                  score=float(scores[c]), ik_error_m=residual, pads=pad_offsets(hand, pad))
                 if len(found) >= top_k:
-                    return checked, np.zeros(0, dtype=int)
-        return checked, np.concatenate(missed) if missed else np.zeros(0, dtype=int)
+                    return checked, np.zeros(0, dtype=int), np.zeros(0)
+        if not missed:
+            return checked, np.zeros(0, dtype=int), np.zeros(0)
+        return checked, np.concatenate(missed), np.concatenate(misses)
 
-    evaluated, missed = check(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)
+    evaluated, missed, miss_m = check(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)
     reached = search_unreached or bool(solved.any())
     if quick_first and len(found) < top_k and not stats.timed_out and len(missed) and reached:
-        check(missed, FULL_EFFORT)  # the full search, where the quick one failed
+        # the full search, where the quick one failed: its near misses first (NEAR_MISS_M), each part in rank order
+        check(missed[np.argsort(~(miss_m < NEAR_MISS_M), kind="stable")], FULL_EFFORT)
     order = sorted(found)
     return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order)
 
