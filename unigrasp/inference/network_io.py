@@ -6,7 +6,7 @@ unit outward normals (only a network trained with ``normals_input`` has this inp
 into the level below (computed here, outside the graph: see training/models/pointnet2.py for why).
 Outputs: ``sets`` (B, K, n) int64 cloud indices best first, ``scores`` (B, K) float32 logits
 (:data:`MASKED_LOGIT` where a set failed the masks), ``normals`` (B, L, 3) float32 predicted normals and
-``point_scores`` (B, L) float32, stage 1's logit of every point (graphs exported before session 28, 2026-12-24, lack it).
+``point_scores`` (B, L) float32, stage 1's logit of every point (graphs exported before session 28 lack it).
 """
 
 from __future__ import annotations
