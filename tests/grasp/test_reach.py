@@ -117,9 +117,9 @@ def test_the_network_ranker_puts_the_fitting_sets_first(jaco: Hand) -> None:
     scores = np.linspace(1.0, 0.0, len(listed))
 
     class Listed:
-        def __call__(self, points: np.ndarray, hand: np.ndarray, normals: np.ndarray | None = None
-                     ) -> tuple[np.ndarray, np.ndarray]:
-            return listed, scores
+        def run(self, points: np.ndarray, hand: np.ndarray, normals: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, None]:
+            return listed, scores, None  # a graph without point scores
 
     prepared = PreparedHand(jaco, jaco.configurations(), np.zeros((1, 1, 3), np.float32), np.zeros(768, np.float32))
     f = fits(jaco, box.points, box.normals, listed)
