@@ -25,12 +25,6 @@ misses first (``unigrasp.grasp.verify.NEAR_MISS_M``, the default since session 2
     python benchmarks/unreached_ab.py --compare near-first --methods pssn baseline --hands shadow tiago-hand \
         allegro inspire-hand --name near_first_ab
 
-``--compare middle-pass``: from 4 fingers on, a middle pass between the quick pass and the full search
-(``unigrasp.grasp.verify.MIDDLE_EFFORT``, the default since session 28), or none::
-
-    python benchmarks/unreached_ab.py --compare middle-pass --methods pssn baseline --hands shadow tiago-hand \
-        allegro inspire-hand --name middle_pass_ab
-
 Hands: catalog names or the held-out hands (``unigrasp.hands.sources.heldout``). Writes results/<name>.json and
 the section "Unreached network lists" (or "Network order of the baseline's sets") of docs/RESULTS.md.
 """
@@ -46,7 +40,7 @@ from typing import Any
 import numpy as np
 from common import ROOT, held_out_clouds, publish
 
-from unigrasp.grasp.verify import MIDDLE_FINGERS, NEAR_MISS_M
+from unigrasp.grasp.verify import NEAR_MISS_M
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 def _near_first(after: bool) -> dict[str, Any]:
@@ -54,14 +48,6 @@ def _near_first(after: bool) -> dict[str, Any]:
     import unigrasp.grasp.verify as verify
 
     verify.NEAR_MISS_M = NEAR_MISS_M if after else 0.0
-    return {}
-
-
-def _middle_pass(after: bool) -> dict[str, Any]:
-    """No middle pass before (MIDDLE_FINGERS out of reach), the middle pass from 4 fingers on after."""
-    import unigrasp.grasp.verify as verify
-
-    verify.MIDDLE_FINGERS = MIDDLE_FINGERS if after else 1_000
     return {}
 
 
@@ -80,10 +66,6 @@ COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
                    "'before': the full search after the quick pass in rank order (`NEAR_MISS_M = 0`); 'after': "
                    "the sets whose quick attempt came within 5 mm of every contact first, each part in rank order "
                    "(the default)"),
-    "middle-pass": (_middle_pass, "Middle pass",
-                    "'before': the full search straight after the quick pass; 'after': from 4 fingers on, a middle "
-                    "pass first (every finger order and the collision retries, no IK seed retries: "
-                    "`MIDDLE_EFFORT`), the full search on what it rejects (the default)"),
 }
 
 

@@ -123,47 +123,6 @@ def test_the_full_search_takes_the_quick_passs_near_misses_first(box: Cloud, mon
             assert ranks == sorted(ranks)
 
 
-def test_from_four_fingers_a_middle_pass_comes_before_the_full_search(box: Cloud,
-                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    """From MIDDLE_FINGERS on: the quick pass, then the middle pass (every finger order and the collision retries,
-    no IK seed retries) on exactly what the quick pass rejected, then the full search on exactly what the middle
-    pass rejected; every set the middle pass found valid is returned."""
-    hand = load_catalog_hand("allegro")
-    assert hand.n_fingers >= verify.MIDDLE_FINGERS
-    r = rank_baseline(hand, box, max_candidates=500, support_plane=TABLE)
-    keep = np.flatnonzero(r.fc)[:40]
-    sets, scores = r.sets[keep], r.scores[keep]
-    calls: list[tuple[tuple[int, int, str], np.ndarray, np.ndarray]] = []
-
-    def recording(hand: Any, cloud: Cloud, chunk: np.ndarray, **kw: Any) -> Any:
-        v = validate(hand, cloud, chunk, **kw)
-        calls.append(((kw["ik_retry_seeds"], kw["collision_retries"], kw["ik_orders"]), np.array(chunk), v.valid))
-        return v
-
-    monkeypatch.setattr(verify, "validate", recording)
-    done = verify.verify_ranked(hand, box, sets, scores, top_k=len(sets), deadline=time.perf_counter() + 600,
-                                support_plane=TABLE, quick_first=True)
-    efforts = [e for e, _, _ in calls]
-    quick = (0, 0, "union")
-    middle = (verify.MIDDLE_EFFORT.ik_retry_seeds, verify.MIDDLE_EFFORT.collision_retries, "both")
-    full = (verify.FULL_EFFORT.ik_retry_seeds, verify.FULL_EFFORT.collision_retries, "both")
-    assert middle == (0, verify.FULL_EFFORT.collision_retries, "both") and full[0] > 0
-    phases = [quick, middle, full]
-    assert efforts == sorted(efforts, key=phases.index) and set(efforts) <= set(phases)
-
-    def rejected(effort: tuple[int, int, str]) -> set[tuple[int, ...]]:
-        return {tuple(sorted(x)) for e, chunk, valid in calls if e == effort for x in chunk[~valid].tolist()}
-
-    def checked(effort: tuple[int, int, str]) -> set[tuple[int, ...]]:
-        return {tuple(sorted(x)) for e, chunk, _ in calls if e == effort for x in chunk.tolist()}
-
-    assert checked(middle) == rejected(quick) and len(checked(middle)) > 0
-    assert checked(full) == rejected(middle)
-    found_middle = checked(middle) - rejected(middle)
-    returned = {tuple(sorted(sets[i])) for i in done.order}
-    assert found_middle <= returned and len(done.grasps) == done.stats.collision_free
-
-
 def test_the_quick_pass_alone_when_it_finds_enough(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
     hand = load_catalog_hand("panda-hand")
     r = rank_baseline(hand, box, max_candidates=2000)

@@ -52,13 +52,6 @@ FULL_EFFORT = Effort()
 QUICK_EFFORT = Effort(ik_retry_seeds=0, collision_retries=0, ik_orders="union")
 
 
-#: From this many fingers on, a middle pass comes between the quick pass and the full search: the oracle's every
-#: finger order and its collision retries, without the IK's random-seed retries (:data:`MIDDLE_EFFORT`), on the
-#: sets the quick pass rejected; the full search then takes what it rejects. On the sets the network's list lost
-#: in its quick pass (docs/RESULTS.md "Middle pass"), it found valid sets at 2.7-3.6x the full search's rate per
-#: second for the Shadow and the TIAGo hand. Fewer fingers: the quick pass already tries every order.
-MIDDLE_FINGERS = 4
-MIDDLE_EFFORT = Effort(ik_retry_seeds=0)
 #: The full search after the quick pass takes first the sets whose quick attempt brought every fingertip within
 #: this of its contact (the IK's best attempt's ``residual``: solved but colliding, or missed by the normals or
 #: by little), each group in rank order; 0 keeps plain rank order. Measured on the service benchmark's clouds
@@ -179,9 +172,8 @@ def verify_ranked(
     retries (:data:`QUICK_EFFORT`); only when the list runs out before ``top_k`` are valid do the sets it
     rejected get the oracle's full search, in rank order, while time remains. A set the quick pass
     rejects costs the full search dozens of IK problems; with a ranked list of hundreds, the next sets
-    are the cheaper place to look. The full search takes the quick pass's near misses first (NEAR_MISS_M);
-    from MIDDLE_FINGERS fingers on a middle pass (:data:`MIDDLE_EFFORT`) comes before it. The grasps come back
-    in rank order either way.
+    are the cheaper place to look. The full search takes the quick pass's near misses first (NEAR_MISS_M).
+    The grasps come back in rank order either way.
 
     ``search_unreached=False`` (the service's network list): no full search where the quick pass's IK solved
     none of the list's sets. Such a list is out of the hand's reach: the network's lists for hands unlike
@@ -253,17 +245,8 @@ def verify_ranked(
     evaluated, missed, miss_m = check(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)
     reached = search_unreached or bool(solved.any())
     if quick_first and len(found) < top_k and not stats.timed_out and len(missed) and reached:
-        # the full search, where the quick one failed: its near misses first (NEAR_MISS_M), each part in rank order;
-        # from MIDDLE_FINGERS on, the middle pass first, the full search on what it rejects
-        def near_first(rejected: np.ndarray, miss: np.ndarray) -> np.ndarray:
-            return rejected[np.argsort(~(miss < NEAR_MISS_M), kind="stable")]
-
-        queue = near_first(missed, miss_m)
-        if hand.n_fingers >= MIDDLE_FINGERS:
-            _, missed, miss_m = check(queue, MIDDLE_EFFORT)
-            queue = near_first(missed, miss_m)
-        if len(found) < top_k and not stats.timed_out and len(queue):
-            check(queue, FULL_EFFORT)
+        # the full search, where the quick one failed: its near misses first (NEAR_MISS_M), each part in rank order
+        check(missed[np.argsort(~(miss_m < NEAR_MISS_M), kind="stable")], FULL_EFFORT)
     order = sorted(found)
     return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order)
 
