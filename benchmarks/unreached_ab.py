@@ -14,19 +14,20 @@ machine's drift cancels out of the ratio::
 
 ``predict(network_order=False)`` verifies the baseline's ranking after the network's list in the baseline's order,
 ``True`` (the default since session 28) with its head in the order of the network's stage-1 point scores
-(``AfterNetwork``, from 4 fingers on)::
+(``AfterNetwork``, from 3 fingers on)::
 
     python benchmarks/unreached_ab.py --compare network-order --hands inspire-hand fourier-hand psyonic-hand \
-        tiago-hand shadow allegro --name network_order_ab
+        tiago-hand shadow allegro allegro-3f jaco-3f robotiq-3f g1-dex3-hand --name network_order_ab
 
 ``--compare near-first``: the full search after the quick pass in rank order, or with the quick pass's near
 misses first (``unigrasp.grasp.verify.NEAR_MISS_M``, the default since session 28); every method's requests::
 
     python benchmarks/unreached_ab.py --compare near-first --methods pssn baseline --hands shadow tiago-hand \
-        allegro inspire-hand --name near_first_ab
+        allegro jaco-3f --name near_first_ab
 
 Hands: catalog names or the held-out hands (``unigrasp.hands.sources.heldout``). Writes results/<name>.json and
-the section "Unreached network lists" (or "Network order of the baseline's sets") of docs/RESULTS.md.
+the section "Unreached network lists" ("Network order of the baseline's sets", "Full search order") of
+docs/RESULTS.md.
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ from common import ROOT, held_out_clouds, publish
 from unigrasp.grasp.verify import NEAR_MISS_M
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
+
+
 def _near_first(after: bool) -> dict[str, Any]:
     """The full search's order: rank order before (NEAR_MISS_M = 0), the quick pass's near misses first after."""
     import unigrasp.grasp.verify as verify
@@ -61,7 +64,7 @@ COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
     "network-order": (lambda after: {"network_order": after}, "Network order of the baseline's sets",
                       "'before': the baseline's sets after the network's list in the baseline's order "
                       "(`network_order=False`); 'after': their first 256 in force closure in the order of the "
-                      "network's summed stage-1 point scores (the default, from 4 fingers on)"),
+                      "network's summed stage-1 point scores (the default, from 3 fingers on)"),
     "near-first": (_near_first, "Full search order",
                    "'before': the full search after the quick pass in rank order (`NEAR_MISS_M = 0`); 'after': "
                    "the sets whose quick attempt came within 5 mm of every contact first, each part in rank order "
