@@ -41,15 +41,15 @@ from typing import Any
 import numpy as np
 from common import ROOT, held_out_clouds, publish
 
-from unigrasp.grasp.verify import NEAR_MISS_M
+import unigrasp.grasp.verify as verify
+
+NEAR_MISS_M = verify.NEAR_MISS_M  # the default, restored by the "after" arm
 
 TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 
 
 def _near_first(after: bool) -> dict[str, Any]:
     """The full search's order: rank order before (NEAR_MISS_M = 0), the quick pass's near misses first after."""
-    import unigrasp.grasp.verify as verify
-
     verify.NEAR_MISS_M = NEAR_MISS_M if after else 0.0
     return {}
 

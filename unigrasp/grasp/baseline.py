@@ -106,6 +106,12 @@ class Ranking:
     source: str = ""
     point_scores: np.ndarray | None = None
 
+    def reordered(self, order: np.ndarray) -> Ranking:
+        """The sets at ``order`` (indices into this ranking, all or some of them), the scores made non-increasing
+        along it (a running minimum), as every ranker's."""
+        return Ranking(self.sets[order], np.minimum.accumulate(self.scores[order]), self.fc[order],
+                       self.quality[order], self.enumerated, self.source)
+
 
 def draw_sets(L: int, k: int, n: int, seed: int) -> np.ndarray:
     """n distinct-index k-sets drawn uniformly (for hands beyond the paper's heuristics)."""
@@ -291,9 +297,7 @@ def by_point_scores(ranking: Ranking, point_scores: np.ndarray, head: int) -> Ra
         return ranking
     n = int(closed[min(head, len(closed)) - 1]) + 1
     total = np.asarray(point_scores, dtype=float)[ranking.sets[:n]].sum(axis=1)
-    order = np.concatenate([np.argsort(-total, kind="stable"), np.arange(n, len(ranking.sets))])
-    return Ranking(ranking.sets[order], np.minimum.accumulate(ranking.scores[order]), ranking.fc[order],
-                   ranking.quality[order], ranking.enumerated, ranking.source)
+    return ranking.reordered(np.concatenate([np.argsort(-total, kind="stable"), np.arange(n, len(ranking.sets))]))
 
 
 class Later(Protocol):

@@ -174,5 +174,4 @@ def in_shape_order(hand: Hand, cloud: Cloud, ranking: Ranking, head: int | None 
     n = len(ranking.sets) if head is None else min(head, len(ranking.sets))
     order = np.concatenate([shape_order(hand, cloud.points, cloud.normals, ranking.sets[:n], drop=drop),
                             np.arange(n, len(ranking.sets))])
-    return Ranking(ranking.sets[order], np.minimum.accumulate(ranking.scores[order]), ranking.fc[order],
-                   ranking.quality[order], ranking.enumerated, ranking.source)
+    return ranking.reordered(order)

@@ -239,7 +239,7 @@ def verify_ranked(
                 if len(found) >= top_k:
                     return checked, np.zeros(0, dtype=int), np.zeros(0)
         if not missed:
-            return checked, np.zeros(0, dtype=int), np.zeros(0)
+            missed, misses = [np.zeros(0, dtype=int)], [np.zeros(0)]
         return checked, np.concatenate(missed), np.concatenate(misses)
 
     evaluated, missed, miss_m = check(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)
