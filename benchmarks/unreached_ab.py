@@ -25,6 +25,15 @@ misses first (``unigrasp.grasp.verify.NEAR_MISS_M``, the default since session 2
     python benchmarks/unreached_ab.py --compare near-first --methods pssn baseline --hands shadow tiago-hand \
         allegro jaco-3f --name near_first_ab
 
+``--compare pace``: each verification pass measuring its own seconds per set from its first batch, run uncut,
+and always beginning one more set (before session 29), or one pace per request, shared by its passes, the full
+search's first batch cut at the quick pass's rate times the ratio of their IK problems, and no set begun that
+would not end before the deadline (``unigrasp.grasp.verify.Pace``, the default); at the network's default
+budget, where the deadline falls inside the full search::
+
+    python benchmarks/unreached_ab.py --compare pace --methods pssn baseline --timeout-ms 1000 --hands shadow \
+        tiago-hand inspire-hand allegro jaco-3f --name pace_ab
+
 Hands: catalog names or the held-out hands (``unigrasp.hands.sources.heldout``). Writes results/<name>.json and
 the section "Unreached network lists" ("Network order of the baseline's sets", "Full search order") of
 docs/RESULTS.md.
@@ -41,6 +50,7 @@ from typing import Any
 import numpy as np
 from common import ROOT, held_out_clouds, publish
 
+import unigrasp.grasp.baseline as baseline
 import unigrasp.grasp.verify as verify
 
 NEAR_MISS_M = verify.NEAR_MISS_M  # the default, restored by the "after" arm
@@ -51,6 +61,24 @@ TABLE = (np.array([0.0, 0.0, 1.0]), 0.0)
 def _near_first(after: bool) -> dict[str, Any]:
     """The full search's order: rank order before (NEAR_MISS_M = 0), the quick pass's near misses first after."""
     verify.NEAR_MISS_M = NEAR_MISS_M if after else 0.0
+    return {}
+
+
+class _PerPass(verify.Pace):
+    """The verifier before session 29: each pass's rate from its own batches only, and one more set always begun."""
+
+    def sets_before(self, effort: verify.Effort, seconds_left: float) -> int | None:
+        per_set = self.per_set.get(effort)
+        return None if per_set is None else max(1, int(seconds_left / per_set))
+
+
+PACE = verify.Pace
+
+
+def _pace(after: bool) -> dict[str, Any]:
+    """One pace per request, shared by its passes (after), or a fresh per-pass one for each verification (before)."""
+    verify.Pace = PACE if after else _PerPass  # type: ignore[misc]
+    baseline.Pace = PACE if after else (lambda: None)  # type: ignore[assignment,misc]
     return {}
 
 
@@ -69,6 +97,10 @@ COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
                    "'before': the full search after the quick pass in rank order (`NEAR_MISS_M = 0`); 'after': "
                    "the sets whose quick attempt came within 5 mm of every contact first, each part in rank order "
                    "(the default)"),
+    "pace": (_pace, "Verification pace",
+             "'before': each verification pass paced by its own batches, its first batch uncut and one more set "
+             "always begun; 'after': one pace per request, the full search's first batch cut at an estimate from "
+             "the quick pass's, and no set begun that would not end by the deadline (the default)"),
 }
 
 
@@ -117,15 +149,18 @@ def main() -> None:
                    ("grasps_median", float(np.median(out[d]["grasps"]))),
                    ("all10", float(np.mean(np.array(out[d]["grasps"]) >= 10))),
                    ("baseline_grasps", float(np.sum(out[d]["baseline"]))),
-                   ("grasps_total", float(np.sum(out[d]["grasps"]))))},
+                   ("grasps_total", float(np.sum(out[d]["grasps"]))),
+                   ("over_max_ms", float(np.max(out[d]["ms"]) - args.timeout_ms)),
+                   ("over_100ms", float(np.mean(np.array(out[d]["ms"]) > args.timeout_ms + 100))))},
                "paired_ratio_median": float(np.median(after / before)),
                "pairs_ms": [[b, a] for b, a in zip(before.tolist(), after.tolist(), strict=True)]}
         rows.append(row)
         print({k: v for k, v in row.items() if k != "pairs_ms"}, flush=True)
     head = ("| hand | method | fingers | requests | before: p50 / p99 ms | after: p50 / p99 ms "
             "| paired after/before, median | grasps median, before / after | all 10, before / after "
-            "| grasps from the baseline, before / after |")
-    lines = [head, "|" + " --- |" * 10]
+            "| grasps from the baseline, before / after | past the budget: most ms, before / after "
+            "| more than 100 ms past it, before / after |")
+    lines = [head, "|" + " --- |" * 12]
     for r in rows:
         lines.append(f"| {r['hand']} | {r['method']} | {r['fingers']} | {r['requests']} | {r['p50_ms_before']:.0f} / "
                      f"{r['p99_ms_before']:.0f} | {r['p50_ms_after']:.0f} / {r['p99_ms_after']:.0f} | "
@@ -133,7 +168,9 @@ def main() -> None:
                      f"{r['grasps_median_after']:.0f} | {100 * r['all10_before']:.0f} / "
                      f"{100 * r['all10_after']:.0f} % | "
                      f"{r['baseline_grasps_before']:.0f} of {r['grasps_total_before']:.0f} / "
-                     f"{r['baseline_grasps_after']:.0f} of {r['grasps_total_after']:.0f} |")
+                     f"{r['baseline_grasps_after']:.0f} of {r['grasps_total_after']:.0f} | "
+                     f"{r['over_max_ms_before']:.0f} / {r['over_max_ms_after']:.0f} | "
+                     f"{100 * r['over_100ms_before']:.0f} / {100 * r['over_100ms_after']:.0f} % |")
     lines += ["", "through `predict` (the service's path) with the shipped models, top 10, budget "
               f"{args.timeout_ms} ms, table at z = 0, {args.objects} held-out objects' 8-view clouds x {args.rounds}; "
               f"{meaning}; the two alternate request by request in one process."]

@@ -12,6 +12,7 @@ from boxes import box_on_table
 import unigrasp.grasp.verify as verify
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.grasp.baseline import Ranking, rank_baseline
+from unigrasp.grasp.clearance import clears_support
 from unigrasp.grasp.collision import hand_collides
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.hands.sources.catalog import load_catalog_hand
@@ -193,3 +194,54 @@ def test_a_batch_is_cut_to_what_fits_before_the_deadline(box: Cloud, monkeypatch
                                 support_plane=TABLE, closure=(r.fc[:n], r.quality[:n]), first_batch=20)
     assert sizes[0] == 20 and sizes[1] in (29, 30) and sum(sizes) <= 51  # 29: the float quotient of 60 by 2 ms
     assert clock["now"] <= deadline + 0.002 + 1e-9 and done.stats.timed_out
+
+
+def test_a_pace_estimates_an_effort_it_has_not_measured_from_one_it_has() -> None:
+    """Unmeasured: no estimate. The full search's rate, before it ran, is the quick pass's times the ratio of
+    the IK problems each effort poses; a measured rate keeps its least; 0 sets fit where one would not end."""
+    pace = verify.Pace()
+    assert pace.of(verify.FULL_EFFORT) is None and pace.sets_before(verify.QUICK_EFFORT, 1.0) is None
+    pace.record(verify.QUICK_EFFORT, 0.004)
+    pace.record(verify.QUICK_EFFORT, 0.002)
+    pace.record(verify.QUICK_EFFORT, 0.003)
+    assert pace.of(verify.QUICK_EFFORT) == 0.002
+    ratio = verify.problems(verify.FULL_EFFORT) / verify.problems(verify.QUICK_EFFORT)
+    assert ratio == 12  # (1 + 3 IK retry seeds) x (1 + 2 collision retry rounds) against one attempt
+    assert pace.of(verify.FULL_EFFORT) == pytest.approx(0.024)
+    assert pace.sets_before(verify.FULL_EFFORT, 0.1) == 4 and pace.sets_before(verify.FULL_EFFORT, 0.02) == 0
+    pace.record(verify.FULL_EFFORT, 0.03)
+    assert pace.of(verify.FULL_EFFORT) == 0.03  # measured: the estimate no longer applies
+
+
+def test_the_full_searchs_first_batch_is_cut_at_the_quick_passs_pace(box: Cloud,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a clock where the quick pass costs 1 ms a set and the full search 12 ms: with 60 ms left after the quick
+    pass, the full search's first batch holds the 5 sets that fit at the estimate (uncut it held 20, 240 ms),
+    no set is begun that would not end in time, and the verification ends by the deadline."""
+    from types import SimpleNamespace
+
+    hand = load_catalog_hand("allegro-3f")
+    r = rank_baseline(hand, box, max_candidates=500, support_plane=TABLE)
+    clock = {"now": 1000.0}
+    calls: list[tuple[int, int]] = []
+
+    def timed(h: Any, cloud: Cloud, sets: np.ndarray, **kw: Any) -> Any:
+        calls.append((kw["ik_retry_seeds"], len(sets)))
+        clock["now"] += (0.001 if kw["ik_retry_seeds"] == 0 else 0.012) * len(sets)
+        return validate(h, cloud, sets, **kw)
+
+    monkeypatch.setattr(verify, "validate", timed)
+    monkeypatch.setattr(verify, "time", SimpleNamespace(perf_counter=lambda: clock["now"]))
+    n = 48
+    fc = r.fc[:n]
+    quick_sets = int(clears_support(hand, box.points, box.normals, r.sets[:n][fc], TABLE).sum())
+    deadline = clock["now"] + 0.001 * quick_sets + 0.0605
+    pace = verify.Pace()
+    done = verify.verify_ranked(hand, box, r.sets[:n], r.scores[:n], top_k=n, deadline=deadline, support_plane=TABLE,
+                                closure=(fc, r.quality[:n]), first_batch=20, quick_first=True, pace=pace)
+    quick = [size for seeds, size in calls if seeds == 0]
+    full = [size for seeds, size in calls if seeds > 0]
+    assert sum(quick) == quick_sets
+    assert full == [5], calls  # 60.5 ms at the 12 ms estimated: 5 sets, then none fits in the 0.5 ms left
+    assert clock["now"] <= deadline and done.stats.timed_out
+    assert pace.of(verify.QUICK_EFFORT) == pytest.approx(0.001) and pace.of(verify.FULL_EFFORT) == pytest.approx(0.012)

@@ -41,7 +41,7 @@ from unigrasp.grasp.heuristics import enumerate_candidates
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.proposals import MAX_FINGERS, MIN_FINGERS, propose
 from unigrasp.grasp.response import Grasp
-from unigrasp.grasp.verify import BATCH, VerifyStats, closure_of, verify_ranked
+from unigrasp.grasp.verify import BATCH, Pace, VerifyStats, closure_of, verify_ranked
 from unigrasp.hands.model.hand import Hand
 
 #: The paper's time budget per object.
@@ -338,12 +338,13 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | Non
     rank_ms = verify_ms = 0.0
     ranking: Ranking | None = first
     last_s = 0.0  # how long the last later ranking took: one that would not end before the deadline is not begun
+    pace = Pace()  # the oracle's seconds per set, measured by each verification for the next
     while ranking is not None:  # a few rankings, not candidates
         t0 = time.perf_counter()
         done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps), deadline=deadline,
                              support_plane=support_plane, seed=seed, batch=batch, closure=(ranking.fc, ranking.quality),
                              first_batch=first_batch, quick_first=quick_first,
-                             search_unreached=search_unreached_first or ranking is not first)
+                             search_unreached=search_unreached_first or ranking is not first, pace=pace)
         t1 = time.perf_counter()
         verify_ms += (t1 - t0) * 1e3
         for g in done.grasps:

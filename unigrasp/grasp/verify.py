@@ -59,6 +59,43 @@ QUICK_EFFORT = Effort(ik_retry_seeds=0, collision_retries=0, ik_orders="union")
 NEAR_MISS_M = CONTACT_TOL_M
 
 
+@dataclass
+class Pace:
+    """Seconds per set of each :class:`Effort`, the least batch rate measured so far in one request; its
+    verification passes share it (``verify_ranked(pace=...)``), so the first batch of a later pass is cut to the
+    time left too.
+
+    An effort not yet measured in the request is estimated from one that was, times the ratio of the IK
+    problems each poses a set that fails (:func:`problems`): the full search after the quick pass costs about
+    13 times as much per set (docs/RESULTS.md "Full search order"), so its first batch, uncut, could run far
+    past the deadline.
+    """
+
+    per_set: dict[Effort, float] = field(default_factory=dict)
+
+    def of(self, effort: Effort) -> float | None:
+        """The known or estimated seconds per set of ``effort``; None when nothing has been measured yet."""
+        if effort in self.per_set:
+            return self.per_set[effort]
+        return max((s * problems(effort) / problems(e) for e, s in self.per_set.items()), default=None)
+
+    def sets_before(self, effort: Effort, seconds_left: float) -> int | None:
+        """How many sets of ``effort`` end within ``seconds_left`` at this pace (0: not even one, so none is
+        begun); None when nothing has been measured yet."""
+        per_set = self.of(effort)
+        return None if per_set is None else int(seconds_left / max(per_set, 1e-9))
+
+    def record(self, effort: Effort, seconds_per_set: float) -> None:
+        known = self.per_set.get(effort)
+        self.per_set[effort] = seconds_per_set if known is None else min(known, seconds_per_set)
+
+
+def problems(effort: Effort) -> int:
+    """IK problems an effort may pose a set that fails: its first seeds and each IK retry, again in each collision
+    retry round. A cost ratio between efforts, not a count (the oracle stops at the first valid solution)."""
+    return (1 + effort.ik_retry_seeds) * (1 + effort.collision_retries)
+
+
 def first_batch_for(top_k: int) -> int:
     """The service's first batch size for a request of ``top_k`` grasps."""
     return max(MIN_FIRST_BATCH, FIRST_BATCH_PER_GRASP * top_k)
@@ -160,6 +197,7 @@ def verify_ranked(
     first_batch: int | None = None,
     quick_first: bool = False,
     search_unreached: bool = True,
+    pace: Pace | None = None,
 ) -> Verified:
     """Check ranked sets best first until ``top_k`` are valid or ``time.perf_counter()`` passes ``deadline``.
 
@@ -180,8 +218,12 @@ def verify_ranked(
     the ones it was trained on (the held-out Inspire, Fourier and PSYONIC hands: 0 of 256 sets solved on each
     of 18 clouds, and the full search then solved none either, in 1.1-3.0 s each), where the sets the baseline
     ranks next, the hand's own, are the place to look.
+
+    Each batch is cut to what fits before the deadline at the request's :class:`Pace` (``pace``: shared by the
+    calls of one request; a new one by default), and no set is begun that would not end before it.
     """
     t0 = time.perf_counter()
+    pace = Pace() if pace is None else pace
     sets = np.asarray(sets, dtype=int).reshape(-1, hand.n_fingers)
     fc, quality = closure if closure is not None else closure_of(cloud, sets)
     stats = VerifyStats(candidates=len(sets), force_closure=int(np.count_nonzero(fc)))
@@ -201,23 +243,20 @@ def verify_ranked(
         misses: list[np.ndarray] = []
         checked = start = 0
         size = _first_size(batch, first_batch)  # batch_sizes' schedule, each batch cut to the time left
-        # seconds per set, the least of the batches so far (a small batch's share of the call's fixed cost makes
-        # it look dearer): a batch is cut to what fits before the deadline at that rate
-        per_set = 0.0
         while start < len(queue):
             now = time.perf_counter()
-            if now > deadline:
+            # at the request's pace (each effort's least seconds per set so far: a small batch's share of the call's
+            # fixed cost makes it look dearer; or estimated from another effort's) a batch is cut to what fits
+            fit = pace.sets_before(effort, deadline - now)
+            if now > deadline or fit == 0:
                 stats.timed_out = True
                 break
-            n = min(size, len(queue) - start)
-            if per_set > 0.0:
-                n = max(1, min(n, int((deadline - now) / per_set)))
+            n = min(size, len(queue) - start, len(queue) if fit is None else fit)
             chunk = queue[start:start + n]
             verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start,
                                closure=(fc[chunk], quality[chunk]), ik_retry_seeds=effort.ik_retry_seeds,
                                collision_retries=effort.collision_retries, ik_orders=effort.ik_orders)
-            took = (time.perf_counter() - now) / len(chunk)
-            per_set = took if per_set == 0.0 else min(per_set, took)
+            pace.record(effort, (time.perf_counter() - now) / len(chunk))
             start += len(chunk)
             size = min(batch, 2 * size)
             checked += len(chunk)
