@@ -26,10 +26,12 @@ misses first (``unigrasp.grasp.verify.NEAR_MISS_M``, the default since session 2
         allegro jaco-3f --name near_first_ab
 
 ``--compare pace``: each verification pass measuring its own seconds per set from its first batch, run uncut,
-and always beginning one more set (before session 29), or one pace per request, shared by its passes, the full
-search's first batch cut at the quick pass's rate times the ratio of their IK problems, and no set begun that
-would not end before the deadline (``unigrasp.grasp.verify.Pace``, the default); at the network's default
-budget, where the deadline falls inside the full search::
+always beginning one more set, and the later rankings run to their end (before session 29), or one pace per
+request, shared by its passes, the full search's first batch cut at the quick pass's rate times the ratio of
+their IK problems (and a margin), each batch near the deadline to half of what fits, no set begun that would not
+end before the deadline (``unigrasp.grasp.verify.Pace``), and a later ranking stopped part way at half the time
+left (``unigrasp.grasp.baseline.LATER_SHARE``; the default); at the network's default budget, where the deadline
+falls inside the full search::
 
     python benchmarks/unreached_ab.py --compare pace --methods pssn baseline --timeout-ms 1000 --hands shadow \
         tiago-hand inspire-hand allegro jaco-3f --name pace_ab
@@ -72,13 +74,17 @@ class _PerPass(verify.Pace):
         return None if per_set is None else max(1, int(seconds_left / per_set))
 
 
-PACE = verify.Pace
+PACE, SHARE_OF_TIME_LEFT, LATER_SHARE = verify.Pace, verify.SHARE_OF_TIME_LEFT, baseline.LATER_SHARE
 
 
 def _pace(after: bool) -> dict[str, Any]:
-    """One pace per request, shared by its passes (after), or a fresh per-pass one for each verification (before)."""
+    """One pace per request, shared by its passes, batches near the deadline cut to a share of what fits and the
+    later rankings stopped part way (after), or a fresh per-pass pace for each verification, batches cut to all
+    that fits and the later rankings run to their end (before)."""
     verify.Pace = PACE if after else _PerPass  # type: ignore[misc]
     baseline.Pace = PACE if after else (lambda: None)  # type: ignore[assignment,misc]
+    verify.SHARE_OF_TIME_LEFT = SHARE_OF_TIME_LEFT if after else 1.0
+    baseline.LATER_SHARE = LATER_SHARE if after else 1e9  # a ranking's stop far past any deadline
     return {}
 
 
@@ -98,9 +104,11 @@ COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
                    "the sets whose quick attempt came within 5 mm of every contact first, each part in rank order "
                    "(the default)"),
     "pace": (_pace, "Verification pace",
-             "'before': each verification pass paced by its own batches, its first batch uncut and one more set "
-             "always begun; 'after': one pace per request, the full search's first batch cut at an estimate from "
-             "the quick pass's, and no set begun that would not end by the deadline (the default)"),
+             "'before': each verification pass paced by its own batches, its first batch uncut, one more set "
+             "always begun and the later rankings run to their end (session 28); 'after': one pace per request, "
+             "the full search's first batch cut at an estimate from the quick pass's, each batch near the deadline "
+             "to half of what fits, no set begun that would not end by it, and a later ranking stopped part way "
+             "at half the time left (the default)"),
 }
 
 

@@ -9,7 +9,15 @@ import trimesh
 from boxes import box_on_table
 
 from training.data.hands import load_dataset_hand
-from unigrasp.grasp.baseline import SWEEP_PATIENCE, LaterRankings, Ranking, plan_baseline, rank_sweeps
+from unigrasp.grasp.baseline import (
+    LATER_SHARE,
+    SWEEP_PATIENCE,
+    LaterRankings,
+    Ranking,
+    plan_baseline,
+    rank_baseline,
+    rank_sweeps,
+)
 from unigrasp.grasp.closing import _rotations, closing_sets, sweep_plan
 from unigrasp.grasp.oracle import Cloud, validate
 from unigrasp.grasp.proposals import SHARED, propose
@@ -136,7 +144,6 @@ def test_later_rankings_sweep_while_they_find_then_draw(box: Cloud) -> None:
 def test_three_fingers_get_the_rest_of_the_heuristic_sets_once(box: Cloud) -> None:
     """A 3-finger hand's later ranking is the object's heuristic sets (max_candidates of them) less every set
     already ranked, by quality; then nothing."""
-    from unigrasp.grasp.baseline import rank_baseline
 
     hand = load_catalog_hand("allegro-3f")
     first = rank_baseline(hand, box, max_candidates=300, support_plane=TABLE)
@@ -163,9 +170,12 @@ def test_a_later_ranking_that_would_end_past_the_deadline_is_not_begun(box: Clou
     empty = Ranking(np.zeros((0, 4), dtype=np.int64), np.zeros(0), np.zeros(0, dtype=bool), np.zeros(0), 0)
     calls = []
 
+    untils: list[float | None] = []
+
     class Slow(LaterRankings):
-        def next(self, last: Ranking, found: int) -> Ranking | None:
+        def next(self, last: Ranking, found: int, until: float | None = None) -> Ranking | None:
             calls.append(time.perf_counter())
+            untils.append(until)
             time.sleep(0.3)
             return empty
 
@@ -174,10 +184,30 @@ def test_a_later_ranking_that_would_end_past_the_deadline_is_not_begun(box: Clou
     done = verify_rankings(hand, box, empty, later, top_k=1, deadline=t0 + 0.75)
     assert len(calls) == 2  # at 0 s and 0.3 s; at 0.6 s another 0.3 s would end past the deadline
     assert done.stats.timed_out and not done.grasps
+    for began, until in zip(calls, untils, strict=True):  # each may take half the time left, where it can stop
+        assert until is not None and began - 0.05 <= until - LATER_SHARE * (t0 + 0.75 - began) <= began
     calls.clear()
     done = verify_rankings(hand, box, empty, Slow(hand, box), top_k=1, deadline=time.perf_counter() + 0.45)
     assert len(calls) == 1  # at 0 s (nothing measured yet); at 0.3 s, 0.3 s more would end past it
     assert done.stats.timed_out
+
+
+def test_a_ranking_given_a_deadline_stops_at_it(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With its deadline passed, the baseline's ranking of a 5-finger hand begins none of its proposal
+    configurations and no closing sweep, and ranks nothing; without one it ranks the hand's sets."""
+    import time
+
+    import unigrasp.grasp.baseline as baseline
+
+    hand = load_catalog_hand("shadow")
+    assert len(rank_baseline(hand, box, max_candidates=500, support_plane=TABLE).sets)
+
+    def never(*a: object, **kw: object) -> np.ndarray:
+        raise AssertionError("a closing sweep begun past the deadline")
+
+    monkeypatch.setattr(baseline, "closing_sets", never)
+    late = rank_baseline(hand, box, max_candidates=500, support_plane=TABLE, deadline=time.perf_counter())
+    assert len(late.sets) == 0 and late.enumerated == 0
 
 
 def test_the_service_baseline_sweeps_again_for_five_fingers(box: Cloud) -> None:
@@ -287,7 +317,6 @@ def test_the_drawn_sets_force_closure_stops_at_the_deadline(box: Cloud, monkeypa
     import time
 
     from unigrasp.grasp import baseline
-    from unigrasp.grasp.baseline import rank_baseline
 
     hand = load_catalog_hand("allegro")
     full = rank_baseline(hand, box, max_candidates=3000, proposals=False)

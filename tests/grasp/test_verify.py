@@ -172,8 +172,9 @@ def test_a_list_out_of_reach_gets_no_full_search_where_asked(monkeypatch: pytest
 
 def test_a_batch_is_cut_to_what_fits_before_the_deadline(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
     """On a clock where checking a set takes 2 ms, a 100 ms budget and batches of 20, 40, 64: the second batch
-    is cut to the 30 sets that fit (29 where the quotient rounds down), and the verification ends at most one
-    set past the deadline (before, the 40-set batch ran 20 ms over; a 5-finger batch of 64 runs a second)."""
+    is cut to half the 30 sets that fit (29 where the quotient rounds down), each next one to half of what
+    fits then, and the verification ends by the deadline (before session 26, the 40-set batch ran 20 ms over;
+    a 5-finger batch of 64 runs a second)."""
     from types import SimpleNamespace
 
     hand = load_catalog_hand("allegro-3f")
@@ -192,13 +193,15 @@ def test_a_batch_is_cut_to_what_fits_before_the_deadline(box: Cloud, monkeypatch
     deadline = clock["now"] + 0.1
     done = verify.verify_ranked(hand, box, r.sets[:n], r.scores[:n], top_k=n, deadline=deadline,
                                 support_plane=TABLE, closure=(r.fc[:n], r.quality[:n]), first_batch=20)
-    assert sizes[0] == 20 and sizes[1] in (29, 30) and sum(sizes) <= 51  # 29: the float quotient of 60 by 2 ms
-    assert clock["now"] <= deadline + 0.002 + 1e-9 and done.stats.timed_out
+    assert sizes[0] == 20 and sizes[1] in (14, 15) and sum(sizes) <= 50  # 14: the float quotient of 60 by 2 ms
+    assert sizes[2] in (7, 8) and sizes[-1] == 1  # then ever smaller, to the last set that fits
+    assert clock["now"] <= deadline + 1e-9 and done.stats.timed_out
 
 
 def test_a_pace_estimates_an_effort_it_has_not_measured_from_one_it_has() -> None:
     """Unmeasured: no estimate. The full search's rate, before it ran, is the quick pass's times the ratio of
-    the IK problems each effort poses; a measured rate keeps its least; 0 sets fit where one would not end."""
+    the IK problems each effort poses and the margin; a measured rate keeps its least; 0 sets fit where one
+    would not end."""
     pace = verify.Pace()
     assert pace.of(verify.FULL_EFFORT) is None and pace.sets_before(verify.QUICK_EFFORT, 1.0) is None
     pace.record(verify.QUICK_EFFORT, 0.004)
@@ -207,17 +210,19 @@ def test_a_pace_estimates_an_effort_it_has_not_measured_from_one_it_has() -> Non
     assert pace.of(verify.QUICK_EFFORT) == 0.002
     ratio = verify.problems(verify.FULL_EFFORT) / verify.problems(verify.QUICK_EFFORT)
     assert ratio == 12  # (1 + 3 IK retry seeds) x (1 + 2 collision retry rounds) against one attempt
-    assert pace.of(verify.FULL_EFFORT) == pytest.approx(0.024)
-    assert pace.sets_before(verify.FULL_EFFORT, 0.1) == 4 and pace.sets_before(verify.FULL_EFFORT, 0.02) == 0
+    assert pace.of(verify.FULL_EFFORT) == pytest.approx(0.002 * 12 * verify.ESTIMATE_MARGIN)
+    assert verify.ESTIMATE_MARGIN == 2.0
+    assert pace.sets_before(verify.FULL_EFFORT, 0.1) == 2 and pace.sets_before(verify.FULL_EFFORT, 0.04) == 0
     pace.record(verify.FULL_EFFORT, 0.03)
     assert pace.of(verify.FULL_EFFORT) == 0.03  # measured: the estimate no longer applies
 
 
 def test_the_full_searchs_first_batch_is_cut_at_the_quick_passs_pace(box: Cloud,
                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
-    """On a clock where the quick pass costs 1 ms a set and the full search 12 ms: with 60 ms left after the quick
-    pass, the full search's first batch holds the 5 sets that fit at the estimate (uncut it held 20, 240 ms),
-    no set is begun that would not end in time, and the verification ends by the deadline."""
+    """On a clock where the quick pass costs 1 ms a set and the full search 12 ms: with 60.5 ms left after the
+    quick pass, the full search's first batch holds 1 set, half the 2 that fit at the estimate of 24 ms (uncut
+    it held 20, 240 ms); the next ones half of what fits at the measured 12 ms; no set is begun that would not
+    end in time, and the verification ends by the deadline."""
     from types import SimpleNamespace
 
     hand = load_catalog_hand("allegro-3f")
@@ -242,6 +247,6 @@ def test_the_full_searchs_first_batch_is_cut_at_the_quick_passs_pace(box: Cloud,
     quick = [size for seeds, size in calls if seeds == 0]
     full = [size for seeds, size in calls if seeds > 0]
     assert sum(quick) == quick_sets
-    assert full == [5], calls  # 60.5 ms at the 12 ms estimated: 5 sets, then none fits in the 0.5 ms left
+    assert full == [1, 2, 1, 1], calls  # 5 sets of 12 ms in 60.5 ms, then none fits in the 0.5 ms left
     assert clock["now"] <= deadline and done.stats.timed_out
     assert pace.of(verify.QUICK_EFFORT) == pytest.approx(0.001) and pace.of(verify.FULL_EFFORT) == pytest.approx(0.012)

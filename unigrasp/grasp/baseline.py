@@ -44,6 +44,12 @@ from unigrasp.grasp.response import Grasp
 from unigrasp.grasp.verify import BATCH, Pace, VerifyStats, closure_of, verify_ranked
 from unigrasp.hands.model.hand import Hand
 
+#: A later ranking (:func:`verify_rankings`) may take this share of the time left, where it can stop part way:
+#: the baseline's first ranking after the network's list takes 0.45-0.75 s for a 5-finger hand (its proposals and
+#: closing sweep), and begun with half a second left it ran up to 0.44 s past the budget, with no time left to
+#: verify what it ranked (docs/RESULTS.md "Verification pace").
+LATER_SHARE = 0.5
+
 #: The paper's time budget per object.
 TIMEOUT_S = 10.0
 #: Candidate sets enumerated per cloud.
@@ -146,20 +152,26 @@ def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.nd
 
 
 def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0,
-                       support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+                       support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None
+                       ) -> np.ndarray:
     """The baseline's hand-driven sets (M, k), at most ``max_sets`` (and the closing sweeps' on top):
     :func:`propose` over its usual shapes, and (2 and 3 fingers; 4 and 5 get more closing sweeps in
     :func:`plan_baseline` instead) when fewer than MIN_CLOSED_PROPOSALS of those are in force closure, then
     over MORE_CONFIGS shapes too (appended; a set both find appears twice, the merge drops the
     second); then, for 3 to 5 fingers, the sets where the hand closed on the cloud
-    (:func:`unigrasp.grasp.closing.closing_sets`)."""
-    prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane)
-    if (hand.n_fingers <= 3 and len(prop) < max_sets
+    (:func:`unigrasp.grasp.closing.closing_sets`). ``deadline`` (``time.perf_counter()`` seconds): the
+    proposals stop there between two configurations, and a step not begun by then is left out."""
+    def before() -> bool:
+        return deadline is None or time.perf_counter() < deadline
+
+    prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane,
+                   deadline=deadline)
+    if (before() and hand.n_fingers <= 3 and len(prop) < max_sets
             and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS):
         more = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane,
-                       configs=MORE_CONFIGS)
+                       configs=MORE_CONFIGS, deadline=deadline)
         prop = np.concatenate([prop, more])[:max_sets]
-    if CLOSING_MIN <= hand.n_fingers <= CLOSING_MAX:
+    if before() and CLOSING_MIN <= hand.n_fingers <= CLOSING_MAX:
         swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane)
         prop = np.concatenate([prop, swept[:max_sets]])
     return prop
@@ -176,8 +188,9 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
 
     ``enumerated`` counts the sets of both sources after the merge (API ``stats.candidates``). With a
     ``support_plane`` the proposals are only those the hand can take from above it (see ``propose``).
-    ``deadline`` (``time.perf_counter()`` seconds): the force closure runs CLOSURE_CHUNK sets at a time and stops
-    there; the sets it did not reach are left out (and not counted in ``enumerated``).
+    ``deadline`` (``time.perf_counter()`` seconds): the hand's sets stop there (:func:`baseline_proposals`), and the
+    force closure runs CLOSURE_CHUNK sets at a time and stops there; the sets it did not reach are left out (and
+    not counted in ``enumerated``).
     """
     k = hand.n_fingers
     # Draw chunks sized to the need: a small candidate budget is met by one small chunk of draws.
@@ -186,7 +199,7 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
             else enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
                                       chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
     n_prop = min(MAX_PROPOSALS, max(max_candidates // 2, 1))
-    prop = (baseline_proposals(hand, cloud, n_prop, seed=seed, support_plane=support_plane)
+    prop = (baseline_proposals(hand, cloud, n_prop, seed=seed, support_plane=support_plane, deadline=deadline)
             if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
     sets, from_hand = merge_candidates(prop, heur)
     if deadline is None:
@@ -204,9 +217,13 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
 
 def _closure_until(cloud: Cloud, sets: np.ndarray, from_hand: np.ndarray, deadline: float
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The sets (and their from_hand flags) whose force closure was computed before ``deadline``, with it."""
-    fcs, qs = [np.zeros(0, dtype=bool)], [np.zeros(0)]
-    done = 0
+    """The sets (and their from_hand flags) whose force closure was computed before ``deadline``, with it: the
+    hand's sets (first, from :func:`merge_candidates`) whatever the time, since they are few (a 5-finger hand's
+    750 take about 25 ms) and the ranking was made for them; then the drawn or heuristic ones a chunk at a time."""
+    n_hand = int(np.count_nonzero(from_hand))
+    fc, q = closure_of(cloud, sets[:n_hand]) if n_hand else (np.zeros(0, dtype=bool), np.zeros(0))
+    fcs, qs = [fc], [q]
+    done = n_hand
     while done < len(sets) and time.perf_counter() < deadline:  # chunks of sets, not candidates one by one
         fc, q = closure_of(cloud, sets[done:done + CLOSURE_CHUNK])
         fcs.append(fc)
@@ -260,8 +277,9 @@ class LaterRankings:
         """May :meth:`next` still give a ranking?"""
         return self.hand.n_fingers >= 3 and (self.drawn or self._sweeps_left())
 
-    def next(self, last: Ranking, found: int) -> Ranking | None:
-        """The next ranking after ``last`` (the one before, which gave ``found`` valid grasps), or None."""
+    def next(self, last: Ranking, found: int, until: float | None = None) -> Ranking | None:
+        """The next ranking after ``last`` (the one before, which gave ``found`` valid grasps), or None; the drawn
+        sets' force closure stops at ``until`` or the plan's ``deadline``, the earlier."""
         k = self.hand.n_fingers
         if k < 3:
             return None
@@ -273,8 +291,9 @@ class LaterRankings:
                                exclude=np.concatenate(self._ranked))
         if self.drawn:
             self.drawn = False
+            stop = min((t for t in (until, self.deadline) if t is not None), default=None)
             rest = rank_baseline(self.hand, self.cloud, seed=self.seed, max_candidates=self.max_candidates,
-                                 support_plane=self.support_plane, proposals=False, deadline=self.deadline)
+                                 support_plane=self.support_plane, proposals=False, deadline=stop)
             return excluding(rest, np.concatenate(self._ranked)) if k == 3 else rest
         return None
 
@@ -305,7 +324,10 @@ class Later(Protocol):
 
     def left(self) -> bool: ...
 
-    def next(self, last: Ranking, found: int) -> Ranking | None: ...
+    def next(self, last: Ranking, found: int, until: float | None = None) -> Ranking | None:
+        """The ranking after ``last``, or None; ``until``: a ``time.perf_counter()`` time its ranking should stop
+        by, where it can (a ranking that cannot stop part way ignores it)."""
+        ...
 
 
 @dataclass
@@ -329,7 +351,8 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | Non
                     search_unreached_first: bool = True) -> Chained:
     """Verify ``first`` (:func:`unigrasp.grasp.verify.verify_ranked`), then while fewer than ``top_k`` are
     valid and there is time for it before ``deadline`` (as long as the last later ranking took), each next
-    ranking of ``later``. A grasp's score is at most the one before it (the baseline's score is the
+    ranking of ``later``, which may take LATER_SHARE of the time left (``Later.next(until=...)``; the rest is
+    for verifying what it ranked). A grasp's score is at most the one before it (the baseline's score is the
     quality's running minimum along all its rankings). ``search_unreached_first=False``: ``first`` gets no
     full search if its quick pass's IK solved none of its sets (``verify_ranked(search_unreached=False)``)."""
     grasps: list[Grasp] = []
@@ -359,7 +382,7 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | Non
         if t1 + last_s > deadline:
             stats.timed_out = later.left()
             break
-        ranking = later.next(ranking, len(done.grasps))
+        ranking = later.next(ranking, len(done.grasps), until=t1 + LATER_SHARE * (deadline - t1))
         last_s = time.perf_counter() - t1
         rank_ms += last_s * 1e3
     for a, b in pairwise(grasps):

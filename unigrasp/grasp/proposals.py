@@ -40,6 +40,7 @@ Proposals are candidates, not grasps: the validity oracle still decides.
 from __future__ import annotations
 
 import threading
+import time
 import weakref
 from typing import Any
 
@@ -343,12 +344,13 @@ def _above(hand: Hand, shape: dict[str, np.ndarray], s: int, c: np.ndarray, m: n
 
 def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 0,
             max_sets: int = 2000, configs: int = CONFIGS, search_points: int = SEARCH_POINTS,
-            support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+            support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None) -> np.ndarray:
     """Contact sets (M, k) of cloud indices, in finger order, shaped like the hand's tips; k = 2 .. 5.
 
     points, normals : (P, 3), normals outward. Returns at most ``max_sets`` distinct sets (seeded; distinct
     up to cyclic shifts). Configurations are matched in coverage order and the search stops once
-    2 x ``max_sets`` sets are found.
+    2 x ``max_sets`` sets are found, or at ``deadline`` (``time.perf_counter()`` seconds), between two
+    configurations.
     """
     k = hand.n_fingers
     if not MIN_FINGERS <= k <= MAX_FINGERS:
@@ -369,6 +371,8 @@ def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 
     config: list[np.ndarray] = []
     total = 0
     for s in range(len(Dh)):  # configurations, not candidates
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
         rows = _grow(D, E, ET, Dh[s].astype(np.float32), Eh[s].astype(np.float32), rng, (P, N), shape["O"][s])
         if support_plane is not None and len(rows):
             rows = rows[_above(hand, shape, s, P[rows], -N[rows], support_plane)]

@@ -59,6 +59,16 @@ QUICK_EFFORT = Effort(ik_retry_seeds=0, collision_retries=0, ik_orders="union")
 NEAR_MISS_M = CONTACT_TOL_M
 
 
+#: An unmeasured effort's seconds per set are estimated at this many times the IK problems' ratio
+#: (:meth:`Pace.of`): a retry starts from a drawn seed, farther off than the first seeds, and runs more
+#: iterations; the full search also tries each finger order apart where the quick pass takes their union.
+ESTIMATE_MARGIN = 2.0
+#: Near the deadline a batch takes at most this share of the sets that fit in the time left at the pace
+#: (at least one), so a pace that is off (a set's cost varies severalfold) is corrected by the next batch's
+#: measure before the deadline, not after it.
+SHARE_OF_TIME_LEFT = 0.5
+
+
 @dataclass
 class Pace:
     """Seconds per set of each :class:`Effort`, the least batch rate measured so far in one request; its
@@ -66,9 +76,9 @@ class Pace:
     time left too.
 
     An effort not yet measured in the request is estimated from one that was, times the ratio of the IK
-    problems each poses a set that fails (:func:`problems`): the full search after the quick pass costs about
-    13 times as much per set (docs/RESULTS.md "Full search order"), so its first batch, uncut, could run far
-    past the deadline.
+    problems each poses a set that fails (:func:`problems`) and ESTIMATE_MARGIN: the full search after the quick
+    pass costs 15 to 26 times as much per set (the Shadow and the allegro at a 1 s budget, docs/RESULTS.md
+    "Verification pace"), so its first batch, uncut, could run far past the deadline.
     """
 
     per_set: dict[Effort, float] = field(default_factory=dict)
@@ -77,7 +87,8 @@ class Pace:
         """The known or estimated seconds per set of ``effort``; None when nothing has been measured yet."""
         if effort in self.per_set:
             return self.per_set[effort]
-        return max((s * problems(effort) / problems(e) for e, s in self.per_set.items()), default=None)
+        return max((s * ESTIMATE_MARGIN * problems(effort) / problems(e) for e, s in self.per_set.items()),
+                   default=None)
 
     def sets_before(self, effort: Effort, seconds_left: float) -> int | None:
         """How many sets of ``effort`` end within ``seconds_left`` at this pace (0: not even one, so none is
@@ -219,8 +230,9 @@ def verify_ranked(
     of 18 clouds, and the full search then solved none either, in 1.1-3.0 s each), where the sets the baseline
     ranks next, the hand's own, are the place to look.
 
-    Each batch is cut to what fits before the deadline at the request's :class:`Pace` (``pace``: shared by the
-    calls of one request; a new one by default), and no set is begun that would not end before it.
+    Each batch is cut to SHARE_OF_TIME_LEFT of what fits before the deadline at the request's :class:`Pace`
+    (``pace``: shared by the calls of one request; a new one by default), and no set is begun that would not
+    end before it.
     """
     t0 = time.perf_counter()
     pace = Pace() if pace is None else pace
@@ -251,7 +263,7 @@ def verify_ranked(
             if now > deadline or fit == 0:
                 stats.timed_out = True
                 break
-            n = min(size, len(queue) - start, len(queue) if fit is None else fit)
+            n = min(size, len(queue) - start, len(queue) if fit is None else max(1, int(SHARE_OF_TIME_LEFT * fit)))
             chunk = queue[start:start + n]
             verdict = validate(hand, cloud, sets[chunk], support_plane=support_plane, seed=seed + start,
                                closure=(fc[chunk], quality[chunk]), ik_retry_seeds=effort.ik_retry_seeds,

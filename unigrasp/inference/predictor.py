@@ -81,16 +81,18 @@ class BaselineRanker:
     drop_misfits: bool = True  # and those that do not fit left out, where the shape index covers the hand
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
-             support_plane: tuple[np.ndarray, float] | None = None, point_scores: np.ndarray | None = None
-             ) -> Ranking:
+             support_plane: tuple[np.ndarray, float] | None = None, point_scores: np.ndarray | None = None,
+             deadline: float | None = None) -> Ranking:
         """For hands of PLANE_AWARE_FINGERS or more the hand's own sets are those it can take from above
         ``support_plane`` (when given); with fewer the plane is left to the verifier. ``point_scores`` (L,),
         where given: the first NETWORK_ORDER_HEAD sets in force closure go in the order of their summed point
-        scores (:func:`by_point_scores`) before the shape order."""
+        scores (:func:`by_point_scores`) before the shape order. ``deadline``: the ranking stops there, with the
+        sets it reached (:func:`rank_baseline`)."""
         k = prepared.hand.n_fingers
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
         plane = support_plane if k >= PLANE_AWARE_FINGERS else None
-        ranking = rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane)
+        ranking = rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane,
+                                deadline=deadline)
         if point_scores is not None:
             ranking = by_point_scores(ranking, point_scores, NETWORK_ORDER_HEAD)
         return (in_shape_order(prepared.hand, cloud, ranking, SHAPE_HEAD, drop=self.drop_misfits) if self.shape_order
@@ -126,15 +128,15 @@ class AfterNetwork:
     def left(self) -> bool:
         return self._later is None or self._later.left()
 
-    def next(self, last: Ranking, found: int) -> Ranking | None:
+    def next(self, last: Ranking, found: int, until: float | None = None) -> Ranking | None:
         if self._later is None:  # ``last`` is the network's ranking
             plane = self.support_plane
             self._later = self.baseline.later(self.prepared, self.cloud, seed=self.seed, support_plane=plane)
             order = self.point_scores if self.prepared.hand.n_fingers >= NETWORK_ORDER_FINGERS else None
             first = self.baseline.rank(self.prepared, self.cloud, seed=self.seed, support_plane=plane,
-                                       point_scores=order)
+                                       point_scores=order, deadline=until)
             return excluding(first, last.sets)
-        return self._later.next(last, found)
+        return self._later.next(last, found, until)
 
 
 @dataclass
