@@ -29,8 +29,8 @@ misses first (``unigrasp.grasp.verify.NEAR_MISS_M``, the default since session 2
 always beginning one more set, and the later rankings run to their end (before session 29), or one pace per
 request, shared by its passes, the full search's first batch cut at the quick pass's rate times the ratio of
 their IK problems (and a margin), each batch near the deadline to half of what fits, no set begun that would not
-end before the deadline (``unigrasp.grasp.verify.Pace``), and a later ranking stopped part way at half the time
-left (``unigrasp.grasp.baseline.LATER_SHARE``; the default); at the network's default budget, where the deadline
+end before the deadline (``unigrasp.grasp.verify.Pace``), and the baseline's rankings stopped part way at half
+the time left (``unigrasp.grasp.baseline.LATER_SHARE``; the default); at the network's default budget, where the deadline
 falls inside the full search::
 
     python benchmarks/unreached_ab.py --compare pace --methods pssn baseline --timeout-ms 1000 --hands shadow \
@@ -54,6 +54,7 @@ from common import ROOT, held_out_clouds, publish
 
 import unigrasp.grasp.baseline as baseline
 import unigrasp.grasp.verify as verify
+import unigrasp.inference.predictor as predictor
 
 NEAR_MISS_M = verify.NEAR_MISS_M  # the default, restored by the "after" arm
 
@@ -85,6 +86,7 @@ def _pace(after: bool) -> dict[str, Any]:
     baseline.Pace = PACE if after else (lambda: None)  # type: ignore[assignment,misc]
     verify.SHARE_OF_TIME_LEFT = SHARE_OF_TIME_LEFT if after else 1.0
     baseline.LATER_SHARE = LATER_SHARE if after else 1e9  # a ranking's stop far past any deadline
+    predictor.LATER_SHARE = baseline.LATER_SHARE  # the baseline's first ranking's stop
     return {}
 
 
@@ -106,9 +108,9 @@ COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
     "pace": (_pace, "Verification pace",
              "'before': each verification pass paced by its own batches, its first batch uncut, one more set "
              "always begun and the later rankings run to their end (session 28); 'after': one pace per request, "
-             "the full search's first batch cut at an estimate from the quick pass's, each batch near the deadline "
-             "to half of what fits, no set begun that would not end by it, and a later ranking stopped part way "
-             "at half the time left (the default)"),
+             "the full search's first batch cut at an estimate from the quick pass's (and its rate floored there), "
+             "each batch near the deadline to half of what fits, no set begun that would not end by it, and the "
+             "baseline's rankings stopped part way at half the time left (the default)"),
 }
 
 

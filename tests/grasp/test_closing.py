@@ -192,6 +192,25 @@ def test_a_later_ranking_that_would_end_past_the_deadline_is_not_begun(box: Clou
     assert done.stats.timed_out
 
 
+def test_the_sweep_in_chunks_finds_what_one_sweep_finds_and_stops_at_its_deadline(
+        box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The poses are drawn at once and swept a chunk at a time: the sets are the same for any chunk size (and a
+    deadline far off changes nothing); with its deadline passed no chunk is begun."""
+    import time
+
+    import unigrasp.grasp.closing as closing
+
+    hand = load_catalog_hand("allegro")
+    chunked = closing_sets(hand, box.points, box.normals, seed=3, support_plane=TABLE)
+    assert closing.CHUNK_POSES < closing.POSES and len(chunked)
+    far = closing_sets(hand, box.points, box.normals, seed=3, support_plane=TABLE, deadline=time.perf_counter() + 600)
+    monkeypatch.setattr(closing, "CHUNK_POSES", closing.POSES)
+    whole = closing_sets(hand, box.points, box.normals, seed=3, support_plane=TABLE)
+    assert np.array_equal(chunked, whole) and np.array_equal(far, whole)
+    late = closing_sets(hand, box.points, box.normals, seed=3, support_plane=TABLE, deadline=time.perf_counter())
+    assert late.shape == (0, 4)
+
+
 def test_a_ranking_given_a_deadline_stops_at_it(box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
     """With its deadline passed, the baseline's ranking of a 5-finger hand begins none of its proposal
     configurations and no closing sweep, and ranks nothing; without one it ranks the hand's sets."""
@@ -218,7 +237,8 @@ def test_the_service_baseline_sweeps_again_for_five_fingers(box: Cloud) -> None:
 
     class Empty(BaselineRanker):
         def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
-                 support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+                 support_plane: tuple[np.ndarray, float] | None = None, point_scores: np.ndarray | None = None,
+                 deadline: float | None = None) -> Ranking:
             return Ranking(np.zeros((0, 5), dtype=np.int64), np.zeros(0), np.zeros(0, dtype=bool), np.zeros(0), 0)
 
     prepared = prepare_hand(load_catalog_hand("shadow"))
@@ -227,6 +247,34 @@ def test_the_service_baseline_sweeps_again_for_five_fingers(box: Cloud) -> None:
     scores = [g.score for g in pred.grasps]
     assert scores == sorted(scores, reverse=True)
     assert pred.stats.candidates > 0 and pred.stats.collision_free >= 3
+
+
+def test_the_service_baselines_first_ranking_may_take_half_the_budget(box: Cloud,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """predict gives the baseline's first ranking a stop at LATER_SHARE of the time left (the rest verifies what
+    it ranked); without IK there is nothing to leave time for, and it gets none."""
+    import time
+
+    import unigrasp.inference.predictor as predictor
+    from unigrasp.inference.hands import prepare_hand
+
+    stops: list[float | None] = []
+    ranked = predictor.rank_baseline
+
+    def spy(*a: object, deadline: float | None = None, **kw: object) -> Ranking:
+        stops.append(deadline)
+        return ranked(*a, deadline=deadline, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(predictor, "rank_baseline", spy)
+    prepared = prepare_hand(load_catalog_hand("allegro-3f"))
+    t0 = time.perf_counter()
+    predictor.predict(prepared, box.points, box.normals, predictor.BaselineRanker(), top_k=1, timeout_s=8.0,
+                      support_plane=TABLE, started=t0)
+    stop = stops[-1]
+    assert stop is not None and t0 + LATER_SHARE * 8.0 <= stop <= time.perf_counter() + LATER_SHARE * 8.0
+    predictor.predict(prepared, box.points, box.normals, predictor.BaselineRanker(), top_k=1, ik=False,
+                      timeout_s=8.0, support_plane=TABLE)
+    assert stops[-1] is None
 
 
 def test_a_network_list_without_grasps_is_followed_by_the_baseline(box: Cloud) -> None:

@@ -200,8 +200,8 @@ def test_a_batch_is_cut_to_what_fits_before_the_deadline(box: Cloud, monkeypatch
 
 def test_a_pace_estimates_an_effort_it_has_not_measured_from_one_it_has() -> None:
     """Unmeasured: no estimate. The full search's rate, before it ran, is the quick pass's times the ratio of
-    the IK problems each effort poses and the margin; a measured rate keeps its least; 0 sets fit where one
-    would not end."""
+    the IK problems each effort poses and the margin; a measured rate keeps its least, floored at the cheaper
+    effort's times the ratio; 0 sets fit where one would not end."""
     pace = verify.Pace()
     assert pace.of(verify.FULL_EFFORT) is None and pace.sets_before(verify.QUICK_EFFORT, 1.0) is None
     pace.record(verify.QUICK_EFFORT, 0.004)
@@ -215,6 +215,9 @@ def test_a_pace_estimates_an_effort_it_has_not_measured_from_one_it_has() -> Non
     assert pace.sets_before(verify.FULL_EFFORT, 0.1) == 2 and pace.sets_before(verify.FULL_EFFORT, 0.04) == 0
     pace.record(verify.FULL_EFFORT, 0.03)
     assert pace.of(verify.FULL_EFFORT) == 0.03  # measured: the estimate no longer applies
+    pace.record(verify.FULL_EFFORT, 0.005)  # a batch of near misses, solved at once
+    assert pace.of(verify.FULL_EFFORT) == pytest.approx(0.024)  # floored at the quick pass's rate x 12
+    assert pace.of(verify.QUICK_EFFORT) == 0.002  # the dearer effort sets no floor for the cheaper
 
 
 def test_the_full_searchs_first_batch_is_cut_at_the_quick_passs_pace(box: Cloud,

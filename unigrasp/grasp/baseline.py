@@ -160,7 +160,8 @@ def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0
     over MORE_CONFIGS shapes too (appended; a set both find appears twice, the merge drops the
     second); then, for 3 to 5 fingers, the sets where the hand closed on the cloud
     (:func:`unigrasp.grasp.closing.closing_sets`). ``deadline`` (``time.perf_counter()`` seconds): the
-    proposals stop there between two configurations, and a step not begun by then is left out."""
+    proposals stop there between two configurations and the sweep between two chunks of poses, and a step not
+    begun by then is left out."""
     def before() -> bool:
         return deadline is None or time.perf_counter() < deadline
 
@@ -172,7 +173,8 @@ def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0
                        configs=MORE_CONFIGS, deadline=deadline)
         prop = np.concatenate([prop, more])[:max_sets]
     if before() and CLOSING_MIN <= hand.n_fingers <= CLOSING_MAX:
-        swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane)
+        swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane,
+                             deadline=deadline)
         prop = np.concatenate([prop, swept[:max_sets]])
     return prop
 

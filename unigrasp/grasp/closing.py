@@ -32,6 +32,7 @@ and the validity oracle still decide.
 
 from __future__ import annotations
 
+import time
 from typing import cast
 
 import numpy as np
@@ -45,6 +46,8 @@ from unigrasp.hands.model.hand import Hand
 #: steps of each closing sweep.
 POSES = 2048
 STEPS = 12
+#: Poses swept at once: a caller with a deadline (the service's later rankings) is looked at between chunks.
+CHUNK_POSES = 512
 #: A tip touches within this of the surface (or behind it), at most REACH_M from the nearest point.
 TOUCH_M = 0.004
 REACH_M = 0.015
@@ -134,10 +137,13 @@ def _directions(rng: np.random.Generator, n: int, support_plane: tuple[np.ndarra
 
 
 def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: int = POSES, steps: int = STEPS,
-                 seed: int = 0, support_plane: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+                 seed: int = 0, support_plane: tuple[np.ndarray, float] | None = None,
+                 deadline: float | None = None) -> np.ndarray:
     """Contact sets (M, k) of cloud indices, in finger order, where the hand closed on the cloud (see the
     module docstring); points, normals (P, 3), normals outward. Empty for hands the sweep does not serve
-    (:func:`sweep_plan`)."""
+    (:func:`sweep_plan`). The poses are drawn at once and swept CHUNK_POSES at a time; ``deadline``
+    (``time.perf_counter()`` seconds): no chunk is begun after it (without one, or before it, the sets are the
+    same as in one sweep of every pose)."""
     k = hand.n_fingers
     plan = sweep_plan(hand)
     pts = np.asarray(points, dtype=float)
@@ -152,20 +158,41 @@ def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: 
     x_open = np.where(plan["spread"], rng.uniform(hand.lower, hand.upper, (poses, d)), x_open)
     x_open = np.where(plan["free"], hand.held_away, x_open)
     x_closed = np.where(plan["spread"] | plan["free"], x_open, plan["closed"])
-    s = np.linspace(0.0, 1.0, steps)
-    X = x_open[:, None] + s[None, :, None] * (x_closed - x_open)[:, None]  # (poses, S, d)
-    tips, pads = hand.tip_frames(X.reshape(-1, d))  # (poses * S, k, 3), hand root frame
-    tips, pads = tips.reshape(poses, steps, k, 3), pads.reshape(poses, steps, k, 3)
     # root poses: approach onto a drawn direction, rolled; the half-way tip centroid on a drawn target
     R = _rotations(hand.approach, _directions(rng, poses, support_plane), rng.uniform(0, 2 * np.pi, poses))
     centroid = pts.mean(0)
     target = centroid + rng.uniform(0.0, 0.6, (poses, 1)) * (pts[rng.integers(0, len(pts), poses)] - centroid)
+    tree = cKDTree(pts)
+    found = []
+    for lo in range(0, poses, CHUNK_POSES):  # chunks of poses, each vectorised
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
+        hi = min(poses, lo + CHUNK_POSES)
+        found.append(_sweep(hand, plan, tree, pts, nrm, x_open[lo:hi], x_closed[lo:hi], R[lo:hi], target[lo:hi],
+                            steps, support_plane))
+    sets = np.concatenate(found) if found else np.zeros((0, k), dtype=np.int64)
+    if not len(sets):
+        return np.zeros((0, k), dtype=np.int64)
+    _, keep = np.unique(np.sort(sets, axis=1), axis=0, return_index=True)
+    return sets[np.sort(keep)].astype(np.int64)
+
+
+def _sweep(hand: Hand, plan: dict[str, np.ndarray], tree: cKDTree, pts: np.ndarray, nrm: np.ndarray,
+           x_open: np.ndarray, x_closed: np.ndarray, R: np.ndarray, target: np.ndarray, steps: int,
+           support_plane: tuple[np.ndarray, float] | None) -> np.ndarray:
+    """The contact sets (M, k) of one chunk of drawn poses (B of them; module docstring, steps 2-4), in pose
+    order, duplicates kept."""
+    k, d, poses = hand.n_fingers, hand.dof, len(R)
+    s = np.linspace(0.0, 1.0, steps)
+    X = x_open[:, None] + s[None, :, None] * (x_closed - x_open)[:, None]  # (poses, S, d)
+    tips, pads = hand.tip_frames(X.reshape(-1, d))  # (poses * S, k, 3), hand root frame
+    tips, pads = tips.reshape(poses, steps, k, 3), pads.reshape(poses, steps, k, 3)
     t = target - np.einsum("bij,bj->bi", R, tips[:, steps // 2].mean(1))
     world = np.einsum("bij,bskj->bski", R, tips) + t[:, None, None]
     wpad = np.einsum("bij,bskj->bski", R, pads)
     # Tips farther than REACH_M from every point touch nothing: the bounded query skips them (a third of the
     # time), giving them dist = inf and the index len(pts), clipped here (such a tip never counts as touching).
-    dist, idx = cKDTree(pts).query(world.reshape(-1, 3), distance_upper_bound=REACH_M)
+    dist, idx = tree.query(world.reshape(-1, 3), distance_upper_bound=REACH_M)
     dist, idx = dist.reshape(poses, steps, k), np.minimum(idx, len(pts) - 1).reshape(poses, steps, k)
     signed = np.einsum("bski,bski->bsk", world - pts[idx], nrm[idx])
     touch = (signed < TOUCH_M) & (dist < REACH_M)  # (poses, S, k)
@@ -194,8 +221,4 @@ def closing_sets(hand: Hand, points: np.ndarray, normals: np.ndarray, *, poses: 
                 xs[:, cols] = X[rows, first[rows, fi]][:, cols]
         low = reaches_below(hand, R[rows], t[rows], xs, support_plane, TABLE_SLACK_M)
         ok[rows[low]] = False
-    sets = contact[ok]
-    if not len(sets):
-        return np.zeros((0, k), dtype=np.int64)
-    _, keep = np.unique(np.sort(sets, axis=1), axis=0, return_index=True)
-    return sets[np.sort(keep)].astype(np.int64)
+    return contact[ok]

@@ -84,11 +84,17 @@ class Pace:
     per_set: dict[Effort, float] = field(default_factory=dict)
 
     def of(self, effort: Effort) -> float | None:
-        """The known or estimated seconds per set of ``effort``; None when nothing has been measured yet."""
+        """The known or estimated seconds per set of ``effort``; None when nothing has been measured yet.
+
+        A measured effort's least rate is floored at what an effort with fewer IK problems measured, times
+        their ratio: the full search takes the quick pass's near misses first, which it solves at once, so its
+        first batch can cost a fifth of what the sets after it do (2.8 against 14 ms a set on the Inspire
+        hand)."""
+        floor = max((s * problems(effort) / problems(e) for e, s in self.per_set.items()
+                     if problems(e) < problems(effort)), default=None)
         if effort in self.per_set:
-            return self.per_set[effort]
-        return max((s * ESTIMATE_MARGIN * problems(effort) / problems(e) for e, s in self.per_set.items()),
-                   default=None)
+            return self.per_set[effort] if floor is None else max(self.per_set[effort], floor)
+        return None if floor is None else floor * ESTIMATE_MARGIN
 
     def sets_before(self, effort: Effort, seconds_left: float) -> int | None:
         """How many sets of ``effort`` end within ``seconds_left`` at this pace (0: not even one, so none is

@@ -21,6 +21,7 @@ from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
 from unigrasp.grasp.baseline import (
+    LATER_SHARE,
     SHAPE_HEAD,
     LaterRankings,
     Ranking,
@@ -216,7 +217,8 @@ def predict(
     oracle's full search, if the list runs out before ``top_k`` (see ``verify_ranked``).
 
     ``timeout_s`` counts from ``started`` (a ``time.perf_counter()`` value, e.g. when the request
-    arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set.
+    arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set. The baseline's
+    first ranking stops part way at LATER_SHARE of the time left, as its later rankings do.
 
     ``fallback``: a ranker other than the baseline is followed by the baseline's ranking while grasps are
     missing and time is left (:class:`AfterNetwork`). Unless ``search_unreached``, such a ranker's list gets
@@ -229,7 +231,11 @@ def predict(
     deadline = (t0 if started is None else started) + timeout_s
     pre = preprocess(points, normals, n_points=n_points, max_points=max_points)
     t1 = time.perf_counter()
-    ranking = ranker.rank(prepared, pre.cloud, seed=seed, support_plane=support_plane)
+    if isinstance(ranker, BaselineRanker) and ik:  # its ranking may take LATER_SHARE of the budget: the rest verifies
+        ranking = ranker.rank(prepared, pre.cloud, seed=seed, support_plane=support_plane,
+                              deadline=t1 + LATER_SHARE * (deadline - t1))
+    else:
+        ranking = ranker.rank(prepared, pre.cloud, seed=seed, support_plane=support_plane)
     t2 = time.perf_counter()
     later_ms = 0.0
     enumerated = ranking.enumerated
