@@ -30,8 +30,8 @@ always beginning one more set, and the later rankings run to their end (before s
 request, shared by its passes, the full search's first batch cut at the quick pass's rate times the ratio of
 their IK problems (and a margin), each batch near the deadline to half of what fits, no set begun that would not
 end before the deadline (``unigrasp.grasp.verify.Pace``), and the baseline's rankings stopped part way at half
-the time left (``unigrasp.grasp.baseline.LATER_SHARE``; the default); at the network's default budget, where the deadline
-falls inside the full search::
+the time left (``unigrasp.grasp.baseline.LATER_SHARE``; the default); at the network's default budget, where the
+deadline falls inside the full search::
 
     python benchmarks/unreached_ab.py --compare pace --methods pssn baseline --timeout-ms 1000 --hands shadow \
         tiago-hand inspire-hand allegro jaco-3f --name pace_ab
