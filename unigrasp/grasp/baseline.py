@@ -235,11 +235,12 @@ def _closure_until(cloud: Cloud, sets: np.ndarray, from_hand: np.ndarray, deadli
 
 
 def rank_sweeps(hand: Hand, cloud: Cloud, *, seed: int, support_plane: tuple[np.ndarray, float] | None = None,
-                exclude: np.ndarray | None = None) -> Ranking:
-    """One more closing sweep (:func:`unigrasp.grasp.closing.closing_sets` with its own ``seed``): its sets in
-    force closure by quality, less those whose points are a row of ``exclude`` (sets already ranked)."""
+                exclude: np.ndarray | None = None, deadline: float | None = None) -> Ranking:
+    """One more closing sweep (:func:`unigrasp.grasp.closing.closing_sets` with its own ``seed``, stopped between
+    chunks of poses at ``deadline``): its sets in force closure by quality, less those whose points are a row of
+    ``exclude`` (sets already ranked)."""
     k = hand.n_fingers
-    swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane)
+    swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane, deadline=deadline)
     if exclude is not None and len(swept):
         swept = swept[unranked(swept, exclude)]
     fc, quality = closure_of(cloud, swept) if len(swept) else (np.zeros(0, dtype=bool), np.zeros(0))
@@ -281,19 +282,19 @@ class LaterRankings:
 
     def next(self, last: Ranking, found: int, until: float | None = None) -> Ranking | None:
         """The next ranking after ``last`` (the one before, which gave ``found`` valid grasps), or None; the drawn
-        sets' force closure stops at ``until`` or the plan's ``deadline``, the earlier."""
+        sets' force closure and a sweep stop at ``until`` or the plan's ``deadline``, the earlier."""
         k = self.hand.n_fingers
         if k < 3:
             return None
         self._ranked.append(last.sets)
         self._idle = self._idle + 1 if self._round and not found else 0
+        stop = min((t for t in (until, self.deadline) if t is not None), default=None)
         if self._sweeps_left():
             self._round += 1
             return rank_sweeps(self.hand, self.cloud, seed=self.seed + self._round, support_plane=self.support_plane,
-                               exclude=np.concatenate(self._ranked))
+                               exclude=np.concatenate(self._ranked), deadline=stop)
         if self.drawn:
             self.drawn = False
-            stop = min((t for t in (until, self.deadline) if t is not None), default=None)
             rest = rank_baseline(self.hand, self.cloud, seed=self.seed, max_candidates=self.max_candidates,
                                  support_plane=self.support_plane, proposals=False, deadline=stop)
             return excluding(rest, np.concatenate(self._ranked)) if k == 3 else rest
