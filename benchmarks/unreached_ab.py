@@ -36,6 +36,13 @@ deadline falls inside the full search::
     python benchmarks/unreached_ab.py --compare pace --methods pssn baseline --timeout-ms 1000 --hands shadow \
         tiago-hand inspire-hand allegro jaco-3f --name pace_ab
 
+``--compare shape-seed``: the baseline's proposals matching the hand's configurations of each request's seed
+(before session 29; the benchmark's requests have seeds 0-11) or of one seed, built with the hand
+(``unigrasp.grasp.proposals.SERVICE_SHAPE_SEED``, the default)::
+
+    python benchmarks/unreached_ab.py --compare shape-seed --methods pssn baseline --hands g1-dex3-hand allegro-3f \
+        jaco-3f allegro --name shape_seed_ab
+
 Hands: catalog names or the held-out hands (``unigrasp.hands.sources.heldout``). Writes results/<name>.json and
 the section "Unreached network lists" ("Network order of the baseline's sets", "Full search order") of
 docs/RESULTS.md.
@@ -90,6 +97,15 @@ def _pace(after: bool) -> dict[str, Any]:
     return {}
 
 
+def _shape_seed(after: bool) -> dict[str, Any]:
+    """The service's baseline matching the hand's configurations of one seed, built with the hand (after), or
+    those of each request's seed, built for it (before session 29)."""
+    predictor.SERVICE_SHAPE_SEED = SERVICE_SHAPE_SEED if after else None  # type: ignore[assignment]
+    return {}
+
+
+SERVICE_SHAPE_SEED = predictor.SERVICE_SHAPE_SEED
+
 #: --compare: the predict keywords (and module settings) of each setting, before and after; the section; what
 #: each means.
 COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
@@ -105,6 +121,10 @@ COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
                    "'before': the full search after the quick pass in rank order (`NEAR_MISS_M = 0`); 'after': "
                    "the sets whose quick attempt came within 5 mm of every contact first, each part in rank order "
                    "(the default)"),
+    "shape-seed": (_shape_seed, "Shape table per hand",
+                   "'before': the baseline's proposals match the hand's configurations drawn with the request's seed, "
+                   "built for each new seed; 'after': those of one seed, built when the hand is prepared (the "
+                   "default)"),
     "pace": (_pace, "Verification pace",
              "'before': each verification pass paced by its own batches, its first batch uncut, one more set "
              "always begun and the later rankings run to their end (session 28); 'after': one pace per request, "

@@ -277,6 +277,30 @@ def test_the_service_baselines_first_ranking_may_take_half_the_budget(box: Cloud
     assert stops[-1] is None
 
 
+def test_the_service_baseline_matches_the_configurations_prepared_with_the_hand(
+        box: Cloud, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The hand's configuration table is built when the hand is prepared; the service's baseline ranks with it
+    whatever the request's seed, where the proposals of a seed of their own build a table of that seed."""
+    import unigrasp.grasp.proposals as proposals
+    from unigrasp.inference.hands import prepare_hand
+    from unigrasp.inference.predictor import BaselineRanker
+
+    prepared = prepare_hand(load_catalog_hand("allegro-3f"))
+    built: list[int] = []
+    order = proposals._coverage_order
+
+    def spy(F: np.ndarray, n: int) -> np.ndarray:
+        built.append(n)
+        return order(F, n)
+
+    monkeypatch.setattr(proposals, "_coverage_order", spy)
+    for seed in (1, 2, 3):
+        assert len(BaselineRanker().rank(prepared, box, seed=seed).sets)
+    assert built == []
+    proposals.propose(prepared.hand, box.points, box.normals, seed=7)
+    assert built  # a table of seed 7
+
+
 def test_a_network_list_without_grasps_is_followed_by_the_baseline(box: Cloud) -> None:
     """method pssn: when the network's sets hold no valid grasp, the verifier goes on with the baseline's ranking
     (less the network's sets) and says so per grasp; with fallback off the answer is the network's alone."""

@@ -152,8 +152,8 @@ def merge_candidates(proposed: np.ndarray, heuristic: np.ndarray) -> tuple[np.nd
 
 
 def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0,
-                       support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None
-                       ) -> np.ndarray:
+                       support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None,
+                       shape_seed: int | None = None) -> np.ndarray:
     """The baseline's hand-driven sets (M, k), at most ``max_sets`` (and the closing sweeps' on top):
     :func:`propose` over its usual shapes, and (2 and 3 fingers; 4 and 5 get more closing sweeps in
     :func:`plan_baseline` instead) when fewer than MIN_CLOSED_PROPOSALS of those are in force closure, then
@@ -161,16 +161,16 @@ def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0
     second); then, for 3 to 5 fingers, the sets where the hand closed on the cloud
     (:func:`unigrasp.grasp.closing.closing_sets`). ``deadline`` (``time.perf_counter()`` seconds): the
     proposals stop there between two configurations and the sweep between two chunks of poses, and a step not
-    begun by then is left out."""
+    begun by then is left out. ``shape_seed``: :func:`propose`'s."""
     def before() -> bool:
         return deadline is None or time.perf_counter() < deadline
 
     prop = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane,
-                   deadline=deadline)
+                   deadline=deadline, shape_seed=shape_seed)
     if (before() and hand.n_fingers <= 3 and len(prop) < max_sets
             and np.count_nonzero(closure_of(cloud, prop)[0]) < MIN_CLOSED_PROPOSALS):
         more = propose(hand, cloud.points, cloud.normals, seed=seed, max_sets=max_sets, support_plane=support_plane,
-                       configs=MORE_CONFIGS, deadline=deadline)
+                       configs=MORE_CONFIGS, deadline=deadline, shape_seed=shape_seed)
         prop = np.concatenate([prop, more])[:max_sets]
     if before() and CLOSING_MIN <= hand.n_fingers <= CLOSING_MAX:
         swept = closing_sets(hand, cloud.points, cloud.normals, seed=seed, support_plane=support_plane,
@@ -181,7 +181,8 @@ def baseline_proposals(hand: Hand, cloud: Cloud, max_sets: int, *, seed: int = 0
 
 def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: int = MAX_CANDIDATES,
                   proposals: bool = True, heuristics: bool = True,
-                  support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None) -> Ranking:
+                  support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None,
+                  shape_seed: int | None = None) -> Ranking:
     """The baseline's ranking: heuristic (or, for 4 and 5 fingers, drawn) sets and the hand's own sets
     (:func:`baseline_proposals`) in force closure, each by quality, interleaved -- for 4 and 5 fingers the
     hand's first (see the module docstring). ``proposals=False``: the heuristics alone, by quality;
@@ -192,7 +193,8 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
     ``support_plane`` the proposals are only those the hand can take from above it (see ``propose``).
     ``deadline`` (``time.perf_counter()`` seconds): the hand's sets stop there (:func:`baseline_proposals`), and the
     force closure runs CLOSURE_CHUNK sets at a time and stops there; the sets it did not reach are left out (and
-    not counted in ``enumerated``).
+    not counted in ``enumerated``). ``shape_seed``: the hand's configurations' seed (:func:`propose`; None:
+    ``seed``).
     """
     k = hand.n_fingers
     # Draw chunks sized to the need: a small candidate budget is met by one small chunk of draws.
@@ -201,7 +203,8 @@ def rank_baseline(hand: Hand, cloud: Cloud, *, seed: int = 0, max_candidates: in
             else enumerate_candidates(cloud.points, cloud.normals, k, max_candidates=max_candidates, seed=seed,
                                       chunk=chunk) if k <= 3 else draw_sets(len(cloud.points), k, max_candidates, seed))
     n_prop = min(MAX_PROPOSALS, max(max_candidates // 2, 1))
-    prop = (baseline_proposals(hand, cloud, n_prop, seed=seed, support_plane=support_plane, deadline=deadline)
+    prop = (baseline_proposals(hand, cloud, n_prop, seed=seed, support_plane=support_plane, deadline=deadline,
+                               shape_seed=shape_seed)
             if proposals and MIN_FINGERS <= k <= MAX_FINGERS else np.zeros((0, k), dtype=np.int64))
     sets, from_hand = merge_candidates(prop, heur)
     if deadline is None:

@@ -55,6 +55,10 @@ from unigrasp.hands.model.hand import Hand
 SEARCH_POINTS = 256
 #: Hand shapes (configurations) matched, chosen by coverage from a pool of POOL_CONFIGS.
 CONFIGS = 96
+#: The seed of the hand's configurations the service's baseline matches (``propose(shape_seed=...)``), the same
+#: for every request: a property of the hand, built when it is prepared (:func:`unigrasp.inference.hands.
+#: prepare_hand`), where a request's own seed rebuilt it (50-150 ms for 3 to 5 fingers) each time it changed.
+SERVICE_SHAPE_SEED = 0
 POOL_CONFIGS = 4096
 #: Side lengths match within this for 2 and 3 fingers, a little over the contact tolerance (twice it, 1 cm,
 #: let through sets the IK could not solve), and within DIST_TOL_MANY_M for 4 and 5 (their 6 and 10 sides
@@ -71,8 +75,8 @@ PAIR_CAP = 4096
 PARTIAL_CAP = 256
 #: Points tried per partial set for each inner finger (the last finger takes one).
 BRANCH = 2
-_SHAPES: dict[tuple[int, int], tuple[Any, ...]] = {}  # (id(hand), n) -> (weakref, key, shapes): the last ones
-_SHAPES_MAX = 64
+_SHAPES: dict[tuple[int, int, int], tuple[Any, ...]] = {}  # (id(hand), n, seed) -> (weakref, key, shapes), LRU
+_SHAPES_MAX = 128  # the service keeps one or two per registered hand (CONFIGS, and MORE_CONFIGS for 2-3 fingers)
 _SHAPES_LOCK = threading.Lock()  # the service calls propose from worker threads
 #: Out-of-plane components (see :func:`out_of_plane`) match within this, for 3 fingers (with more, the
 #: plane of the first three alone cut the proposals of the Allegro and the Shadow hands to a few).
@@ -147,8 +151,11 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     """
     key = (n, seed, pool, hand.tip_offsets.tobytes(), hand.tip_normals.tobytes(), hand.lower.tobytes(),
            hand.upper.tobytes())
-    hit = _SHAPES.get((id(hand), n))
+    slot = (id(hand), n, seed)
+    hit = _SHAPES.get(slot)
     if hit is not None and hit[0]() is hand and hit[1] == key:
+        with _SHAPES_LOCK:  # the most recently used last: the first is dropped when the cache is full
+            _SHAPES[slot] = _SHAPES.pop(slot, hit)
         return hit[2]
     rng = np.random.default_rng(seed)
     C = hand.configurations()
@@ -176,7 +183,7 @@ def _shapes(hand: Hand, n: int = CONFIGS, seed: int = 0, pool: int = POOL_CONFIG
     with _SHAPES_LOCK:
         while len(_SHAPES) >= _SHAPES_MAX:
             _SHAPES.pop(next(iter(_SHAPES)))
-        _SHAPES[(id(hand), n)] = (weakref.ref(hand), key, shape)
+        _SHAPES[slot] = (weakref.ref(hand), key, shape)
     return shape
 
 
@@ -344,13 +351,16 @@ def _above(hand: Hand, shape: dict[str, np.ndarray], s: int, c: np.ndarray, m: n
 
 def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 0,
             max_sets: int = 2000, configs: int = CONFIGS, search_points: int = SEARCH_POINTS,
-            support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None) -> np.ndarray:
+            support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None,
+            shape_seed: int | None = None) -> np.ndarray:
     """Contact sets (M, k) of cloud indices, in finger order, shaped like the hand's tips; k = 2 .. 5.
 
     points, normals : (P, 3), normals outward. Returns at most ``max_sets`` distinct sets (seeded; distinct
     up to cyclic shifts). Configurations are matched in coverage order and the search stops once
     2 x ``max_sets`` sets are found, or at ``deadline`` (``time.perf_counter()`` seconds), between two
-    configurations.
+    configurations. ``shape_seed``: the seed of the hand's configurations (:func:`_shapes`, cached per hand and
+    seed); None: ``seed``, as the dataset's builds have it. A fixed one (the service's) keeps the table that
+    costs 50-150 ms for a 3- to 5-finger hand from being rebuilt for each request's seed.
     """
     k = hand.n_fingers
     if not MIN_FINGERS <= k <= MAX_FINGERS:
@@ -364,7 +374,7 @@ def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 
     D, E = edge_cosines(P, N)
     D, E = D.astype(np.float32), E.astype(np.float32)
     ET = np.ascontiguousarray(E.T)
-    shape = _shapes(hand, n=configs, seed=seed)
+    shape = _shapes(hand, n=configs, seed=seed if shape_seed is None else shape_seed)
     Dh, Eh = shape["D"], shape["E"]
     rng = np.random.default_rng(seed)
     found: list[np.ndarray] = []

@@ -12,9 +12,11 @@ from typing import Protocol
 
 import numpy as np
 
+from unigrasp.grasp.baseline import MORE_CONFIGS
 from unigrasp.grasp.clearance import clearance_table
 from unigrasp.grasp.collision import collision_model
 from unigrasp.grasp.ik import distal_hand, rolled_hand
+from unigrasp.grasp.proposals import CONFIGS, MAX_FINGERS, MIN_FINGERS, SERVICE_SHAPE_SEED, hand_shapes
 from unigrasp.grasp.reach import shape_index
 from unigrasp.hands.model.hand import Hand
 
@@ -67,6 +69,9 @@ def prepare_hand(hand: Hand, embedder: HandEmbedder | None = None) -> PreparedHa
     rolled_hand(hand)
     clearance_table(hand)
     shape_index(hand)  # 3 fingers: the fingertip shapes both rankers' sets are ordered by (unigrasp.grasp.reach)
+    if MIN_FINGERS <= hand.n_fingers <= MAX_FINGERS:  # the configurations the baseline's proposals match
+        for n in (CONFIGS, MORE_CONFIGS) if hand.n_fingers <= 3 else (CONFIGS,):
+            hand_shapes(hand, n, seed=SERVICE_SHAPE_SEED)
     t2 = time.perf_counter()
     timing = {"clouds": (t1 - t0) * 1e3, "tables": (t2 - t1) * 1e3}
     emb = None

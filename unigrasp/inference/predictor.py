@@ -31,6 +31,7 @@ from unigrasp.grasp.baseline import (
     verify_rankings,
 )
 from unigrasp.grasp.oracle import Cloud
+from unigrasp.grasp.proposals import SERVICE_SHAPE_SEED
 from unigrasp.grasp.reach import in_shape_order
 from unigrasp.grasp.response import Grasp
 from unigrasp.grasp.verify import VerifyStats, closure_of, first_batch_for, unverified
@@ -93,7 +94,7 @@ class BaselineRanker:
         n = self.max_candidates or SERVICE_CANDIDATES.get(k, SERVICE_CANDIDATES_MANY)
         plane = support_plane if k >= PLANE_AWARE_FINGERS else None
         ranking = rank_baseline(prepared.hand, cloud, seed=seed, max_candidates=n, support_plane=plane,
-                                deadline=deadline)
+                                deadline=deadline, shape_seed=SERVICE_SHAPE_SEED)
         if point_scores is not None:
             ranking = by_point_scores(ranking, point_scores, NETWORK_ORDER_HEAD)
         return (in_shape_order(prepared.hand, cloud, ranking, SHAPE_HEAD, drop=self.drop_misfits) if self.shape_order
