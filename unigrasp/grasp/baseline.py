@@ -44,8 +44,9 @@ from unigrasp.grasp.response import Grasp
 from unigrasp.grasp.verify import BATCH, Pace, VerifyStats, closure_of, verify_ranked
 from unigrasp.hands.model.hand import Hand
 
-#: A later ranking (:func:`verify_rankings`) may take this share of the time left, where it can stop part way:
-#: the baseline's first ranking after the network's list takes 0.45-0.75 s for a 5-finger hand (its proposals and
+#: A ranking may take this share of the time left, where it can stop part way: each later one of
+#: :func:`verify_rankings`, and the service's first baseline ranking (``unigrasp.inference.predictor.predict``).
+#: The baseline's ranking after the network's list takes 0.45-0.75 s for a 5-finger hand (its proposals and
 #: closing sweep), and begun with half a second left it ran up to 0.44 s past the budget, with no time left to
 #: verify what it ranked (docs/RESULTS.md "Verification pace").
 LATER_SHARE = 0.5
