@@ -54,10 +54,12 @@ import argparse
 import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from common import ROOT, held_out_clouds, publish
+from common import ROOT, held_out_clouds, publish_with_chart
+from plot_ab import plot
 
 import unigrasp.grasp.baseline as baseline
 import unigrasp.grasp.verify as verify
@@ -143,6 +145,7 @@ def main() -> None:
     ap.add_argument("--compare", choices=sorted(COMPARE), default="unreached")
     ap.add_argument("--methods", nargs="+", default=["pssn"], choices=["pssn", "baseline"])
     ap.add_argument("--name", default="unreached_ab")
+    ap.add_argument("--png", type=Path, help="the chart of each request's pair (default docs/network/<name>.png)")
     args = ap.parse_args()
     setting, section, meaning = COMPARE[args.compare]
 
@@ -204,10 +207,9 @@ def main() -> None:
     lines += ["", "through `predict` (the service's path) with the shipped models, top 10, budget "
               f"{args.timeout_ms} ms, table at z = 0, {args.objects} held-out objects' 8-view clouds x {args.rounds}; "
               f"{meaning}; the two alternate request by request in one process."]
-    table = "\n".join(lines)
-    print(table)
-    publish(args.name, section, {"rows": rows, "timeout_ms": args.timeout_ms, "compare": args.compare,
-                                 "objects": args.objects, "rounds": args.rounds}, table)
+    publish_with_chart(args.name, section, {"rows": rows, "timeout_ms": args.timeout_ms, "compare": args.compare,
+                                            "objects": args.objects, "rounds": args.rounds}, "\n".join(lines),
+                       args.png or Path("docs/network") / f"{args.name}.png", plot)
 
 
 if __name__ == "__main__":
