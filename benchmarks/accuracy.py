@@ -27,6 +27,10 @@ A case is one (object instance, hand) of the dataset's split with at least one o
   order of the network's stage-1 point scores summed over each set (``unigrasp.grasp.baseline.by_point_scores``):
   what the service verifies after the network's list, from NETWORK_ORDER_FINGERS fingers on; B+net+shape (3
   fingers): that list's first SHAPE_LIST sets in shape order.
+- T+served, U+served (3 fingers on): the sets the service verifies first for ``method=pssn``, in its order
+  (:func:`served_first`): the network's list as its ranker leaves it (3 fingers: the hand's shape order, the
+  sets that do not fit dropped), then the baseline's ranking that follows it (``AfterNetwork``), each part's
+  sets in force closure and clear of the table, as the verifier takes them.
 
 The network runs in PyTorch from the checkpoints; `unigrasp export` checks that ONNX Runtime gives the
 same scores (1e-4) and top-10 sets, so the shipped graphs rank as measured here.
@@ -194,6 +198,27 @@ def checkpoint_pairs(ap: argparse.ArgumentParser, args: argparse.Namespace) -> l
     return list(zip(args.pssn, args.dataset, strict=True))
 
 
+def served_first(prepared: Any, cloud: Any, net_sets: np.ndarray, point_scores: np.ndarray) -> np.ndarray:
+    """(M, k) the sets the service verifies first for ``method=pssn`` (3 fingers on), in its order, built with
+    the service's own code: the network's list in the hand's shape order with the misfits dropped (as
+    ``PSSNRanker``), then ``AfterNetwork``'s first ranking (the baseline's, in the network's point-score order
+    and shape order, less the network's sets); of each, the sets in force closure that clear the table."""
+    from training.data.generate import TABLE
+    from unigrasp.grasp.baseline import Ranking
+    from unigrasp.grasp.reach import in_shape_order
+    from unigrasp.grasp.verify import clears_support, closure_of
+    from unigrasp.inference.predictor import AfterNetwork
+    from unigrasp.inference.pssn import PSSNRanker
+
+    hand = prepared.hand
+    fc, quality = closure_of(cloud, net_sets)
+    net = Ranking(net_sets, np.zeros(len(net_sets)), fc, quality, len(net_sets), "pssn")
+    net = in_shape_order(hand, cloud, net, drop=PSSNRanker.drop_misfits) if PSSNRanker.shape_order else net
+    after = AfterNetwork(prepared, cloud, seed=0, support_plane=TABLE, point_scores=point_scores).next(net, 0)
+    sets = np.concatenate([r.sets[r.fc] for r in (net, after) if r is not None])
+    return sets[clears_support(hand, cloud.points, cloud.normals, sets, TABLE)]
+
+
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from training.data.generate import TABLE
     from training.data.hands import load_dataset_hand
@@ -203,6 +228,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from unigrasp.grasp.oracle import Cloud, validate
     from unigrasp.grasp.reach import FINGERS as SHAPE_FINGERS
     from unigrasp.grasp.reach import shape_order
+    from unigrasp.inference.hands import prepare_hand
     from unigrasp.inference.predictor import (
         NETWORK_ORDER_HEAD,
         PLANE_AWARE_FINGERS,
@@ -216,6 +242,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     swaps = [tuple(s.split(":")) for s in args.swap]
     rows: dict[str, Tally] = {}
     rng = np.random.default_rng(0)
+    prepared: dict[str, Any] = {}  # hand name -> the service's PreparedHand (for the served rows)
 
     def oracle(hand: Any, cloud: Any, sets: np.ndarray) -> np.ndarray:
         if not len(sets):
@@ -281,6 +308,11 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
                     if n >= 3:  # the service's fallback after the network's list (from NETWORK_ORDER_FINGERS)
                         rows.setdefault(f"{n}|{split}|B+net {ref.hand}", Tally()).case(
                             n, oracle(hand, cloud, ordered.sets[ordered.fc][:TOP]))
+                        if ref.hand not in prepared:
+                            prepared[ref.hand] = prepare_hand(hand)
+                        served = served_first(prepared[ref.hand], cloud, ranked[-1], point_scores)
+                        rows.setdefault(f"{n}|{split}|{kind}+served {ref.hand}", Tally()).case(
+                            n, oracle(hand, cloud, served[:TOP]))
                     if args.shape_order and n in SHAPE_FINGERS:
                         for tag, listed in (("B+shape", rk), ("B+net+shape", ordered)):
                             head = listed.sets[listed.fc][:SHAPE_LIST]
