@@ -204,16 +204,13 @@ def served_first(prepared: Any, cloud: Any, net_sets: np.ndarray, point_scores: 
     ``PSSNRanker``), then ``AfterNetwork``'s first ranking (the baseline's, in the network's point-score order
     and shape order, less the network's sets); of each, the sets in force closure that clear the table."""
     from training.data.generate import TABLE
-    from unigrasp.grasp.baseline import Ranking
-    from unigrasp.grasp.reach import in_shape_order
-    from unigrasp.grasp.verify import clears_support, closure_of
+    from unigrasp.grasp.verify import clears_support
     from unigrasp.inference.predictor import AfterNetwork
-    from unigrasp.inference.pssn import PSSNRanker
+    from unigrasp.inference.pssn import PSSNRanker, network_ranking
 
     hand = prepared.hand
-    fc, quality = closure_of(cloud, net_sets)
-    net = Ranking(net_sets, np.zeros(len(net_sets)), fc, quality, len(net_sets), "pssn")
-    net = in_shape_order(hand, cloud, net, drop=PSSNRanker.drop_misfits) if PSSNRanker.shape_order else net
+    net = network_ranking(hand, cloud, net_sets, np.zeros(len(net_sets)), shape_order=PSSNRanker.shape_order,
+                          drop_misfits=PSSNRanker.drop_misfits)
     after = AfterNetwork(prepared, cloud, seed=0, support_plane=TABLE, point_scores=point_scores).next(net, 0)
     sets = np.concatenate([r.sets[r.fc] for r in (net, after) if r is not None])
     return sets[clears_support(hand, cloud.points, cloud.normals, sets, TABLE)]

@@ -95,7 +95,6 @@ def _pace(after: bool) -> dict[str, Any]:
     baseline.Pace = PACE if after else (lambda: None)  # type: ignore[assignment,misc]
     verify.SHARE_OF_TIME_LEFT = SHARE_OF_TIME_LEFT if after else 1.0
     baseline.LATER_SHARE = LATER_SHARE if after else 1e9  # a ranking's stop far past any deadline
-    predictor.LATER_SHARE = baseline.LATER_SHARE  # the baseline's first ranking's stop
     return {}
 
 

@@ -317,7 +317,7 @@ def test_a_network_list_without_grasps_is_followed_by_the_baseline(box: Cloud) -
         name, version = "net", "0"
 
         def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
-                 support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
+                 support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None) -> Ranking:
             return Ranking(bad, np.ones(1), np.zeros(1, dtype=bool), np.zeros(1), 1, "pssn")
 
     alone = predict(prepared, box.points, box.normals, Network(), top_k=3, timeout_s=60.0, support_plane=TABLE,

@@ -51,6 +51,12 @@ from unigrasp.hands.model.hand import Hand
 #: verify what it ranked (docs/RESULTS.md "Verification pace").
 LATER_SHARE = 0.5
 
+
+def ranking_stop(now: float, deadline: float) -> float:
+    """When a ranking begun at ``now`` should stop (``time.perf_counter()`` seconds): LATER_SHARE of the time left
+    before ``deadline`` is its, the rest is for verifying what it ranked."""
+    return now + LATER_SHARE * (deadline - now)
+
 #: The paper's time budget per object.
 TIMEOUT_S = 10.0
 #: Candidate sets enumerated per cloud.
@@ -389,7 +395,7 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | Non
         if t1 + last_s > deadline:
             stats.timed_out = later.left()
             break
-        ranking = later.next(ranking, len(done.grasps), until=t1 + LATER_SHARE * (deadline - t1))
+        ranking = later.next(ranking, len(done.grasps), until=ranking_stop(t1, deadline))
         last_s = time.perf_counter() - t1
         rank_ms += last_s * 1e3
     for a, b in pairwise(grasps):

@@ -21,13 +21,13 @@ from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.clouds.normals import estimate_normals
 from unigrasp.constants import MAX_CLOUD_POINTS, N_POINTS
 from unigrasp.grasp.baseline import (
-    LATER_SHARE,
     SHAPE_HEAD,
     LaterRankings,
     Ranking,
     by_point_scores,
     excluding,
     rank_baseline,
+    ranking_stop,
     verify_rankings,
 )
 from unigrasp.grasp.oracle import Cloud
@@ -45,7 +45,10 @@ class Ranker(Protocol):
     version: str
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
-             support_plane: tuple[np.ndarray, float] | None = None) -> Ranking: ...
+             support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None) -> Ranking:
+        """``deadline``: a ``time.perf_counter()`` time the ranking should stop by, where it can stop part way
+        (the baseline's can; a network's graph runs whole)."""
+        ...
 
 
 #: Candidate sets the service's baseline enumerates per cloud, by finger count. Two contacts: the antipodal
@@ -218,8 +221,9 @@ def predict(
     oracle's full search, if the list runs out before ``top_k`` (see ``verify_ranked``).
 
     ``timeout_s`` counts from ``started`` (a ``time.perf_counter()`` value, e.g. when the request
-    arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set. The baseline's
-    first ranking stops part way at LATER_SHARE of the time left, as its later rankings do.
+    arrived; default now): verification stops when it is spent, with ``stats.timed_out`` set. The first ranking
+    stops part way at its share of the time left (:func:`ranking_stop`, where the ranker can), as the later
+    ones do.
 
     ``fallback``: a ranker other than the baseline is followed by the baseline's ranking while grasps are
     missing and time is left (:class:`AfterNetwork`). Unless ``search_unreached``, such a ranker's list gets
@@ -232,11 +236,9 @@ def predict(
     deadline = (t0 if started is None else started) + timeout_s
     pre = preprocess(points, normals, n_points=n_points, max_points=max_points)
     t1 = time.perf_counter()
-    if isinstance(ranker, BaselineRanker) and ik:  # its ranking may take LATER_SHARE of the budget: the rest verifies
-        ranking = ranker.rank(prepared, pre.cloud, seed=seed, support_plane=support_plane,
-                              deadline=t1 + LATER_SHARE * (deadline - t1))
-    else:
-        ranking = ranker.rank(prepared, pre.cloud, seed=seed, support_plane=support_plane)
+    # the ranking may take its share of the budget (ranking_stop); the rest verifies (without IK, all of it)
+    ranking = ranker.rank(prepared, pre.cloud, seed=seed, support_plane=support_plane,
+                          deadline=ranking_stop(t1, deadline) if ik else None)
     t2 = time.perf_counter()
     later_ms = 0.0
     enumerated = ranking.enumerated

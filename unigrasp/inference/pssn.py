@@ -18,6 +18,7 @@ from unigrasp.grasp.baseline import Ranking
 from unigrasp.grasp.oracle import Cloud
 from unigrasp.grasp.reach import in_shape_order
 from unigrasp.grasp.verify import closure_of
+from unigrasp.hands.model.hand import Hand
 from unigrasp.inference.hands import HandEmbedder, PreparedHand
 from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, NORMALS_INPUT, network_inputs
 from unigrasp.inference.sessions import ModelFile, open_session
@@ -90,6 +91,16 @@ class PSSNNetwork:
         return sets[distinct].astype(np.int64), scores[distinct].astype(np.float64), point_scores
 
 
+def network_ranking(hand: Hand, cloud: Cloud, sets: np.ndarray, scores: np.ndarray, *, shape_order: bool,
+                    drop_misfits: bool) -> Ranking:
+    """A network's sets (K, n) and scores (K,) as the ranking the verifier gets: their force closure on the
+    cloud, and with ``shape_order`` the sets the hand's fingertips can take first
+    (:func:`unigrasp.grasp.reach.in_shape_order`, those that do not fit left out with ``drop_misfits``)."""
+    fc, quality = closure_of(cloud, sets)
+    ranking = Ranking(sets, scores, fc, quality, len(sets), "pssn")
+    return in_shape_order(hand, cloud, ranking, drop=drop_misfits) if shape_order else ranking
+
+
 @dataclass
 class PSSNRanker:
     """The PSSN ranker: one network per finger count; hands without a feature are embedded on first use."""
@@ -114,8 +125,9 @@ class PSSNRanker:
         return sorted(self.networks)
 
     def rank(self, prepared: PreparedHand, cloud: Cloud, *, seed: int,
-             support_plane: tuple[np.ndarray, float] | None = None) -> Ranking:
-        """``support_plane`` is not a network input: the verifier applies it."""
+             support_plane: tuple[np.ndarray, float] | None = None, deadline: float | None = None) -> Ranking:
+        """``support_plane`` is not a network input: the verifier applies it. ``deadline`` is not used: the
+        graph runs whole (about 0.1 s)."""
         n = prepared.hand.n_fingers
         if n not in self.networks:
             raise MethodUnavailableError(
@@ -127,9 +139,6 @@ class PSSNRanker:
             prepared.embedding = np.asarray(self.embedder.embed(prepared.clouds), dtype=np.float32)
         sets, scores, point_scores = self.networks[n].run(cloud.points.astype(np.float32), prepared.embedding,
                                                           cloud.normals.astype(np.float32))
-        fc, quality = closure_of(cloud, sets)
-        ranking = Ranking(sets, scores, fc, quality, len(sets), "pssn")
-        # the sets the hand's fingertips can take first (unigrasp.grasp.reach.shape_order)
-        if self.shape_order:
-            ranking = in_shape_order(prepared.hand, cloud, ranking, drop=self.drop_misfits)
+        ranking = network_ranking(prepared.hand, cloud, sets, scores, shape_order=self.shape_order,
+                                  drop_misfits=self.drop_misfits)
         return replace(ranking, point_scores=point_scores)
