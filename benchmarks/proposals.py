@@ -4,8 +4,8 @@ without them (success = at least one oracle-valid grasp in the top 5, within the
 Run: ``python benchmarks/proposals.py [--objects 8] [--baseline-objects 8] [--hands robotiq-3f,...]
 [--before COMMIT]`` -> results/proposals.json and the sections "Proposals" and "Baseline with proposals" of
 docs/RESULTS.md (``--baseline-objects 0`` leaves the baseline's JSON rows and section as they are).
-``--before`` also times ``propose`` as it was at COMMIT (read with ``git show``; 2 and 3 fingers only
-before 2026-12-17) on the first 3 objects, in this process, for the hands that it supports.
+``--before`` also times ``propose`` as it was at COMMIT (read with ``git show``), in this process, alternating
+with today's object by object, and checks that the two give the same sets.
 """
 
 from __future__ import annotations
@@ -73,30 +73,39 @@ def old_propose(commit: str):  # type: ignore[no-untyped-def]
 
 
 def bench_propose(clouds: list[tuple[str, np.ndarray, np.ndarray]], before: str | None) -> list[dict[str, object]]:
+    """propose per catalog hand on each cloud; with ``before``, that commit's propose too, the two alternating
+    object by object in this process (which goes first alternating too), and whether they gave the same sets."""
     rows = []
     old = old_propose(before) if before else None
     for name in catalog():
         hand = load_catalog_hand(name)
         propose(hand, clouds[0][1], clouds[0][2])  # the hand's shapes are computed once and cached
-        ms, n = [], []
-        for _iid, pts, nrm in clouds:
-            t = time.perf_counter()
-            sets = propose(hand, pts, nrm)
-            ms.append((time.perf_counter() - t) * 1e3)
-            n.append(len(sets))
+        if old is not None:
+            old(hand, clouds[0][1], clouds[0][2])  # and the old module's own cache
+        ms, n, ms_old, same = [], [], [], []
+        for i, (_iid, pts, nrm) in enumerate(clouds):
+            for now in ((True, False) if i % 2 == 0 else (False, True)) if old is not None else (True,):
+                t = time.perf_counter()
+                sets = (propose if now else old)(hand, pts, nrm)
+                (ms if now else ms_old).append((time.perf_counter() - t) * 1e3)
+                if now:
+                    n.append(len(sets))
+                    new_sets = sets
+                else:
+                    old_sets = sets
+            if old is not None:
+                same.append(bool(np.array_equal(new_sets, old_sets)))
         rows.append({"hand": name, "fingers": hand.n_fingers, "dof": hand.dof, "objects": len(clouds),
                      "median_ms": float(np.median(ms)), "max_ms": float(np.max(ms)),
                      "median_sets": float(np.median(n)), "min_sets": int(np.min(n))})
-        if old is not None and hand.n_fingers in (2, 3):
-            ms_old, n_old = [], []
-            for _iid, pts, nrm in clouds[:3]:
-                t = time.perf_counter()
-                n_old.append(len(old(hand, pts, nrm)))
-                ms_old.append((time.perf_counter() - t) * 1e3)
+        if old is not None:
             rows[-1].update(before=before, before_median_ms=float(np.median(ms_old)),
-                            before_median_sets=float(np.median(n_old)))
+                            paired_ratio_median=float(np.median(np.array(ms) / np.array(ms_old))),
+                            same_sets=float(np.mean(same)))
         print(f"propose {name:16s} k={hand.n_fingers} median {np.median(ms):6.0f} ms (max {np.max(ms):.0f}), "
-              f"sets median {np.median(n):.0f} (min {np.min(n)})", flush=True)
+              f"sets median {np.median(n):.0f} (min {np.min(n)})"
+              + (f", before {np.median(ms_old):.0f} ms, same sets {np.mean(same):.0%}" if old is not None else ""),
+              flush=True)
     return rows
 
 
@@ -159,15 +168,15 @@ def main() -> None:
     lines = [f"`unigrasp.grasp.proposals.propose` per catalog hand on {args.objects} held-out objects (fused "
              f"clouds, 2048 points, PCA normals): {SEARCH_POINTS} search points, {CONFIGS} shapes chosen by "
              "coverage, at most 2000 sets. The hand's shapes are computed once per hand (cached) and not timed."
-             + (f" 'Before': `propose` of commit {args.before} (2 and 3 fingers only; 512 search points, 96 "
-                "random configurations, a matrix product per configuration), same process, first 3 objects."
-                if args.before else ""),
+             + (f" 'Before': `propose` of commit {args.before}, in the same process, the two alternating object "
+                "by object; 'same sets': the share of objects on which both returned the same sets, in the same "
+                "order." if args.before else ""),
              "", "| hand | fingers | DoF | median ms | max ms | sets (median) | sets (min) | before: median ms | "
-             "before: sets (median) |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "paired now/before, median | same sets |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     lines += [f"| {r['hand']} | {r['fingers']} | {r['dof']} | {r['median_ms']:.0f} | {r['max_ms']:.0f} | "
               f"{r['median_sets']:.0f} | {r['min_sets']} | "
-              + (f"{r['before_median_ms']:.0f} | {r['before_median_sets']:.0f} |" if "before_median_ms" in r
-                 else "- | - |") for r in prop_rows]
+              + (f"{r['before_median_ms']:.0f} | {r['paired_ratio_median']:.2f} | {100 * r['same_sets']:.0f} % |"
+                 if "before_median_ms" in r else "- | - | - |") for r in prop_rows]
     write_section("Proposals", cmd, "\n".join(lines))
     if base_rows:
         lines = [f"Analytic baseline on {args.baseline_objects} held-out objects (test split, one seeded scale each; "

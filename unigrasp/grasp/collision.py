@@ -27,6 +27,7 @@ from itertools import pairwise
 
 import numpy as np
 
+from unigrasp.arrays import nonzero_2d
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.geometry import unit_plane
 from unigrasp.grasp.convex import convex_pieces
@@ -265,7 +266,7 @@ def hand_collides(
         Pa = P[None] if P.ndim == 2 else Pb[act]  # (1 or A, P, 3)
         reach = max(model.group_radius[g] - LINK_TOL_M, 0.0)
         diff = Pa - cw[act, g, None, :]
-        ba, pp = np.nonzero(np.einsum("bpi,bpi->bp", diff, diff) < reach**2)
+        ba, pp = nonzero_2d(np.einsum("bpi,bpi->bp", diff, diff) < reach**2)
         if not len(ba):
             continue
         bb = act[ba]

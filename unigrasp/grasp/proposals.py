@@ -46,6 +46,7 @@ from typing import Any
 
 import numpy as np
 
+from unigrasp.arrays import nonzero_2d
 from unigrasp.clouds.fps import farthest_point_sample
 from unigrasp.constants import CONTACT_TOL_M
 from unigrasp.hands.model.hand import Hand
@@ -266,24 +267,33 @@ def _cap(rows: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
 
 def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.ndarray,
           rng: np.random.Generator, pn: tuple[np.ndarray, np.ndarray] | None = None,
-          Oh: np.ndarray | None = None) -> np.ndarray:
+          Oh: np.ndarray | None = None, lengths: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
     """Sets (<= PER_CONFIG, k) of search-point indices in finger order matching one shape Dh, Eh (k, k).
 
     With the search points and pad-side normals ``pn`` ((L, 3), (L, 3)) and the shape's out-of-plane
     components Oh (k,) (:func:`out_of_plane`), a 3-finger set whose normals leave the plane of its points
-    on the other side than the hand's pads (beyond OUT_TOL) is not grown."""
+    on the other side than the hand's pads (beyond OUT_TOL) is not grown. ``lengths``: :func:`_by_length` of D,
+    E and ET, made once for all the configurations of a cloud."""
     k = len(Dh)
     tol = dist_tol(k)
     cache: dict[tuple[int, int], np.ndarray] = {}
+    by_length, d_sorted, e_sorted, et_sorted = lengths if lengths is not None else _by_length(D, E, ET)
 
     def side(a: int, b: int) -> np.ndarray:
         """(L, L) bool: point pairs (i, j) that can take fingers (a, b), a < b."""
         if (a, b) not in cache:
-            cache[a, b] = ((np.abs(D - Dh[a, b]) < tol) & (np.abs(E - Eh[a, b]) < COS_TOL)
-                           & (np.abs(ET - Eh[b, a]) < COS_TOL))
+            # Only the pairs whose distance lies near the side's in the sorted list (a margin far wider than
+            # float32 rounding), one slice of each array: the same three tests on each entry as over the whole
+            # (L, L), on a few per cent of it.
+            lo, hi = np.searchsorted(d_sorted, [Dh[a, b] - tol * (1 + 1e-3), Dh[a, b] + tol * (1 + 1e-3)])
+            ok = ((np.abs(d_sorted[lo:hi] - Dh[a, b]) < tol) & (np.abs(e_sorted[lo:hi] - Eh[a, b]) < COS_TOL)
+                  & (np.abs(et_sorted[lo:hi] - Eh[b, a]) < COS_TOL))
+            mask = np.zeros(D.shape, dtype=bool)
+            mask.ravel()[by_length[lo:hi][ok]] = True
+            cache[a, b] = mask
         return cache[a, b]
 
-    i, j = np.nonzero(side(0, 1))
+    i, j = nonzero_2d(side(0, 1))
     i, j = i[i != j], j[i != j]
     rows = _cap(np.stack([i, j], axis=1), PAIR_CAP if k > 2 else PER_CONFIG, rng)
     for f in range(2, k):  # fingers, not candidates
@@ -303,12 +313,19 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
     return rows.reshape(-1, k)
 
 
+def _by_length(D: np.ndarray, E: np.ndarray, ET: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The flat indices of the pairs (L, L) by increasing distance D, and D, E and ET in that order: each side's
+    candidate pairs are then one slice of each (:func:`_grow`)."""
+    order = np.argsort(D.ravel())  # any order of ties: the sides are masks
+    return order, D.ravel()[order], E.ravel()[order], ET.ravel()[order]
+
+
 def _side_filter(rows: np.ndarray, mask: np.ndarray, P: np.ndarray, N: np.ndarray, Oh: np.ndarray) -> None:
     """Clear the entries of mask (R, L) (point j may take the third finger after the pair rows (R, 2)) whose
     normals leave the plane of the three points on the other side than the hand's pads: the shape's
     out-of-plane components Oh (3,) (:func:`out_of_plane`) within OUT_TOL. Only the admissible entries are
     evaluated; where the plane, or the shape's, is degenerate (NaN), the entry stays."""
-    r, j = np.nonzero(mask)
+    r, j = nonzero_2d(mask)
     if not len(r):
         return
     trio = np.stack([rows[r, 0], rows[r, 1], j], axis=1)  # (M, 3)
@@ -374,6 +391,7 @@ def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 
     D, E = edge_cosines(P, N)
     D, E = D.astype(np.float32), E.astype(np.float32)
     ET = np.ascontiguousarray(E.T)
+    lengths = _by_length(D, E, ET)
     shape = _shapes(hand, n=configs, seed=seed if shape_seed is None else shape_seed)
     Dh, Eh = shape["D"], shape["E"]
     rng = np.random.default_rng(seed)
@@ -383,7 +401,8 @@ def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 
     for s in range(len(Dh)):  # configurations, not candidates
         if deadline is not None and time.perf_counter() >= deadline:
             break
-        rows = _grow(D, E, ET, Dh[s].astype(np.float32), Eh[s].astype(np.float32), rng, (P, N), shape["O"][s])
+        rows = _grow(D, E, ET, Dh[s].astype(np.float32), Eh[s].astype(np.float32), rng, (P, N), shape["O"][s],
+                     lengths)
         if support_plane is not None and len(rows):
             rows = rows[_above(hand, shape, s, P[rows], -N[rows], support_plane)]
         found.append(rows)
