@@ -38,6 +38,7 @@ from typing import cast
 import numpy as np
 from scipy.spatial import cKDTree
 
+from unigrasp.arrays import nonzero_2d
 from unigrasp.geometry import axis_angle_matrix, unit_plane
 from unigrasp.grasp.proposals import NONE, SHARED, joint_owners
 from unigrasp.hands.model.hand import Hand
@@ -190,18 +191,29 @@ def _sweep(hand: Hand, plan: dict[str, np.ndarray], tree: cKDTree, pts: np.ndarr
     t = target - np.einsum("bij,bj->bi", R, tips[:, steps // 2].mean(1))
     world = np.einsum("bij,bskj->bski", R, tips) + t[:, None, None]
     wpad = np.einsum("bij,bskj->bski", R, pads)
-    # Tips farther than REACH_M from every point touch nothing: the bounded query skips them (a third of the
-    # time), giving them dist = inf and the index len(pts), clipped here (such a tip never counts as touching).
-    dist, idx = tree.query(world.reshape(-1, 3), distance_upper_bound=REACH_M)
-    dist, idx = dist.reshape(poses, steps, k), np.minimum(idx, len(pts) - 1).reshape(poses, steps, k)
-    signed = np.einsum("bski,bski->bsk", world - pts[idx], nrm[idx])
-    touch = (signed < TOUCH_M) & (dist < REACH_M)  # (poses, S, k)
-    first = np.argmax(touch, axis=1)  # (poses, k) the first touching step per finger
-    ok = touch.any(axis=1).all(axis=1) & (first > 0).all(axis=1)
+    # Step by step, only the tips that have not touched yet, of poses no finger touched at the open step: only
+    # a finger's first touching step counts. Tips farther than REACH_M from every point touch nothing: the
+    # bounded query skips them, giving them dist = inf and the index len(pts), clipped here.
+    first = np.full((poses, k), -1)  # the first touching step per finger, -1 while none
+    contact = np.zeros((poses, k), dtype=np.int64)
+    active = np.ones((poses, k), dtype=bool)
+    for step in range(steps):  # closing steps, each vectorised over the tips still open
+        pb, pf = nonzero_2d(active)
+        if not len(pb):
+            break
+        w = world[pb, step, pf]
+        dist, idx = tree.query(w, distance_upper_bound=REACH_M)
+        idx = np.minimum(idx, len(pts) - 1)
+        hit = (np.einsum("ni,ni->n", w - pts[idx], nrm[idx]) < TOUCH_M) & (dist < REACH_M)
+        first[pb[hit], pf[hit]] = step
+        contact[pb[hit], pf[hit]] = idx[hit]
+        active[pb[hit], pf[hit]] = False
+        if step == 0:  # a tip touching at the open configuration: the pose gives no set
+            active[pb[hit]] = False
+    ok = (first > 0).all(axis=1)
     if plan["together"]:  # one closing motion for all: every finger touches within TOGETHER_STEPS steps
         ok &= first.max(axis=1) - first.min(axis=1) <= TOGETHER_STEPS
     b, f = np.arange(poses)[:, None], np.arange(k)[None]
-    contact = idx[b, first, f]  # (poses, k)
     facing = np.einsum("bki,bki->bk", wpad[b, first, f], nrm[contact]) < -PAD_COS
     ok &= facing.all(axis=1)
     srt = np.sort(contact, axis=1)
