@@ -155,6 +155,44 @@ COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
 }
 
 
+def ab_row(name: str, method: str, fingers: int, prepare_s: float, out: dict[bool, dict[str, list[float]]],
+           timeout_ms: float) -> dict[str, Any]:
+    """One hand and method's row of a paired A/B: ``out[after]`` holds each request's "ms", "grasps" and
+    "baseline" (grasps from the baseline) for the two arms, request by request in the same order."""
+    before, after = np.array(out[False]["ms"]), np.array(out[True]["ms"])
+    return {"hand": name, "method": method, "fingers": fingers, "requests": len(before), "prepare_s": prepare_s,
+            **{f"{k}_{w}": v for w, d in (("before", False), ("after", True)) for k, v in (
+                ("p50_ms", float(np.median(out[d]["ms"]))), ("p99_ms", float(np.percentile(out[d]["ms"], 99))),
+                ("grasps_median", float(np.median(out[d]["grasps"]))),
+                ("all10", float(np.mean(np.array(out[d]["grasps"]) >= 10))),
+                ("baseline_grasps", float(np.sum(out[d]["baseline"]))),
+                ("grasps_total", float(np.sum(out[d]["grasps"]))),
+                ("over_max_ms", float(np.max(out[d]["ms"]) - timeout_ms)),
+                ("over_100ms", float(np.mean(np.array(out[d]["ms"]) > timeout_ms + 100))))},
+            "paired_ratio_median": float(np.median(after / before)),
+            "pairs_ms": [[b, a] for b, a in zip(before.tolist(), after.tolist(), strict=True)]}
+
+
+def ab_table(rows: list[dict[str, Any]]) -> list[str]:
+    """The markdown table of :func:`ab_row` rows."""
+    head = ("| hand | method | fingers | requests | before: p50 / p99 ms | after: p50 / p99 ms "
+            "| paired after/before, median | grasps median, before / after | all 10, before / after "
+            "| grasps from the baseline, before / after | past the budget: most ms, before / after "
+            "| more than 100 ms past it, before / after |")
+    lines = [head, "|" + " --- |" * 12]
+    for r in rows:
+        lines.append(f"| {r['hand']} | {r['method']} | {r['fingers']} | {r['requests']} | {r['p50_ms_before']:.0f} / "
+                     f"{r['p99_ms_before']:.0f} | {r['p50_ms_after']:.0f} / {r['p99_ms_after']:.0f} | "
+                     f"{r['paired_ratio_median']:.2f} | {r['grasps_median_before']:.0f} / "
+                     f"{r['grasps_median_after']:.0f} | {100 * r['all10_before']:.0f} / "
+                     f"{100 * r['all10_after']:.0f} % | "
+                     f"{r['baseline_grasps_before']:.0f} of {r['grasps_total_before']:.0f} / "
+                     f"{r['baseline_grasps_after']:.0f} of {r['grasps_total_after']:.0f} | "
+                     f"{r['over_max_ms_before']:.0f} / {r['over_max_ms_after']:.0f} | "
+                     f"{100 * r['over_100ms_before']:.0f} / {100 * r['over_100ms_after']:.0f} % |")
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hands", nargs="+", required=True)
@@ -193,36 +231,10 @@ def main() -> None:
                 out[after]["ms"].append((time.perf_counter() - t0) * 1e3)
                 out[after]["grasps"].append(len(res.grasps))
                 out[after]["baseline"].append(sum(g.source == "baseline" for g in res.grasps))
-        before, after = np.array(out[False]["ms"]), np.array(out[True]["ms"])
-        row = {"hand": name, "method": method, "fingers": hand.n_fingers, "requests": len(clouds),
-               "prepare_s": prepare_s,
-               **{f"{k}_{w}": v for w, d in (("before", False), ("after", True)) for k, v in (
-                   ("p50_ms", float(np.median(out[d]["ms"]))), ("p99_ms", float(np.percentile(out[d]["ms"], 99))),
-                   ("grasps_median", float(np.median(out[d]["grasps"]))),
-                   ("all10", float(np.mean(np.array(out[d]["grasps"]) >= 10))),
-                   ("baseline_grasps", float(np.sum(out[d]["baseline"]))),
-                   ("grasps_total", float(np.sum(out[d]["grasps"]))),
-                   ("over_max_ms", float(np.max(out[d]["ms"]) - args.timeout_ms)),
-                   ("over_100ms", float(np.mean(np.array(out[d]["ms"]) > args.timeout_ms + 100))))},
-               "paired_ratio_median": float(np.median(after / before)),
-               "pairs_ms": [[b, a] for b, a in zip(before.tolist(), after.tolist(), strict=True)]}
+        row = ab_row(name, method, hand.n_fingers, prepare_s, out, args.timeout_ms)
         rows.append(row)
         print({k: v for k, v in row.items() if k != "pairs_ms"}, flush=True)
-    head = ("| hand | method | fingers | requests | before: p50 / p99 ms | after: p50 / p99 ms "
-            "| paired after/before, median | grasps median, before / after | all 10, before / after "
-            "| grasps from the baseline, before / after | past the budget: most ms, before / after "
-            "| more than 100 ms past it, before / after |")
-    lines = [head, "|" + " --- |" * 12]
-    for r in rows:
-        lines.append(f"| {r['hand']} | {r['method']} | {r['fingers']} | {r['requests']} | {r['p50_ms_before']:.0f} / "
-                     f"{r['p99_ms_before']:.0f} | {r['p50_ms_after']:.0f} / {r['p99_ms_after']:.0f} | "
-                     f"{r['paired_ratio_median']:.2f} | {r['grasps_median_before']:.0f} / "
-                     f"{r['grasps_median_after']:.0f} | {100 * r['all10_before']:.0f} / "
-                     f"{100 * r['all10_after']:.0f} % | "
-                     f"{r['baseline_grasps_before']:.0f} of {r['grasps_total_before']:.0f} / "
-                     f"{r['baseline_grasps_after']:.0f} of {r['grasps_total_after']:.0f} | "
-                     f"{r['over_max_ms_before']:.0f} / {r['over_max_ms_after']:.0f} | "
-                     f"{100 * r['over_100ms_before']:.0f} / {100 * r['over_100ms_after']:.0f} % |")
+    lines = ab_table(rows)
     lines += ["", "through `predict` (the service's path) with the shipped models, top 10, budget "
               f"{args.timeout_ms} ms, table at z = 0, {args.objects} held-out objects' 8-view clouds x {args.rounds}; "
               f"{meaning}; the two alternate request by request in one process."]
