@@ -63,11 +63,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         store = open_store(settings)
-        models = load_models(settings.models_dir, settings.session_threads)
+        limiter = WorkLimiter(settings.max_concurrency, settings.max_queue, settings.retry_after_s)
+        models = load_models(settings.models_dir, settings.session_threads, settings.alone_threads, limiter.alone)
         # Each process unpacks uploads in a folder of its own: replicas may share UNIGRASP_DATA_DIR.
         uploads = settings.data_dir / "uploads" / f"{socket.gethostname()}-{os.getpid()}"
         registry = HandRegistry(store, settings.bundle_limits, uploads, settings.hand_cache, metrics, models.embedder)
-        limiter = WorkLimiter(settings.max_concurrency, settings.max_queue, settings.retry_after_s)
         metrics.count_hands(store.count)
         if settings.warm_up:  # compiles (or loads from cache) the IK kernels before the first request
             seconds = await anyio.to_thread.run_sync(warm_up)
@@ -75,9 +75,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.state.unigrasp = State(settings, store, registry, limiter, metrics, models)
         if not settings.keys:
             log.warning("UNIGRASP_API_KEYS is not set: the service is open to anyone who can reach it (local use)")
-        log.info("unigrasp %s: store %s, methods %s, %d workers, queue %d, %d ONNX thread(s) each",
+        log.info("unigrasp %s: store %s, methods %s, %d workers, queue %d, %d ONNX thread(s) each (%s alone)",
                  unigrasp.__version__, store.kind, sorted(models.rankers), settings.max_concurrency,
-                 settings.max_queue, settings.session_threads)
+                 settings.max_queue, settings.session_threads, settings.alone_threads or settings.session_threads)
         try:
             yield
         finally:

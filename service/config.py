@@ -96,6 +96,15 @@ class Settings(BaseSettings):
         return self.onnx_threads or max(1, available_cpus() // self.max_concurrency)
 
     @property
+    def alone_threads(self) -> int | None:
+        """Intra-op threads of a request that runs alone: every CPU this process may use, where that is more
+        than :attr:`session_threads` and ``onnx_threads`` is not set (then every graph is opened twice, and a
+        lone request's network runs on all of them: 0.67-0.76x its time on two CPUs, docs/RESULTS.md
+        "Service"); else None (one session per graph)."""
+        cpus = available_cpus()
+        return cpus if self.onnx_threads is None and cpus > self.session_threads else None
+
+    @property
     def bundle_limits(self) -> BundleLimits:
         return BundleLimits(
             max_upload_bytes=int(self.max_upload_mb * MiB),

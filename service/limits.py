@@ -124,6 +124,10 @@ class WorkLimiter:
     def running(self) -> int:
         return int(self._limiter.borrowed_tokens)
 
+    def alone(self) -> bool:
+        """No other request is doing CPU work (asked from the one that is): its network may use every CPU."""
+        return self.running <= 1
+
     async def run(self, fn: Callable[..., T], *args: Any) -> T:
         if self.running >= self.workers and self.waiting >= self.queue:
             self.rejected += 1

@@ -9,6 +9,7 @@ service can use are listed in ``methods``; ``loaded`` names the model files load
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,9 +62,12 @@ class Models:
         return out
 
 
-def load_models(models_dir: Path | None, threads: int | None = None) -> Models:
+def load_models(models_dir: Path | None, threads: int | None = None, wide_threads: int | None = None,
+                alone: Callable[[], bool] | None = None) -> Models:
     """The deployment's models, each ONNX Runtime session with ``threads`` intra-op threads (default: the CPUs
-    of the process's affinity); a missing folder or manifest means the baseline only."""
+    of the process's affinity); a missing folder or manifest means the baseline only. With ``wide_threads``
+    and ``alone``, each graph is opened a second time with that many, for a request that runs alone
+    (:class:`unigrasp.inference.sessions.SessionPair`)."""
     rankers: dict[str, Ranker] = {"baseline": BaselineRanker()}
     if models_dir is None:
         return Models(None, rankers)
@@ -83,9 +87,9 @@ def load_models(models_dir: Path | None, threads: int | None = None) -> Models:
     for f in files:
         try:
             if f.role == "gripper_encoder" and embedder is None:
-                embedder = OnnxHandEmbedder.load(f, threads)
+                embedder = OnnxHandEmbedder.load(f, threads, wide_threads, alone)
             elif f.role == "pssn":
-                net = PSSNNetwork.load(f, threads)
+                net = PSSNNetwork.load(f, threads, wide_threads, alone)
                 if net.n_fingers in networks:
                     problems.append(f"{f.name}: a second PSSN model for {net.n_fingers} fingers (ignored)")
                     continue

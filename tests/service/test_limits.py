@@ -80,3 +80,32 @@ def test_concurrent_registration_in_one_process(narrow: Server, uploads: dict[st
         t.join()
     # the queue holds none: some may be refused, and of those served exactly one created the hand
     assert statuses.count(201) == 1 and set(statuses) <= {200, 201, 503}, statuses
+
+
+def test_the_limiter_says_a_request_is_alone_only_while_no_other_runs() -> None:
+    """WorkLimiter.alone, asked from inside the work it runs: True for one job, False while two overlap."""
+    import anyio
+
+    from service.limits import WorkLimiter
+
+    limiter = WorkLimiter(2, 4)
+    both_in = threading.Barrier(2, timeout=10)
+    seen: list[bool] = []
+
+    def lone() -> bool:
+        return limiter.alone()
+
+    def paired() -> None:
+        both_in.wait()  # the two jobs run at once here
+        seen.append(limiter.alone())
+        both_in.wait()
+
+    async def main() -> None:
+        assert await limiter.run(lone)
+        async with anyio.create_task_group() as tg:
+            tg.start_soon(limiter.run, paired)
+            tg.start_soon(limiter.run, paired)
+        assert limiter.alone()
+
+    anyio.run(main)
+    assert seen == [False, False]

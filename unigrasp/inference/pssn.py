@@ -8,6 +8,7 @@ the cloud's normals (``closure_of``), so the IK filter gets them in rank order.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -21,7 +22,7 @@ from unigrasp.grasp.verify import closure_of
 from unigrasp.hands.model.hand import Hand
 from unigrasp.inference.hands import HandEmbedder, PreparedHand
 from unigrasp.inference.network_io import ENCODER_INPUT, MASKED_BELOW, NORMALS_INPUT, network_inputs
-from unigrasp.inference.sessions import ModelFile, open_session
+from unigrasp.inference.sessions import ModelFile, open_sessions
 
 FEATURE_DIM = 768
 
@@ -35,8 +36,11 @@ class OnnxHandEmbedder:
     session: Any
 
     @classmethod
-    def load(cls, model: ModelFile, threads: int | None = None) -> OnnxHandEmbedder:
-        return cls(model.name, model.version, open_session(model.path, threads))
+    def load(cls, model: ModelFile, threads: int | None = None, wide_threads: int | None = None,
+             alone: Callable[[], bool] | None = None) -> OnnxHandEmbedder:
+        """``threads`` intra-op threads; with ``wide_threads`` and ``alone``, that many for a request alone
+        (:func:`unigrasp.inference.sessions.open_sessions`)."""
+        return cls(model.name, model.version, open_sessions(model.path, threads, wide_threads, alone))
 
     def embed(self, clouds: np.ndarray) -> np.ndarray:
         x = np.asarray(clouds, dtype=np.float32)
@@ -60,10 +64,12 @@ class PSSNNetwork:
     takes_normals: bool = False  # the graph has a ``point_normals`` input (trained with normals_input)
 
     @classmethod
-    def load(cls, model: ModelFile, threads: int | None = None) -> PSSNNetwork:
+    def load(cls, model: ModelFile, threads: int | None = None, wide_threads: int | None = None,
+             alone: Callable[[], bool] | None = None) -> PSSNNetwork:
+        """As :meth:`OnnxHandEmbedder.load`."""
         e = model.entry
-        return cls(model, open_session(model.path, threads), int(e["n_fingers"]), [int(k) for k in e["ks"]],
-                   [int(n) for n in e["npoints"]], NORMALS_INPUT in (e.get("inputs") or []))
+        return cls(model, open_sessions(model.path, threads, wide_threads, alone), int(e["n_fingers"]),
+                   [int(k) for k in e["ks"]], [int(n) for n in e["npoints"]], NORMALS_INPUT in (e.get("inputs") or []))
 
     def __call__(self, points: np.ndarray, hand: np.ndarray, normals: np.ndarray | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:

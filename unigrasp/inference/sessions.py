@@ -1,7 +1,9 @@
 """ONNX Runtime sessions and the models folder's manifest (onnxruntime and numpy only, never torch).
 
 Threads: a session uses as many intra-op threads as this process may run on (its CPU affinity, which a
-container's cpuset or ``taskset`` narrows), not the host's core count.
+container's cpuset or ``taskset`` narrows), not the host's core count. A service that runs several requests at
+once gives each session its share of them, and may open each graph a second time with all of them
+(:class:`SessionPair`) for a request that runs alone.
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,6 +34,34 @@ def open_session(path: Path, threads: int | None = None) -> Any:
     so.log_severity_level = 3  # errors only: the load-time constant-folding notes are not problems
     so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+
+
+@dataclass
+class SessionPair:
+    """One graph opened twice: ``narrow`` with a request's share of the CPUs, ``wide`` with all of them. ``run``
+    (an ``InferenceSession``'s) takes the wide one while ``alone()`` says no other request is doing CPU work,
+    the narrow one otherwise, so a lone request's network runs on every CPU and concurrent ones do not run
+    more threads than there are CPUs (a request that starts while a wide run is under way shares the CPUs
+    with it until that run ends)."""
+
+    narrow: Any
+    wide: Any
+    alone: Callable[[], bool]
+
+    def run(self, outputs: list[str] | None, feeds: dict[str, Any]) -> list[Any]:
+        session = self.wide if self.alone() else self.narrow
+        out: list[Any] = session.run(outputs, feeds)
+        return out
+
+
+def open_sessions(path: Path, threads: int | None = None, wide_threads: int | None = None,
+                  alone: Callable[[], bool] | None = None) -> Any:
+    """:func:`open_session` with ``threads``; with ``wide_threads`` above them and an ``alone`` test, a
+    :class:`SessionPair` of the two."""
+    narrow = open_session(path, threads)
+    if wide_threads is None or alone is None or wide_threads <= (threads or cpu_threads()):
+        return narrow
+    return SessionPair(narrow, open_session(path, wide_threads), alone)
 
 
 class ManifestError(ValueError):
