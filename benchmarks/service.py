@@ -40,11 +40,14 @@ from unigrasp.hands.sources.heldout import HELD_OUT_HANDS, held_out_zip
 LATENCY_HANDS = {2: "panda-hand", 3: "allegro-3f", 4: "allegro", 5: "shadow"}
 
 
-def start_server(data_dir: Path, log: Path, models: Path | None = None) -> tuple[subprocess.Popen[bytes], str]:
+def start_server(data_dir: Path, log: Path, models: Path | None = None,
+                 settings: dict[str, str] | None = None) -> tuple[subprocess.Popen[bytes], str]:
+    """uvicorn with the service on a fresh store; ``settings``: more UNIGRASP_ variables for it (the caller's
+    own are not passed on)."""
     port = 18000 + os.getpid() % 1000
     env = {k: v for k, v in os.environ.items() if not k.startswith("UNIGRASP_")}
     env.update({"UNIGRASP_DATA_DIR": str(data_dir), "UNIGRASP_MAX_QUEUE": "64",
-                "UNIGRASP_MODELS_DIR": str(models or "")})
+                "UNIGRASP_MODELS_DIR": str(models or ""), **(settings or {})})
     proc = subprocess.Popen([sys.executable, "-m", "uvicorn", "--factory", "service.app:create_app", "--port",
                              str(port), "--log-level", "warning"], cwd=ROOT, env=env, stdout=log.open("wb"),
                             stderr=subprocess.STDOUT)
@@ -160,10 +163,15 @@ def main() -> None:
     ap.add_argument("--name", default="service",
                     help="results/<name>.json; only the default also writes docs/RESULTS.md (a candidate's run "
                          "stays apart from the shipped models' table)")
+    ap.add_argument("--set", nargs="+", default=[], metavar="UNIGRASP_X=VALUE",
+                    help="server settings for this run (e.g. UNIGRASP_ONNX_THREADS=1)")
     args = ap.parse_args()
+    settings = dict(kv.split("=", 1) for kv in args.set)
+    if any(not k.startswith("UNIGRASP_") for k in settings):
+        ap.error("--set takes UNIGRASP_ variables")
     models = args.models if args.models and (args.models / "manifest.json").is_file() else None
     with tempfile.TemporaryDirectory() as tmp:
-        proc, url = start_server(Path(tmp) / "data", Path(tmp) / "server.log", models)
+        proc, url = start_server(Path(tmp) / "data", Path(tmp) / "server.log", models, settings)
         try:
             served = httpx.get(url + "/v1/models", timeout=30).json()
             pssn_fingers = pssn_finger_counts(served)
@@ -184,7 +192,8 @@ def main() -> None:
             proc.wait(30)
     payload = {"requests": args.requests, "timeout_ms": args.timeout_ms, "objects": args.objects,
                "models": str(models) if models else None, "pssn_fingers": sorted(pssn_fingers),
-               "registration": reg, "latency": lat, "hands": args.hands, "concurrency": args.concurrency}
+               "registration": reg, "latency": lat, "hands": args.hands, "concurrency": args.concurrency,
+               "settings": settings}
     write_json(args.name, payload)
     if args.name == "service":
         report(payload)
