@@ -57,15 +57,19 @@ def triplet_ok(p: np.ndarray, n: np.ndarray) -> np.ndarray:
     """3-finger filter. p, n : (B, 3, 3). Returns ok : (B,) bool (sides, largest angle, normals out)."""
     p, n = _check(p, n, 3)
     e = p[:, [1, 2, 0]] - p  # e[:, i] = p_{i+1} - p_i
-    side = np.linalg.norm(e, axis=-1)
-    ok = (side > MIN_SIDE_M).all(axis=1)
-    # inner angle at vertex i between (p_{i+1} - p_i) and (p_{i-1} - p_i) = -e[:, i-1]
-    u = e / np.where(side > 0, side, 1.0)[..., None]
-    cos_in = -np.einsum("bki,bki->bk", u, u[:, [2, 0, 1]])
-    ok &= (cos_in > math.cos(math.radians(MAX_INNER_ANGLE_DEG))).all(axis=1)
-    # outward edges at vertex i: p_i - p_{i+1} = -e[:, i] and p_i - p_{i-1} = e[:, i-1]
-    ok &= (np.einsum("bki,bki->bk", n, -e) > 0).all(axis=1)
+    # outward edges at vertex i: p_i - p_{i+1} = -e[:, i] and p_i - p_{i-1} = e[:, i-1]. Few drawn sets pass
+    # these, so the sides and angles are computed for those only (each row's tests as over all rows).
+    ok = (np.einsum("bki,bki->bk", n, -e) > 0).all(axis=1)
     ok &= (np.einsum("bki,bki->bk", n, e[:, [2, 0, 1]]) > 0).all(axis=1)
+    rows = np.flatnonzero(ok)
+    es = e[rows]
+    side = np.linalg.norm(es, axis=-1)
+    keep = (side > MIN_SIDE_M).all(axis=1)
+    # inner angle at vertex i between (p_{i+1} - p_i) and (p_{i-1} - p_i) = -e[:, i-1]
+    u = es / np.where(side > 0, side, 1.0)[..., None]
+    cos_in = -np.einsum("bki,bki->bk", u, u[:, [2, 0, 1]])
+    keep &= (cos_in > math.cos(math.radians(MAX_INNER_ANGLE_DEG))).all(axis=1)
+    ok[rows] = keep
     return ok
 
 
