@@ -140,11 +140,7 @@ def main() -> None:
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(old_tree)], cwd=ROOT, check=True,
                            capture_output=True)
-    lines = ab_table(rows)
-    lines[0] += " same grasps |"
-    lines[1] += " --- |"
-    for j, r in enumerate(rows):
-        lines[2 + j] += f" {100 * r['same_grasps']:.0f} % |"
+    lines = ab_table(rows, extra=("same grasps", "same_grasps"))
     lines += ["", f"through `predict` (the service's path) with each tree's shipped models, top 10, budget "
               f"{args.timeout_ms} ms, table at z = 0, {args.objects} held-out objects' 8-view clouds x {args.rounds}; "
               f"'before': the code at {rev}, 'after': at {head} (and the working tree's changes, if any), each in a "

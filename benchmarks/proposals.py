@@ -84,17 +84,15 @@ def bench_propose(clouds: list[tuple[str, np.ndarray, np.ndarray]], before: str 
             old(hand, clouds[0][1], clouds[0][2])  # and the old module's own cache
         ms, n, ms_old, same = [], [], [], []
         for i, (_iid, pts, nrm) in enumerate(clouds):
-            for now in ((True, False) if i % 2 == 0 else (False, True)) if old is not None else (True,):
+            sides = {"now": propose} if old is None else {"now": propose, "before": old}
+            out = {}
+            for side in sides if i % 2 == 0 else reversed(list(sides)):
                 t = time.perf_counter()
-                sets = (propose if now else old)(hand, pts, nrm)
-                (ms if now else ms_old).append((time.perf_counter() - t) * 1e3)
-                if now:
-                    n.append(len(sets))
-                    new_sets = sets
-                else:
-                    old_sets = sets
+                out[side] = sides[side](hand, pts, nrm)
+                (ms if side == "now" else ms_old).append((time.perf_counter() - t) * 1e3)
+            n.append(len(out["now"]))
             if old is not None:
-                same.append(bool(np.array_equal(new_sets, old_sets)))
+                same.append(bool(np.array_equal(out["now"], out["before"])))
         rows.append({"hand": name, "fingers": hand.n_fingers, "dof": hand.dof, "objects": len(clouds),
                      "median_ms": float(np.median(ms)), "max_ms": float(np.max(ms)),
                      "median_sets": float(np.median(n)), "min_sets": int(np.min(n))})

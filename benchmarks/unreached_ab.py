@@ -43,13 +43,6 @@ deadline falls inside the full search::
     python benchmarks/unreached_ab.py --compare shape-seed --methods pssn baseline --hands g1-dex3-hand allegro-3f \
         jaco-3f allegro --name shape_seed_ab
 
-``--compare nonzero``: the proposals' and the collision test's index lists of 2-D masks by numpy's ``nonzero``
-(before session 30) or by the flat one (``unigrasp.arrays.nonzero_2d``, the default): the same indices, so the
-same grasps, in less time::
-
-    python benchmarks/unreached_ab.py --compare nonzero --methods pssn baseline --timeout-ms 1000 \
-        --hands g1-dex3-hand allegro-3f jaco-3f allegro shadow --name nonzero_ab
-
 Hands: catalog names or the held-out hands (``unigrasp.hands.sources.heldout``). Writes results/<name>.json and
 the section "Unreached network lists" ("Network order of the baseline's sets", "Full search order") of
 docs/RESULTS.md.
@@ -69,8 +62,6 @@ from common import ROOT, held_out_clouds, publish_with_chart
 from plot_ab import plot
 
 import unigrasp.grasp.baseline as baseline
-import unigrasp.grasp.collision as collision
-import unigrasp.grasp.proposals as proposals
 import unigrasp.grasp.verify as verify
 import unigrasp.inference.predictor as predictor
 
@@ -115,15 +106,6 @@ def _shape_seed(after: bool) -> dict[str, Any]:
 
 
 SERVICE_SHAPE_SEED = predictor.SERVICE_SHAPE_SEED
-NONZERO_2D = proposals.nonzero_2d
-
-
-def _nonzero(after: bool) -> dict[str, Any]:
-    """The index lists of the proposals' and the collision test's 2-D masks by the flat nonzero (after) or by
-    numpy's N-d one (before session 30)."""
-    proposals.nonzero_2d = collision.nonzero_2d = NONZERO_2D if after else np.nonzero  # type: ignore[assignment]
-    return {}
-
 #: --compare: the predict keywords (and module settings) of each setting, before and after; the section; what
 #: each means.
 COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
@@ -143,9 +125,6 @@ COMPARE: dict[str, tuple[Callable[[bool], dict[str, Any]], str, str]] = {
                    "'before': the baseline's proposals match the hand's configurations drawn with the request's seed, "
                    "built for each new seed; 'after': those of one seed, built when the hand is prepared (the "
                    "default)"),
-    "nonzero": (_nonzero, "Flat nonzero",
-                "'before': the proposals' and the collision test's 2-D masks listed by numpy's `nonzero`; 'after': "
-                "by `unigrasp.arrays.nonzero_2d` (the default), the same indices in the same order"),
     "pace": (_pace, "Verification pace",
              "'before': each verification pass paced by its own batches, its first batch uncut, one more set "
              "always begun and the later rankings run to their end (session 28); 'after': one pace per request, "
@@ -173,13 +152,16 @@ def ab_row(name: str, method: str, fingers: int, prepare_s: float, out: dict[boo
             "pairs_ms": [[b, a] for b, a in zip(before.tolist(), after.tolist(), strict=True)]}
 
 
-def ab_table(rows: list[dict[str, Any]]) -> list[str]:
-    """The markdown table of :func:`ab_row` rows."""
+def ab_table(rows: list[dict[str, Any]], extra: tuple[str, str] | None = None) -> list[str]:
+    """The markdown table of :func:`ab_row` rows; ``extra``: one more column, (its header, the key of a share in
+    each row, shown as a percentage)."""
     head = ("| hand | method | fingers | requests | before: p50 / p99 ms | after: p50 / p99 ms "
             "| paired after/before, median | grasps median, before / after | all 10, before / after "
             "| grasps from the baseline, before / after | past the budget: most ms, before / after "
             "| more than 100 ms past it, before / after |")
-    lines = [head, "|" + " --- |" * 12]
+    if extra is not None:
+        head += f" {extra[0]} |"
+    lines = [head, "|" + " --- |" * (12 + (extra is not None))]
     for r in rows:
         lines.append(f"| {r['hand']} | {r['method']} | {r['fingers']} | {r['requests']} | {r['p50_ms_before']:.0f} / "
                      f"{r['p99_ms_before']:.0f} | {r['p50_ms_after']:.0f} / {r['p99_ms_after']:.0f} | "
@@ -189,7 +171,8 @@ def ab_table(rows: list[dict[str, Any]]) -> list[str]:
                      f"{r['baseline_grasps_before']:.0f} of {r['grasps_total_before']:.0f} / "
                      f"{r['baseline_grasps_after']:.0f} of {r['grasps_total_after']:.0f} | "
                      f"{r['over_max_ms_before']:.0f} / {r['over_max_ms_after']:.0f} | "
-                     f"{100 * r['over_100ms_before']:.0f} / {100 * r['over_100ms_after']:.0f} % |")
+                     f"{100 * r['over_100ms_before']:.0f} / {100 * r['over_100ms_after']:.0f} % |"
+                     + (f" {100 * r[extra[1]]:.0f} % |" if extra is not None else ""))
     return lines
 
 

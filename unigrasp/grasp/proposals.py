@@ -265,19 +265,18 @@ def _cap(rows: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     return rows if len(rows) <= n else rows[rng.choice(len(rows), n, replace=False)]
 
 
-def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.ndarray,
-          rng: np.random.Generator, pn: tuple[np.ndarray, np.ndarray] | None = None,
-          Oh: np.ndarray | None = None, lengths: tuple[np.ndarray, ...] | None = None) -> np.ndarray:
+def _grow(lengths: tuple[np.ndarray, ...], L: int, Dh: np.ndarray, Eh: np.ndarray, rng: np.random.Generator,
+          pn: tuple[np.ndarray, np.ndarray] | None = None, Oh: np.ndarray | None = None) -> np.ndarray:
     """Sets (<= PER_CONFIG, k) of search-point indices in finger order matching one shape Dh, Eh (k, k).
 
     With the search points and pad-side normals ``pn`` ((L, 3), (L, 3)) and the shape's out-of-plane
     components Oh (k,) (:func:`out_of_plane`), a 3-finger set whose normals leave the plane of its points
-    on the other side than the hand's pads (beyond OUT_TOL) is not grown. ``lengths``: :func:`_by_length` of D,
-    E and ET, made once for all the configurations of a cloud."""
+    on the other side than the hand's pads (beyond OUT_TOL) is not grown. ``lengths``: :func:`_by_length` of the
+    L search points' pairs, made once for all the configurations of a cloud."""
     k = len(Dh)
     tol = dist_tol(k)
     cache: dict[tuple[int, int], np.ndarray] = {}
-    by_length, d_sorted, e_sorted, et_sorted = lengths if lengths is not None else _by_length(D, E, ET)
+    by_length, d_sorted, e_sorted, et_sorted = lengths
 
     def side(a: int, b: int) -> np.ndarray:
         """(L, L) bool: point pairs (i, j) that can take fingers (a, b), a < b."""
@@ -288,7 +287,7 @@ def _grow(D: np.ndarray, E: np.ndarray, ET: np.ndarray, Dh: np.ndarray, Eh: np.n
             lo, hi = np.searchsorted(d_sorted, [Dh[a, b] - tol * (1 + 1e-3), Dh[a, b] + tol * (1 + 1e-3)])
             ok = ((np.abs(d_sorted[lo:hi] - Dh[a, b]) < tol) & (np.abs(e_sorted[lo:hi] - Eh[a, b]) < COS_TOL)
                   & (np.abs(et_sorted[lo:hi] - Eh[b, a]) < COS_TOL))
-            mask = np.zeros(D.shape, dtype=bool)
+            mask = np.zeros((L, L), dtype=bool)
             mask.ravel()[by_length[lo:hi][ok]] = True
             cache[a, b] = mask
         return cache[a, b]
@@ -401,8 +400,8 @@ def propose(hand: Hand, points: np.ndarray, normals: np.ndarray, *, seed: int = 
     for s in range(len(Dh)):  # configurations, not candidates
         if deadline is not None and time.perf_counter() >= deadline:
             break
-        rows = _grow(D, E, ET, Dh[s].astype(np.float32), Eh[s].astype(np.float32), rng, (P, N), shape["O"][s],
-                     lengths)
+        rows = _grow(lengths, len(P), Dh[s].astype(np.float32), Eh[s].astype(np.float32), rng, (P, N),
+                     shape["O"][s])
         if support_plane is not None and len(rows):
             rows = rows[_above(hand, shape, s, P[rows], -N[rows], support_plane)]
         found.append(rows)
