@@ -253,3 +253,48 @@ def test_the_full_searchs_first_batch_is_cut_at_the_quick_passs_pace(box: Cloud,
     assert full == [1, 2, 1, 1], calls  # 5 sets of 12 ms in 60.5 ms, then none fits in the 0.5 ms left
     assert clock["now"] <= deadline and done.stats.timed_out
     assert pace.of(verify.QUICK_EFFORT) == pytest.approx(0.001) and pace.of(verify.FULL_EFFORT) == pytest.approx(0.012)
+
+
+class _Once:
+    """A Later that gives one ranking, then none."""
+
+    def __init__(self, second: Ranking) -> None:
+        self.second: Ranking | None = second
+
+    def left(self) -> bool:
+        return self.second is not None
+
+    def next(self, last: Ranking, found: int, until: float | None = None) -> Ranking | None:
+        out, self.second = self.second, None
+        return out
+
+
+@pytest.mark.parametrize("defer", [True, False])
+def test_the_full_searches_wait_for_the_later_rankings_quick_passes(box: Cloud, monkeypatch: pytest.MonkeyPatch,
+                                                                    defer: bool) -> None:
+    """verify_rankings with deferred full searches: the quick passes of the first ranking and of the next one come
+    before any full search, then each ranking's rejected sets get theirs, the first ranking's first; without, each
+    ranking's full search follows its own quick pass. Either way every set is counted once and the grasps are the
+    same sets (the searches are seeded by position, so the grasps may differ where a batch starts elsewhere)."""
+    from unigrasp.grasp.baseline import verify_rankings
+
+    hand = load_catalog_hand("allegro-3f")
+    r = rank_baseline(hand, box, max_candidates=500, support_plane=TABLE)
+    r = Ranking(r.sets[r.fc], r.scores[r.fc], r.fc[r.fc], r.quality[r.fc], r.enumerated)
+    first, second = (Ranking(r.sets[a:b], r.scores[a:b], r.fc[a:b], r.quality[a:b], b - a)
+                     for a, b in ((0, 40), (40, 80)))
+    calls = _spy(monkeypatch)
+    done = verify_rankings(hand, box, first, _Once(second), top_k=80, deadline=time.perf_counter() + 600,
+                           support_plane=TABLE, defer_full_search=defer)
+    owner = {tuple(sorted(x)): i // 40 for i, x in enumerate(r.sets[:80].tolist())}
+    steps = [(c["ik_retry_seeds"] == 0, owner[tuple(sorted(c["sets"][0]))]) for c in calls]
+    runs = [s for i, s in enumerate(steps) if i == 0 or s != steps[i - 1]]  # (quick?, ranking) in call order
+    assert runs == ([(True, 0), (True, 1), (False, 0), (False, 1)] if defer else
+                    [(True, 0), (False, 0), (True, 1), (False, 1)])
+    assert all(owner[tuple(sorted(x))] == ranking for c, (_, ranking) in zip(calls, steps, strict=True)
+               for x in c["sets"])  # no oracle call mixes the rankings' sets
+    assert done.stats.candidates == 80 and done.stats.force_closure == 80 and done.evaluated <= 80
+    assert done.stats.collision_free == len(done.grasps) > 0
+    assert len({tuple(sorted(g.indices)) for g in done.grasps}) == len(done.grasps)
+    scores = [g.score for g in done.grasps]
+    assert scores == sorted(scores, reverse=True)

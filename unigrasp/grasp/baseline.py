@@ -343,6 +343,14 @@ class Later(Protocol):
         ...
 
 
+#: :func:`verify_rankings` gives every ranking its quick pass before any ranking's full search (the oracle's, on the
+#: sets a quick pass rejected). A set's full search costs about 13 quick checks, and where a list's quick pass
+#: leaves grasps missing its rejects seldom hold many: on one of the Shadow's clouds the network list's full search
+#: found 2 valid sets in 4.4 s, where the quick pass over the baseline's ranking after it found 8 in 0.6 s
+#: (docs/RESULTS.md "Code A/B", session 31).
+DEFER_FULL_SEARCH = True
+
+
 @dataclass
 class Chained:
     """What :func:`verify_rankings` found: grasps best first (scores falling along all the rankings), sets
@@ -361,13 +369,17 @@ class Chained:
 def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | None, *, top_k: int,
                     deadline: float, support_plane: tuple[np.ndarray, float] | None = None, seed: int = 0,
                     batch: int = BATCH, first_batch: int | None = None, quick_first: bool = True,
-                    search_unreached_first: bool = True) -> Chained:
+                    search_unreached_first: bool = True, defer_full_search: bool | None = None) -> Chained:
     """Verify ``first`` (:func:`unigrasp.grasp.verify.verify_ranked`), then while fewer than ``top_k`` are
     valid and there is time for it before ``deadline`` (as long as the last later ranking took), each next
     ranking of ``later``, which may take LATER_SHARE of the time left (``Later.next(until=...)``; the rest is
     for verifying what it ranked). A grasp's score is at most the one before it (the baseline's score is the
     quality's running minimum along all its rankings). ``search_unreached_first=False``: ``first`` gets no
-    full search if its quick pass's IK solved none of its sets (``verify_ranked(search_unreached=False)``)."""
+    full search if its quick pass's IK solved none of its sets (``verify_ranked(search_unreached=False)``).
+
+    ``defer_full_search`` (with ``later``; None: :data:`DEFER_FULL_SEARCH`): each ranking gets its quick pass only,
+    and the sets they reject get the full search after the last ranking, ranking by ranking in their order (each
+    in ``verify_ranked``'s order: near misses first), while time is left."""
     grasps: list[Grasp] = []
     stats = VerifyStats()
     evaluated = enumerated = ranked = 0
@@ -375,12 +387,15 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | Non
     ranking: Ranking | None = first
     last_s = 0.0  # how long the last later ranking took: one that would not end before the deadline is not begun
     pace = Pace()  # the oracle's seconds per set, measured by each verification for the next
+    defer = (DEFER_FULL_SEARCH if defer_full_search is None else defer_full_search) and later is not None
+    deferred: list[tuple[Ranking, np.ndarray]] = []  # each ranking's quick rejects, not searched yet
     while ranking is not None:  # a few rankings, not candidates
         t0 = time.perf_counter()
         done = verify_ranked(hand, cloud, ranking.sets, ranking.scores, top_k=top_k - len(grasps), deadline=deadline,
                              support_plane=support_plane, seed=seed, batch=batch, closure=(ranking.fc, ranking.quality),
                              first_batch=first_batch, quick_first=quick_first,
-                             search_unreached=search_unreached_first or ranking is not first, pace=pace)
+                             search_unreached=search_unreached_first or ranking is not first, pace=pace,
+                             full_search=not defer)
         t1 = time.perf_counter()
         verify_ms += (t1 - t0) * 1e3
         for g in done.grasps:
@@ -390,6 +405,8 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | Non
         enumerated += ranking.enumerated
         ranked += len(ranking.sets)
         stats = stats.merged(done.stats)
+        if len(done.deferred):
+            deferred.append((ranking, done.deferred))
         if later is None or len(grasps) >= top_k or stats.timed_out:
             break
         if t1 + last_s > deadline:
@@ -398,6 +415,20 @@ def verify_rankings(hand: Hand, cloud: Cloud, first: Ranking, later: Later | Non
         ranking = later.next(ranking, len(done.grasps), until=ranking_stop(t1, deadline))
         last_s = time.perf_counter() - t1
         rank_ms += last_s * 1e3
+    for r, idx in deferred:  # the full searches, ranking by ranking
+        if len(grasps) >= top_k or time.perf_counter() >= deadline:
+            break
+        t0 = time.perf_counter()
+        done = verify_ranked(hand, cloud, r.sets[idx], r.scores[idx], top_k=top_k - len(grasps), deadline=deadline,
+                             support_plane=support_plane, seed=seed, batch=batch, closure=(r.fc[idx], r.quality[idx]),
+                             quick_first=False, pace=pace)
+        verify_ms += (time.perf_counter() - t0) * 1e3
+        for g in done.grasps:
+            g.source = r.source or g.source
+        grasps += done.grasps
+        # the sets were counted with their ranking: only what the full search adds to them
+        stats = stats.merged(VerifyStats(ik_solved=done.stats.ik_solved, collision_free=done.stats.collision_free,
+                                         timed_out=done.stats.timed_out or stats.timed_out))
     for a, b in pairwise(grasps):
         b.score = min(b.score, a.score)
     return Chained(grasps, evaluated, stats, enumerated, ranked, rank_ms, verify_ms)

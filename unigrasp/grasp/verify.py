@@ -190,6 +190,9 @@ class Verified:
     stats: VerifyStats
     ms: float = 0.0
     order: list[int] = field(default_factory=list)
+    #: With ``verify_ranked(full_search=False)``: the sets (indices into those given) the quick pass rejected, in the
+    #: order the full search would take them (near misses first, each part in rank order), for the caller's.
+    deferred: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 def closure_of(cloud: Cloud, sets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -215,6 +218,7 @@ def verify_ranked(
     quick_first: bool = False,
     search_unreached: bool = True,
     pace: Pace | None = None,
+    full_search: bool = True,
 ) -> Verified:
     """Check ranked sets best first until ``top_k`` are valid or ``time.perf_counter()`` passes ``deadline``.
 
@@ -239,6 +243,10 @@ def verify_ranked(
     Each batch is cut to SHARE_OF_TIME_LEFT of what fits before the deadline at the request's :class:`Pace`
     (``pace``: shared by the calls of one request; a new one by default), and no set is begun that would not
     end before it.
+
+    ``full_search=False``: the quick pass alone; the sets the full search would take come back as
+    ``Verified.deferred``, in its order, for the caller to search later (:func:`unigrasp.grasp.baseline.verify_rankings`
+    checks the next rankings' quick passes first).
     """
     t0 = time.perf_counter()
     pace = Pace() if pace is None else pace
@@ -299,13 +307,18 @@ def verify_ranked(
             missed, misses = [np.zeros(0, dtype=int)], [np.zeros(0)]
         return checked, np.concatenate(missed), np.concatenate(misses)
 
+    deferred = np.zeros(0, dtype=int)
     evaluated, missed, miss_m = check(todo, QUICK_EFFORT if quick_first else FULL_EFFORT)
     reached = search_unreached or bool(solved.any())
     if quick_first and len(found) < top_k and not stats.timed_out and len(missed) and reached:
         # the full search, where the quick one failed: its near misses first (NEAR_MISS_M), each part in rank order
-        check(missed[np.argsort(~(miss_m < NEAR_MISS_M), kind="stable")], FULL_EFFORT)
+        queue = missed[np.argsort(~(miss_m < NEAR_MISS_M), kind="stable")]
+        if full_search:
+            check(queue, FULL_EFFORT)
+        else:
+            deferred = queue
     order = sorted(found)
-    return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order)
+    return Verified([found[c] for c in order], evaluated, stats, (time.perf_counter() - t0) * 1e3, order, deferred)
 
 
 def unverified(sets: np.ndarray, scores: np.ndarray, quality: np.ndarray, top_k: int) -> list[Grasp]:
