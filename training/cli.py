@@ -70,3 +70,24 @@ def pssn_cmd(config: ConfigOpt, set_: SetOpt = None, out: OutOpt = None, steps: 
         raise typer.Exit(2) from None
     typer.echo(json.dumps(metrics))
     typer.echo(f"-> {cfg.out}/stage{cfg.stage}/last.pt")
+
+
+@app.command("onpolicy")
+def onpolicy_cmd(config: ConfigOpt, set_: SetOpt = None, out: OutOpt = None, steps: StepsOpt = None,
+                 init: Annotated[Path | None, typer.Option(help="the network's checkpoint")] = None,
+                 quiet: QuietOpt = False) -> None:
+    """Label the network's own first last-stage sets on training clouds with the oracle, then train its last
+    stage on them (training/onpolicy.py); both resume."""
+    from training.config import OnPolicyConfig
+    from training.onpolicy import finetune, label
+
+    cfg = _load(OnPolicyConfig, config, _overrides(set_, out=out, steps=steps, init=init))
+    try:
+        labelled = label(cfg, progress=not quiet)
+        metrics = finetune(cfg, progress=not quiet)
+    except ValueError as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2) from None
+    typer.echo(json.dumps({"labels": {k: v for k, v in labelled.items() if k != "skipped"},
+                           "skipped": len(labelled["skipped"])} | metrics))
+    typer.echo(f"-> {cfg.out}/average.pt")

@@ -102,6 +102,36 @@ class PSSNTrainConfig:
     model: PSSNConfig = field(default_factory=PSSNConfig)
 
 
+@dataclass
+class OnPolicyConfig:
+    """The last stage of the ``n_fingers`` PSSN in ``init`` trained on its own lists (training/onpolicy.py): its
+    first ``top`` last-stage sets on ``objects`` training-split objects (drawn with ``object_seed``) at each of
+    ``scales``, with each of ``hands`` and one of the first ``procedural`` procedural grippers of that finger
+    count per instance, checked by the oracle; then ``steps`` steps of ``batch`` samples at ``lr``, ListNet over
+    a sample's checked sets and ``negatives`` other sets of its list, the weights averaged over the last
+    ``average_last`` steps. ``workers`` label in parallel."""
+
+    name: str
+    out: str
+    init: str  # the network's checkpoint (every stage; the last one is trained)
+    autoencoder: str | None = "models/gripper_encoder.onnx"  # None: zero hand features (tests)
+    n_fingers: int = 3
+    objects: int = 240
+    object_seed: int = 31
+    scales: list[int] = field(default_factory=lambda: [1, 2, 3])
+    hands: list[str] = field(default_factory=lambda: ["allegro-3f", "jaco-3f", "robotiq-3f"])
+    procedural: int = 40
+    top: int = 48
+    workers: int = 2
+    seed: int = 0
+    steps: int = 1500
+    batch: int = 8
+    lr: float = 2e-4
+    negatives: int = 256
+    average_last: int = 750
+    checkpoint_every: int = 250
+
+
 C = TypeVar("C")
 
 #: The shipped configurations (package data).

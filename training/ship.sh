@@ -33,6 +33,7 @@ EXTRA=()
 for kv in $PSSN_SET; do EXTRA+=(--set "$kv"); done
 ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
 BASE3=${BASE3:-7fec31c}  # the commit whose models/ hold the 3-finger model of 2026-12-22 (pssn-3-last starts there)
+BASE3_ONPOLICY=${BASE3_ONPOLICY:-48970b4}  # ... and the one of 2026-12-24 (pssn-3-onpolicy starts there)
 
 last3() {  # last3 OUT INIT: the 3-finger stage 3 alone, from INIT, on $DATA, averaged over its last 500 steps
     unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
@@ -40,8 +41,9 @@ last3() {  # last3 OUT INIT: the 3-finger stage 3 alone, from INIT, on $DATA, av
         "${EXTRA[@]}" --quiet > "$1.log" 2>&1
 }
 
-three() {  # the 3-finger model's last stage folder: the continued run where there is one (pssn-3-more)
-    if [ -d "$RUNS/pssn-3-more/stage3" ]; then echo "$RUNS/pssn-3-more/stage3"; else echo "$RUNS/pssn-3-last/stage3"; fi
+three() {  # the 3-finger model's last stage folder: the last of pssn-3-onpolicy, pssn-3-more, pssn-3-last that ran
+    if [ -f "$RUNS/onpolicy-3/average.pt" ]; then echo "$RUNS/onpolicy-3"
+    elif [ -d "$RUNS/pssn-3-more/stage3" ]; then echo "$RUNS/pssn-3-more/stage3"; else echo "$RUNS/pssn-3-last/stage3"; fi
 }
 
 weights() {  # the weights a finished stage folder gives: its average.pt (average_last set), else last.pt
@@ -95,10 +97,24 @@ for step in $STEPS; do
         # LATER_3 steps more from its averaged weights (a fresh optimiser), averaged over its last 500
         last3 "$RUNS/pssn-3-more" "$(weights "$RUNS/pssn-3-last/stage3")"
         ;;
+    pssn-3-onpolicy)  # session 31: the last stage of the 3-finger model shipped 2026-12-24 (commit $BASE3_ONPOLICY,
+        # recovered from its ONNX file) trained on its own lists: its first 48 sets on training-split clouds checked
+        # by the oracle, then 1500 steps on them (training/onpolicy.py, config onpolicy-3)
+        mkdir -p "$RUNS/base3-onpolicy"
+        git archive "$BASE3_ONPOLICY" models | tar -x -C "$RUNS/base3-onpolicy"
+        python -m model_export.recover "$RUNS/base3-onpolicy/models" pssn_3f.onnx "$RUNS/recovered/pssn-3-more.pt"
+        unigrasp train onpolicy --config onpolicy-3 --out "$RUNS/onpolicy-3" --init "$RUNS/recovered/pssn-3-more.pt" \
+            --quiet > "$RUNS/onpolicy-3.log" 2>&1
+        ;;
     export-3)  # the 3-finger model alone into models/, the other models kept byte for byte
-        unigrasp export --out models --add --pssn "$(weights "$(three)")" --k 256 \
-            --dataset-card "$DATA/card.json" \
-            --command "bash training/ship.sh pssn-3-last pssn-3-more export-3" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+        made="pssn-3-last pssn-3-more"
+        card=(--dataset-card "$DATA/card.json")
+        if [ "$(three)" = "$RUNS/onpolicy-3" ]; then
+            made=pssn-3-onpolicy
+            card=()  # its labels are its own (the config in the manifest's training record); the card stays its start's
+        fi
+        unigrasp export --out models --add --pssn "$(weights "$(three)")" --k 256 "${card[@]}" \
+            --command "bash training/ship.sh $made export-3" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
     accuracy)
         python benchmarks/accuracy.py --dataset "$DATA" --autoencoder "$AE" --pssn "$(weights "$RUNS/pssn-2/stage2")"
@@ -141,7 +157,7 @@ for step in $STEPS; do
             --k 256 --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more accuracy export export-3 many data-many grow-many pssn-many accuracy-many export-many)" >&2
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more pssn-3-onpolicy accuracy export export-3 many data-many grow-many pssn-many accuracy-many export-many)" >&2
        exit 2 ;;
     esac
 done
