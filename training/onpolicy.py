@@ -65,16 +65,9 @@ def instances(cfg: OnPolicyConfig) -> list[tuple[str, int, str]]:
 
 def procedural_grippers(count: int, n_fingers: int) -> list[str]:
     """The first ``count`` procedural grippers of stream 0 with ``n_fingers`` fingers (dataset names)."""
-    from training.data.hands import load_dataset_hand
+    from training.data.hands import procedural_fingers, procedural_names
 
-    out: list[str] = []
-    seed = 0
-    while len(out) < count and seed < 50 * max(count, 1):
-        name = f"proc_{seed:05d}"
-        if load_dataset_hand(name).n_fingers == n_fingers:
-            out.append(name)
-        seed += 1
-    return out
+    return [p for p in procedural_names(50 * max(count, 1)) if procedural_fingers(p) == n_fingers][:count]
 
 
 def sample_path(cfg: OnPolicyConfig, oid: str, scale: int, hand: str) -> Path:
@@ -123,7 +116,11 @@ def _label_one(args: tuple[dict[str, Any], tuple[str, int, str]]) -> tuple[str, 
 
 
 def load_model(path: str | Path) -> PSSN:
-    ck = load_checkpoint(path, KIND)
+    return model_of(load_checkpoint(path, KIND))
+
+
+def model_of(ck: Checkpoint) -> PSSN:
+    """A checkpoint's network, in eval mode (no layer of it behaves otherwise in training)."""
     model = PSSN(PSSNConfig(**ck.config["model"])).eval()
     model.load_state_dict(ck.model)
     return model
@@ -199,9 +196,7 @@ def prepare(model: PSSN, path: Path) -> tuple[Sample | None, torch.Tensor | None
     pts, centres, hand, nrm = model_inputs(model, d["points"], d["normals"], d["feature"])
     with torch.no_grad():
         out = model(pts, centres, hand, normals=nrm)
-        F0 = model.encoder(pts, centres, hand, nrm)
     s1, prev = out["s1"], out[f"prev{n}"]
-    masks_n = nrm if model.cfg.normals_input and nrm is not None else out["normals"]
     logits = out[f"logits{n}"].reshape(-1)
     ok = logits > MASKED_BELOW
     L = pts.shape[1]
@@ -216,7 +211,7 @@ def prepare(model: PSSN, path: Path) -> tuple[Sample | None, torch.Tensor | None
     y = torch.from_numpy(valid)[found].float()
     if len(pos) < 2 or not bool(y.any()) or bool(y.all()):
         return None, None
-    sample = Sample(gather(F0, s1), gather(pts, s1), gather(masks_n, s1), prev, hand, ok, pos, y, str(d["hand"]))
+    sample = Sample(out["F1"], out["P1"], out["N1"], prev, hand, ok, pos, y, str(d["hand"]))
     return sample, logits
 
 
@@ -274,8 +269,7 @@ def finetune(cfg: OnPolicyConfig, progress: bool = True) -> dict[str, Any]:
     out = Path(cfg.out)
     torch.manual_seed(cfg.seed)
     ck = load_checkpoint(cfg.init, KIND)
-    model = PSSN(PSSNConfig(**ck.config["model"])).eval()
-    model.load_state_dict(ck.model)
+    model = model_of(ck)
     if model.cfg.n_fingers != cfg.n_fingers:
         raise ValueError(f"{cfg.init} is a {model.cfg.n_fingers}-finger network, the config's is {cfg.n_fingers}")
     samples = list(load_samples(model, cfg, progress))

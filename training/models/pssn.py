@@ -211,7 +211,9 @@ class PSSN(nn.Module):
             marked1 = force(1, torch.arange(L, device=points.device).reshape(1, L, 1).expand(B, -1, -1))
         scores, s1 = _top(logits1, K1, marked1)  # (B, K1) best first
         F1, P1, N1 = gather(F0, s1), gather(points, s1), gather(masks_n, s1)
-        out = {"normals": predicted, "logits1": logits1, "s1": s1}
+        # F1, P1, N1: the stage-1 points' features, positions and the normals the masks test (what a later stage
+        # scores from; training.onpolicy keeps them to run the last stage alone)
+        out = {"normals": predicted, "logits1": logits1, "s1": s1, "F1": F1, "P1": P1, "N1": N1}
         pos = torch.arange(K1, device=points.device)
         prev = pos.reshape(1, K1, 1).expand(B, -1, -1)  # stage 1's sets: the points of S1 themselves
         alive = torch.ones_like(scores, dtype=torch.bool)  # kept sets that passed every mask so far
