@@ -107,9 +107,9 @@ class OnPolicyConfig:
     """The last stage of the ``n_fingers`` PSSN in ``init`` trained on its own lists (training/onpolicy.py): its
     first ``top`` last-stage sets on ``objects`` training-split objects (drawn with ``object_seed``) at each of
     ``scales``, with each of ``hands`` and one of the first ``procedural`` procedural grippers of that finger
-    count per instance, checked by the oracle; then ``steps`` steps of ``batch`` samples at ``lr``, ListNet over
-    a sample's checked sets and ``negatives`` other sets of its list, the weights averaged over the last
-    ``average_last`` steps. ``workers`` label in parallel."""
+    count (of stream ``procedural_stream``) per instance, checked by the oracle; then ``steps`` steps of
+    ``batch`` samples at ``lr``, ListNet over a sample's checked sets and ``negatives`` other sets of its list,
+    the weights averaged over the last ``average_last`` steps. ``workers`` label in parallel."""
 
     name: str
     out: str
@@ -121,6 +121,7 @@ class OnPolicyConfig:
     scales: list[int] = field(default_factory=lambda: [1, 2, 3])
     hands: list[str] = field(default_factory=lambda: ["allegro-3f", "jaco-3f", "robotiq-3f"])
     procedural: int = 40
+    procedural_stream: int = 0  # 0: the 2- and 3-finger family; 100: the many-finger family (4 and 5)
     top: int = 48
     workers: int = 2
     seed: int = 0

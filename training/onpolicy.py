@@ -53,7 +53,7 @@ def instances(cfg: OnPolicyConfig) -> list[tuple[str, int, str]]:
     train = load_split("train")
     rng = np.random.default_rng(cfg.object_seed)
     objects = [train[i] for i in sorted(rng.permutation(len(train))[:cfg.objects])]
-    grippers = procedural_grippers(cfg.procedural, cfg.n_fingers)
+    grippers = procedural_grippers(cfg.procedural, cfg.n_fingers, cfg.procedural_stream)
     out = []
     for j, oid in enumerate(objects):
         for s in cfg.scales:
@@ -63,11 +63,11 @@ def instances(cfg: OnPolicyConfig) -> list[tuple[str, int, str]]:
     return out
 
 
-def procedural_grippers(count: int, n_fingers: int) -> list[str]:
-    """The first ``count`` procedural grippers of stream 0 with ``n_fingers`` fingers (dataset names)."""
+def procedural_grippers(count: int, n_fingers: int, stream: int = 0) -> list[str]:
+    """The first ``count`` procedural grippers of ``stream`` with ``n_fingers`` fingers (dataset names)."""
     from training.data.hands import procedural_fingers, procedural_names
 
-    return [p for p in procedural_names(50 * max(count, 1)) if procedural_fingers(p) == n_fingers][:count]
+    return [p for p in procedural_names(50 * max(count, 1), stream) if procedural_fingers(p) == n_fingers][:count]
 
 
 def sample_path(cfg: OnPolicyConfig, oid: str, scale: int, hand: str) -> Path:

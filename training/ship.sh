@@ -14,6 +14,8 @@
 #   the data, `cpu-many-wide`, on 2 cores)
 # pssn-many trains 4- and 5-finger chains on that data instead (from the shipped 3-finger network, every stage
 # retrained): measured below the grown networks and the baseline (docs/design-notes.md "Known gaps").
+# pssn-many-onpolicy export-many then trains each grown network's last stage on its own lists (session 32,
+# training/onpolicy.py, configs onpolicy-4 and onpolicy-5), from the grown networks shipped until then.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-data/dataset/cpu}
@@ -33,7 +35,8 @@ EXTRA=()
 for kv in $PSSN_SET; do EXTRA+=(--set "$kv"); done
 ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the shipped encoder's features
 BASE3=${BASE3:-7fec31c}  # the commit whose models/ hold the 3-finger model of 2026-12-22 (pssn-3-last starts there)
-BASE3_ONPOLICY=${BASE3_ONPOLICY:-48970b4}  # ... and the one of 2026-12-24 (pssn-3-onpolicy starts there)
+BASE3_ONPOLICY=${BASE3_ONPOLICY:-48970b4}  # ... and the one of 2026-12-24 (pssn-3-onpolicy and grow-many start there)
+BASE_MANY_ONPOLICY=${BASE_MANY_ONPOLICY:-04d9a65}  # the commit whose models/ hold the grown 4- and 5-finger networks
 
 last3() {  # last3 OUT INIT: the 3-finger stage 3 alone, from INIT, on $DATA, averaged over its last 500 steps
     unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
@@ -131,11 +134,30 @@ for step in $STEPS; do
         unigrasp dataset build --config "$(basename "$DATA_MANY")" --out "$DATA_MANY" --workers 2
         unigrasp dataset card "$DATA_MANY"
         ;;
-    grow-many)  # the shipped 3-finger network grown to 4 and 5 fingers (no training: training/grow.py)
-        mkdir -p "$RUNS/grown"
-        python -m model_export.recover models pssn_3f.onnx "$RUNS/recovered/pssn-3.pt"
-        python -m training.grow "$RUNS/recovered/pssn-3.pt" "$RUNS/grown/pssn-4.pt" --fingers 4
-        python -m training.grow "$RUNS/recovered/pssn-3.pt" "$RUNS/grown/pssn-5.pt" --fingers 5
+    grow-many)  # the 3-finger network of 2026-12-24 (commit $BASE3_ONPOLICY) grown to 4 and 5 fingers (no training:
+        # training/grow.py), as the grown networks were made; the 3-finger network shipped since has another stage 3
+        mkdir -p "$RUNS/grown" "$RUNS/base3-onpolicy"
+        git archive "$BASE3_ONPOLICY" models | tar -x -C "$RUNS/base3-onpolicy"
+        python -m model_export.recover "$RUNS/base3-onpolicy/models" pssn_3f.onnx "$RUNS/recovered/pssn-3-more.pt"
+        python -m training.grow "$RUNS/recovered/pssn-3-more.pt" "$RUNS/grown/pssn-4.pt" --fingers 4
+        python -m training.grow "$RUNS/recovered/pssn-3-more.pt" "$RUNS/grown/pssn-5.pt" --fingers 5
+        ;;
+    pssn-many-onpolicy)  # session 32: the grown 4- and 5-finger networks (commit $BASE_MANY_ONPOLICY, recovered from
+        # their ONNX files) each with its last stage trained on its own lists (configs onpolicy-4, onpolicy-5), side
+        # by side, one core each
+        mkdir -p "$RUNS/base-many-onpolicy"
+        git archive "$BASE_MANY_ONPOLICY" models | tar -x -C "$RUNS/base-many-onpolicy"
+        for n in 4 5; do
+            python -m model_export.recover "$RUNS/base-many-onpolicy/models" "pssn_${n}f.onnx" "$RUNS/recovered/pssn-$n-grown.pt"
+        done
+        onpolicy() { unigrasp train onpolicy --config "onpolicy-$1" --out "$RUNS/onpolicy-$1" \
+            --init "$RUNS/recovered/pssn-$1-grown.pt" --quiet > "$RUNS/onpolicy-$1.log" 2>&1; }
+        onpolicy 4 &
+        p4=$!
+        onpolicy 5 &
+        p5=$!
+        wait $p4
+        wait $p5
         ;;
     pssn-many)  # the 4- and 5-finger chains side by side, one core each, from the shipped 3-finger network
         mkdir -p "$RUNS"
@@ -157,7 +179,7 @@ for step in $STEPS; do
             --k 256 --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more pssn-3-onpolicy accuracy export export-3 many data-many grow-many pssn-many accuracy-many export-many)" >&2
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more pssn-3-onpolicy accuracy export export-3 many data-many grow-many pssn-many pssn-many-onpolicy accuracy-many export-many)" >&2
        exit 2 ;;
     esac
 done

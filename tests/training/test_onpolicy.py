@@ -45,6 +45,20 @@ def network(tmp_path_factory: pytest.TempPathFactory) -> tuple[PSSN, Path]:
     return model, path
 
 
+@pytest.fixture(scope="module")
+def grown(network: tuple[PSSN, Path], tmp_path_factory: pytest.TempPathFactory) -> tuple[PSSN, Path]:
+    """The 3-finger network grown to 4 fingers (training/grow.py), as the shipped 4-finger one is made."""
+    from training.grow import grow_state
+
+    model, _ = network
+    state, cfg = grow_state(model.state_dict(), model.cfg, 4)
+    four = PSSN(cfg).eval()
+    four.load_state_dict(state)
+    path = tmp_path_factory.mktemp("net4") / "pssn-4.pt"
+    Checkpoint("pssn", {"model": dataclasses.asdict(cfg)}, four.state_dict()).save(path)
+    return four, path
+
+
 def _labelled(model: PSSN, root: Path, name: str, hand: str, seed: int) -> Path:
     """A labels file as ``label`` writes it, with drawn verdicts over the network's first 12 sets."""
     pts, nrm = _box()
@@ -59,9 +73,11 @@ def _labelled(model: PSSN, root: Path, name: str, hand: str, seed: int) -> Path:
     return path
 
 
+@pytest.mark.parametrize("fingers", [3, 4])
 def test_the_cached_last_stage_gives_the_networks_logits_and_finds_the_checked_sets(
-        network: tuple[PSSN, Path], tmp_path: Path) -> None:
-    model, _ = network
+        fingers: int, request: pytest.FixtureRequest, tmp_path: Path) -> None:
+    model, _ = request.getfixturevalue("network" if fingers == 3 else "grown")
+    assert model.cfg.n_fingers == fingers
     path = _labelled(model, tmp_path, "a", "allegro-3f", 0)
     sample, logits = prepare(model, path)
     assert sample is not None and logits is not None
@@ -71,7 +87,7 @@ def test_the_cached_last_stage_gives_the_networks_logits_and_finds_the_checked_s
     pts, centres, hand, nrm = model_inputs(model, d["points"], d["normals"], d["feature"])
     with torch.no_grad():
         out = model(pts, centres, hand, normals=nrm)
-    grid = extension_sets(out["s1"], out["prev3"])[0].reshape(-1, 3)
+    grid = extension_sets(out["s1"], out[f"prev{fingers}"])[0].reshape(-1, fingers)
     found = np.sort(grid[sample.pos].numpy(), axis=1)
     assert len(sample.pos) == len(d["sets"])  # every checked set is an unmasked entry of the list
     assert np.array_equal(found, np.sort(d["sets"], axis=1))  # ... at the entry found for it
@@ -108,6 +124,21 @@ def test_the_fine_tune_learns_the_verdicts_leaves_the_earlier_stages_and_resumes
     again = finetune(dataclasses.replace(cfg), progress=False)  # done: resumes at its last step, trains nothing
     assert again["step"] == 40
     assert load_checkpoint(tmp_path / "last.pt", "pssn").history["rank"] == ck.history["rank"]
+
+
+def test_the_procedural_grippers_are_the_streams_with_the_networks_finger_count() -> None:
+    from training.data.hands import procedural_fingers
+    from training.onpolicy import procedural_grippers
+
+    four = procedural_grippers(3, 4, stream=100)  # the many-finger family
+    assert len(four) == 3 and all(g.startswith("proc100_") and procedural_fingers(g) == 4 for g in four)
+    three = procedural_grippers(3, 3)
+    assert len(three) == 3 and all(g.startswith("proc_") and procedural_fingers(g) == 3 for g in three)
+    cfg = OnPolicyConfig(name="t", out="unused", init="unused", n_fingers=4, objects=2, scales=[1, 2],
+                         hands=["allegro"], procedural=3, procedural_stream=100)
+    tasks = instances(cfg)
+    assert [t[2] for t in tasks if t[2] != "allegro"] and {t[2] for t in tasks if t[2] != "allegro"} <= set(four)
+    assert sum(t[2] == "allegro" for t in tasks) == 4
 
 
 def test_labels_are_the_oracles_verdicts_on_the_networks_first_sets(network: tuple[PSSN, Path],
