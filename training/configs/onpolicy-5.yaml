@@ -3,7 +3,7 @@
 # <out>.pt`) ranks 240 training-split objects at 3 scales with the shadow hand; the oracle checks its first 48 sets;
 # its last stage (grown from the 3-finger network's, the added member unseen) trains on them. No procedural
 # grippers: on the many-finger family (procedural_stream 100) none of the network's first 48 sets was valid on
-# any of 6 sampled clouds, and a sample with no valid set has nothing to rank. The held-out 5-finger hands are not
+# any of 5 sampled (cloud, gripper) pairs, and a sample with no valid set has nothing to rank. The held-out 5-finger hands are not
 # among the hands.
 name: onpolicy-5
 out: runs/onpolicy-5
