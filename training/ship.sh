@@ -14,8 +14,8 @@
 #   the data, `cpu-many-wide`, on 2 cores)
 # pssn-many trains 4- and 5-finger chains on that data instead (from the shipped 3-finger network, every stage
 # retrained): measured below the grown networks and the baseline (docs/design-notes.md "Known gaps").
-# pssn-many-onpolicy export-many then trains each grown network's last stage on its own lists (session 32,
-# training/onpolicy.py, configs onpolicy-4 and onpolicy-5), from the grown networks shipped until then.
+# pssn-many-onpolicy export-many-onpolicy then trains the grown 5-finger network's last stage on its own lists
+# (session 32, training/onpolicy.py, config onpolicy-5; about 55 min on one core) and ships it in its place.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-data/dataset/cpu}
@@ -37,6 +37,7 @@ ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the s
 BASE3=${BASE3:-7fec31c}  # the commit whose models/ hold the 3-finger model of 2026-12-22 (pssn-3-last starts there)
 BASE3_ONPOLICY=${BASE3_ONPOLICY:-48970b4}  # ... and the one of 2026-12-24 (pssn-3-onpolicy and grow-many start there)
 BASE_MANY_ONPOLICY=${BASE_MANY_ONPOLICY:-04d9a65}  # the commit whose models/ hold the grown 4- and 5-finger networks
+MANY_ONPOLICY=${MANY_ONPOLICY:-5}  # the finger counts pssn-many-onpolicy and export-many-onpolicy make
 
 last3() {  # last3 OUT INIT: the 3-finger stage 3 alone, from INIT, on $DATA, averaged over its last 500 steps
     unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
@@ -142,32 +143,28 @@ for step in $STEPS; do
         python -m training.grow "$RUNS/recovered/pssn-3-more.pt" "$RUNS/grown/pssn-4.pt" --fingers 4
         python -m training.grow "$RUNS/recovered/pssn-3-more.pt" "$RUNS/grown/pssn-5.pt" --fingers 5
         ;;
-    pssn-many-onpolicy)  # session 32: the grown 4- and 5-finger networks (commit $BASE_MANY_ONPOLICY, recovered from
-        # their ONNX files) each with its last stage trained on its own lists (configs onpolicy-4, onpolicy-5), side
-        # by side, one core each
+    pssn-many-onpolicy)  # session 32: a grown network (commit $BASE_MANY_ONPOLICY, recovered from its ONNX file)
+        # with its last stage trained on its own lists (configs onpolicy-N), for each N of MANY_ONPOLICY side by side,
+        # one core each. Shipped: 5 (the Shadow); the 4-finger one was measured below the grown network on the
+        # choosing build (docs/RESULTS.md "PSSN accuracy", session 32): MANY_ONPOLICY="4 5" remakes both
         mkdir -p "$RUNS/base-many-onpolicy"
         git archive "$BASE_MANY_ONPOLICY" models | tar -x -C "$RUNS/base-many-onpolicy"
-        for n in 4 5; do
+        pids=()
+        for n in $MANY_ONPOLICY; do
             python -m model_export.recover "$RUNS/base-many-onpolicy/models" "pssn_${n}f.onnx" "$RUNS/recovered/pssn-$n-grown.pt"
+            unigrasp train onpolicy --config "onpolicy-$n" --out "$RUNS/onpolicy-$n" --init "$RUNS/recovered/pssn-$n-grown.pt" \
+                --quiet > "$RUNS/onpolicy-$n.log" 2>&1 &
+            pids+=($!)
         done
-        onpolicy() { unigrasp train onpolicy --config "onpolicy-$1" --out "$RUNS/onpolicy-$1" \
-            --init "$RUNS/recovered/pssn-$1-grown.pt" --quiet > "$RUNS/onpolicy-$1.log" 2>&1; }
-        onpolicy 4 &
-        p4=$!
-        onpolicy 5 &
-        p5=$!
-        wait $p4
-        wait $p5
+        for p in "${pids[@]}"; do wait "$p"; done
         ;;
-    pssn-many)  # the 4- and 5-finger chains side by side, one core each, from the shipped 3-finger network
-        mkdir -p "$RUNS"
-        python -m model_export.recover models pssn_3f.onnx "$RUNS/recovered/pssn-3.pt"
-        pssn 4 "$LATER_4" "$DATA_MANY" "$ENCODER" "$RUNS/recovered/pssn-3.pt" > "$RUNS/pssn-4.log" 2>&1 &
-        p4=$!
-        pssn 5 "$LATER_5" "$DATA_MANY" "$ENCODER" "$RUNS/recovered/pssn-3.pt" > "$RUNS/pssn-5.log" 2>&1 &
-        p5=$!
-        wait $p4
-        wait $p5
+    export-many-onpolicy)  # those networks into models/ in place of the grown ones, the other models kept byte for byte
+        # (their labels are their own: the config in the manifest's training record; the card stays their start's)
+        for n in $MANY_ONPOLICY; do
+            unigrasp export --out models --add --pssn "$RUNS/onpolicy-$n/average.pt" --k 256 \
+                --command "bash training/ship.sh pssn-many-onpolicy export-many-onpolicy (MANY_ONPOLICY=$n)" \
+                --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+        done
         ;;
     accuracy-many)  # rows added to results/accuracy.json beside the 2- and 3-finger ones
         python benchmarks/accuracy.py --dataset "$DATA_MANY" --autoencoder "$ENCODER" --splits test \
@@ -179,7 +176,7 @@ for step in $STEPS; do
             --k 256 --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more pssn-3-onpolicy accuracy export export-3 many data-many grow-many pssn-many pssn-many-onpolicy accuracy-many export-many)" >&2
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more pssn-3-onpolicy accuracy export export-3 many data-many grow-many pssn-many pssn-many-onpolicy export-many-onpolicy accuracy-many export-many)" >&2
        exit 2 ;;
     esac
 done
