@@ -12,7 +12,9 @@ Here the network itself ranks training-split clouds (:func:`label`): its first `
 stage alone is trained (:func:`finetune`), earlier stages frozen: per sample a ListNet over those sets, the
 oracle's verdicts as targets, and ``negatives`` sets drawn afresh from the rest of its list as targets 0 (so that
 the sets nobody checked do not rise above the checked ones). Stages 1 .. N-1 do not change, so their lists are
-computed once per sample and only the last stage's scorer runs per step.
+computed once per sample and only the last stage's scorer runs per step. The grown 4- and 5-finger networks
+(training/grow.py) are trained the same way (configs onpolicy-4, onpolicy-5): their last stage starts as a copy of
+stage 3 with zero weights for the added member, and here it can learn to use that member.
 
     unigrasp train onpolicy --config onpolicy-3 --set init=runs/recovered/pssn-3.pt
 
