@@ -29,6 +29,7 @@ import json
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from itertools import islice
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -69,7 +70,10 @@ def procedural_grippers(count: int, n_fingers: int, stream: int = 0) -> list[str
     """The first ``count`` procedural grippers of ``stream`` with ``n_fingers`` fingers (dataset names)."""
     from training.data.hands import procedural_fingers, procedural_names
 
-    return [p for p in procedural_names(50 * max(count, 1), stream) if procedural_fingers(p) == n_fingers][:count]
+    if count <= 0:
+        return []
+    found = (p for p in procedural_names(50 * count, stream) if procedural_fingers(p) == n_fingers)
+    return list(islice(found, count))  # draws specs only until ``count`` are found
 
 
 def sample_path(cfg: OnPolicyConfig, oid: str, scale: int, hand: str) -> Path:

@@ -39,6 +39,13 @@ BASE3_ONPOLICY=${BASE3_ONPOLICY:-48970b4}  # ... and the one of 2026-12-24 (pssn
 BASE_MANY_ONPOLICY=${BASE_MANY_ONPOLICY:-04d9a65}  # the commit whose models/ hold the grown 4- and 5-finger networks
 MANY_ONPOLICY=${MANY_ONPOLICY:-5}  # the finger counts pssn-many-onpolicy and export-many-onpolicy make
 
+recover_at() {  # recover_at COMMIT GRAPH OUT: that commit's models/GRAPH recovered as a checkpoint (model_export.recover)
+    local dir="$RUNS/models-$1"
+    mkdir -p "$dir" "$(dirname "$3")"
+    [ -d "$dir/models" ] || git archive "$1" models | tar -x -C "$dir"
+    python -m model_export.recover "$dir/models" "$2" "$3"
+}
+
 last3() {  # last3 OUT INIT: the 3-finger stage 3 alone, from INIT, on $DATA, averaged over its last 500 steps
     unigrasp train pssn --config pssn-3 --set dataset="$DATA" --set autoencoder="$ENCODER" \
         --set balance_hands=true --set average_last=500 --out "$1" --stage 3 --init "$2" --steps "$LATER_3" \
@@ -92,9 +99,7 @@ for step in $STEPS; do
     pssn-3-last)  # the shipped 3-finger model's way (2026-12-23): the stages 1-2 of the model shipped 2026-12-22
         # (commit $BASE3, recovered from its ONNX file; its stage 3 is where the retrain starts), stage 3 retrained
         # on $DATA for LATER_3 steps with its weights averaged over the last 500 (training/config.py average_last)
-        mkdir -p "$RUNS/base3"
-        git archive "$BASE3" models | tar -x -C "$RUNS/base3"
-        python -m model_export.recover "$RUNS/base3/models" pssn_3f.onnx "$RUNS/recovered/pssn-3-base.pt"
+        recover_at "$BASE3" pssn_3f.onnx "$RUNS/recovered/pssn-3-base.pt"
         last3 "$RUNS/pssn-3-last" "$RUNS/recovered/pssn-3-base.pt"
         ;;
     pssn-3-more)  # the shipped 3-finger model's way since 2026-12-24 (session 21): pssn-3-last's stage 3 trained
@@ -104,9 +109,7 @@ for step in $STEPS; do
     pssn-3-onpolicy)  # session 31: the last stage of the 3-finger model shipped 2026-12-24 (commit $BASE3_ONPOLICY,
         # recovered from its ONNX file) trained on its own lists: its first 48 sets on training-split clouds checked
         # by the oracle, then 1500 steps on them (training/onpolicy.py, config onpolicy-3)
-        mkdir -p "$RUNS/base3-onpolicy"
-        git archive "$BASE3_ONPOLICY" models | tar -x -C "$RUNS/base3-onpolicy"
-        python -m model_export.recover "$RUNS/base3-onpolicy/models" pssn_3f.onnx "$RUNS/recovered/pssn-3-more.pt"
+        recover_at "$BASE3_ONPOLICY" pssn_3f.onnx "$RUNS/recovered/pssn-3-more.pt"
         unigrasp train onpolicy --config onpolicy-3 --out "$RUNS/onpolicy-3" --init "$RUNS/recovered/pssn-3-more.pt" \
             --quiet > "$RUNS/onpolicy-3.log" 2>&1
         ;;
@@ -137,21 +140,28 @@ for step in $STEPS; do
         ;;
     grow-many)  # the 3-finger network of 2026-12-24 (commit $BASE3_ONPOLICY) grown to 4 and 5 fingers (no training:
         # training/grow.py), as the grown networks were made; the 3-finger network shipped since has another stage 3
-        mkdir -p "$RUNS/grown" "$RUNS/base3-onpolicy"
-        git archive "$BASE3_ONPOLICY" models | tar -x -C "$RUNS/base3-onpolicy"
-        python -m model_export.recover "$RUNS/base3-onpolicy/models" pssn_3f.onnx "$RUNS/recovered/pssn-3-more.pt"
+        mkdir -p "$RUNS/grown"
+        recover_at "$BASE3_ONPOLICY" pssn_3f.onnx "$RUNS/recovered/pssn-3-more.pt"
         python -m training.grow "$RUNS/recovered/pssn-3-more.pt" "$RUNS/grown/pssn-4.pt" --fingers 4
         python -m training.grow "$RUNS/recovered/pssn-3-more.pt" "$RUNS/grown/pssn-5.pt" --fingers 5
+        ;;
+    pssn-many)  # the 4- and 5-finger chains side by side, one core each, from the shipped 3-finger network
+        mkdir -p "$RUNS"
+        python -m model_export.recover models pssn_3f.onnx "$RUNS/recovered/pssn-3.pt"
+        pssn 4 "$LATER_4" "$DATA_MANY" "$ENCODER" "$RUNS/recovered/pssn-3.pt" > "$RUNS/pssn-4.log" 2>&1 &
+        p4=$!
+        pssn 5 "$LATER_5" "$DATA_MANY" "$ENCODER" "$RUNS/recovered/pssn-3.pt" > "$RUNS/pssn-5.log" 2>&1 &
+        p5=$!
+        wait $p4
+        wait $p5
         ;;
     pssn-many-onpolicy)  # session 32: a grown network (commit $BASE_MANY_ONPOLICY, recovered from its ONNX file)
         # with its last stage trained on its own lists (configs onpolicy-N), for each N of MANY_ONPOLICY side by side,
         # one core each. Shipped: 5 (the Shadow); the 4-finger one was measured below the grown network on the
         # choosing build (docs/RESULTS.md "PSSN accuracy", session 32): MANY_ONPOLICY="4 5" remakes both
-        mkdir -p "$RUNS/base-many-onpolicy"
-        git archive "$BASE_MANY_ONPOLICY" models | tar -x -C "$RUNS/base-many-onpolicy"
         pids=()
         for n in $MANY_ONPOLICY; do
-            python -m model_export.recover "$RUNS/base-many-onpolicy/models" "pssn_${n}f.onnx" "$RUNS/recovered/pssn-$n-grown.pt"
+            recover_at "$BASE_MANY_ONPOLICY" "pssn_${n}f.onnx" "$RUNS/recovered/pssn-$n-grown.pt"
             unigrasp train onpolicy --config "onpolicy-$n" --out "$RUNS/onpolicy-$n" --init "$RUNS/recovered/pssn-$n-grown.pt" \
                 --quiet > "$RUNS/onpolicy-$n.log" 2>&1 &
             pids+=($!)

@@ -1,13 +1,13 @@
-# The 5-finger network's last stage on its own lists (training/onpolicy.py), as onpolicy-3 for 3 fingers: the
-# shipped network (recovered from models/pssn_5f.onnx by `python -m model_export.recover models pssn_5f.onnx
-# <out>.pt`) ranks 240 training-split objects at 3 scales with the shadow hand; the oracle checks its first 48 sets;
-# its last stage (grown from the 3-finger network's, the added member unseen) trains on them. No procedural
-# grippers: on the many-finger family (procedural_stream 100) none of the network's first 48 sets was valid on
-# any of 5 sampled (cloud, gripper) pairs, and a sample with no valid set has nothing to rank. The held-out 5-finger hands are not
-# among the hands.
+# The 5-finger network's last stage on its own lists (training/onpolicy.py), as onpolicy-3 for 3 fingers:
+# the grown network shipped until session 32 (`bash training/ship.sh pssn-many-onpolicy` recovers it from commit
+# 04d9a65's models/pssn_5f.onnx) ranks 240 training-split objects at 3 scales with the shadow hand; the oracle
+# checks its first 48 sets; its last stage (grown from the 3-finger network's, the added member unseen) trains on
+# them. No procedural grippers: on the many-finger family (procedural_stream 100) none of the network's first 48
+# sets was valid on any of 5 sampled (cloud, gripper) pairs, and a sample with no valid set has nothing to rank.
+# The held-out 5-finger hands are not among the hands. One labelling worker: ship.sh runs N = 4 and 5 side by side.
 name: onpolicy-5
 out: runs/onpolicy-5
-init: runs/recovered/pssn-5.pt
+init: runs/recovered/pssn-5-grown.pt
 autoencoder: models/gripper_encoder.onnx
 n_fingers: 5
 objects: 240
