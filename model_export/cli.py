@@ -28,10 +28,11 @@ def export_cmd(
     """Write the gripper encoder and one object encoder + PSSN per finger count, checked against PyTorch."""
     from model_export.bundle import ParityError, add_models, export_models
 
-    if not pssn and not untrained:
-        typer.echo("error: give --pssn checkpoints or --untrained finger counts", err=True)
+    if not pssn and not untrained and not (add and accuracy):
+        typer.echo("error: give --pssn checkpoints or --untrained finger counts (or --add --accuracy alone: the "
+                   "folder's accuracy record replaced, its models kept)", err=True)
         raise typer.Exit(2)
-    if add and (autoencoder is not None or untrained or not pssn):
+    if add and (autoencoder is not None or untrained):
         typer.echo("error: --add takes --pssn checkpoints only (the folder's gripper encoder stays)", err=True)
         raise typer.Exit(2)
     try:

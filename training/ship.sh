@@ -14,8 +14,9 @@
 #   the data, `cpu-many-wide`, on 2 cores)
 # pssn-many trains 4- and 5-finger chains on that data instead (from the shipped 3-finger network, every stage
 # retrained): measured below the grown networks and the baseline (docs/design-notes.md "Known gaps").
-# pssn-many-onpolicy export-many-onpolicy then trains the grown 5-finger network's last stage on its own lists
-# (session 32, training/onpolicy.py, config onpolicy-5; about 55 min on one core) and ships it in its place.
+# pssn-many-onpolicy export-many-onpolicy then trains the grown 4- and 5-finger networks' last stages on their own
+# lists (sessions 32-33, training/onpolicy.py, configs onpolicy-4 and onpolicy-5; about 55 min on one core each,
+# side by side) and ships them in their place.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DATA=${DATA:-data/dataset/cpu}
@@ -37,13 +38,21 @@ ENCODER=models/gripper_encoder.onnx  # the 4- and 5-finger chains train on the s
 BASE3=${BASE3:-7fec31c}  # the commit whose models/ hold the 3-finger model of 2026-12-22 (pssn-3-last starts there)
 BASE3_ONPOLICY=${BASE3_ONPOLICY:-48970b4}  # ... and the one of 2026-12-24 (pssn-3-onpolicy and grow-many start there)
 BASE_MANY_ONPOLICY=${BASE_MANY_ONPOLICY:-04d9a65}  # the commit whose models/ hold the grown 4- and 5-finger networks
-MANY_ONPOLICY=${MANY_ONPOLICY:-5}  # the finger counts pssn-many-onpolicy and export-many-onpolicy make
+MANY_ONPOLICY=${MANY_ONPOLICY:-"4 5"}  # the finger counts pssn-many-onpolicy and export-many-onpolicy make
+BASE2_ONPOLICY=${BASE2_ONPOLICY:-85374d6}  # the commit whose models/ hold the 2-finger network of 2026-12-17 (pssn-2-onpolicy starts there)
 
 recover_at() {  # recover_at COMMIT GRAPH OUT: that commit's models/GRAPH recovered as a checkpoint (model_export.recover)
     local dir="$RUNS/models-$1"
     mkdir -p "$dir" "$(dirname "$3")"
     [ -d "$dir/models" ] || git archive "$1" models | tar -x -C "$dir"
     python -m model_export.recover "$dir/models" "$2" "$3"
+}
+
+export_onpolicy() {  # export_onpolicy N STEPS: RUNS/onpolicy-N into models/ in place of the N-finger network, the
+    # other models kept byte for byte (its labels are its own: the config in the manifest's training record; the card
+    # stays its start's)
+    unigrasp export --out models --add --pssn "$RUNS/onpolicy-$1/average.pt" --k 256 \
+        --command "bash training/ship.sh $2" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
 }
 
 last3() {  # last3 OUT INIT: the 3-finger stage 3 alone, from INIT, on $DATA, averaged over its last 500 steps
@@ -113,6 +122,15 @@ for step in $STEPS; do
         unigrasp train onpolicy --config onpolicy-3 --out "$RUNS/onpolicy-3" --init "$RUNS/recovered/pssn-3-more.pt" \
             --quiet > "$RUNS/onpolicy-3.log" 2>&1
         ;;
+    pssn-2-onpolicy)  # session 33: the 2-finger network shipped 2026-12-17 (commit $BASE2_ONPOLICY, recovered from its
+        # ONNX file) with its last stage trained on its own lists as the 3-finger one's (config onpolicy-2)
+        recover_at "$BASE2_ONPOLICY" pssn_2f.onnx "$RUNS/recovered/pssn-2-base.pt"
+        unigrasp train onpolicy --config onpolicy-2 --out "$RUNS/onpolicy-2" --init "$RUNS/recovered/pssn-2-base.pt" \
+            --quiet > "$RUNS/onpolicy-2.log" 2>&1
+        ;;
+    export-2)  # that network into models/ in place of the 2-finger one
+        export_onpolicy 2 "pssn-2-onpolicy export-2"
+        ;;
     export-3)  # the 3-finger model alone into models/, the other models kept byte for byte
         made="pssn-3-last pssn-3-more"
         card=(--dataset-card "$DATA/card.json")
@@ -157,8 +175,8 @@ for step in $STEPS; do
         ;;
     pssn-many-onpolicy)  # session 32: a grown network (commit $BASE_MANY_ONPOLICY, recovered from its ONNX file)
         # with its last stage trained on its own lists (configs onpolicy-N), for each N of MANY_ONPOLICY side by side,
-        # one core each. Shipped: 5 (the Shadow); the 4-finger one was measured below the grown network on the
-        # choosing build (docs/RESULTS.md "PSSN accuracy", session 32): MANY_ONPOLICY="4 5" remakes both
+        # one core each. Both shipped: 5 (the Shadow) in session 32, 4 (the allegro) in session 33 on the larger
+        # choosing build `cpu-many-test` (docs/RESULTS.md "PSSN accuracy", sessions 32 and 33)
         pids=()
         for n in $MANY_ONPOLICY; do
             recover_at "$BASE_MANY_ONPOLICY" "pssn_${n}f.onnx" "$RUNS/recovered/pssn-$n-grown.pt"
@@ -169,11 +187,8 @@ for step in $STEPS; do
         for p in "${pids[@]}"; do wait "$p"; done
         ;;
     export-many-onpolicy)  # those networks into models/ in place of the grown ones, the other models kept byte for byte
-        # (their labels are their own: the config in the manifest's training record; the card stays their start's)
         for n in $MANY_ONPOLICY; do
-            unigrasp export --out models --add --pssn "$RUNS/onpolicy-$n/average.pt" --k 256 \
-                --command "bash training/ship.sh pssn-many-onpolicy export-many-onpolicy (MANY_ONPOLICY=$n)" \
-                --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+            export_onpolicy "$n" "pssn-many-onpolicy export-many-onpolicy (MANY_ONPOLICY=$n)"
         done
         ;;
     accuracy-many)  # rows added to results/accuracy.json beside the 2- and 3-finger ones
@@ -186,7 +201,7 @@ for step in $STEPS; do
             --k 256 --dataset-card "$DATA/card.json" --accuracy results/accuracy.json \
             --command "bash training/ship.sh many" --command "at $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
         ;;
-    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more pssn-3-onpolicy accuracy export export-3 many data-many grow-many pssn-many pssn-many-onpolicy export-many-onpolicy accuracy-many export-many)" >&2
+    *) echo "unknown step $step (data autoencoder pssn pssn-2 pssn-3 pssn-3-last pssn-3-more pssn-3-onpolicy pssn-2-onpolicy accuracy export export-2 export-3 many data-many grow-many pssn-many pssn-many-onpolicy export-many-onpolicy accuracy-many export-many)" >&2
        exit 2 ;;
     esac
 done

@@ -101,10 +101,10 @@ def test_the_shipped_network_ranks_a_box_for_catalog_hands(objects: dict[str, Ob
     assert np.linalg.norm(features[0] - features[1]) > 1e-3  # two different hands, two different features
 
 
-def test_the_shipped_graphs_from_three_fingers_on_score_every_point(objects: dict[str, Obj]) -> None:
-    """The 3- to 5-finger graphs' ``point_scores`` output is stage 1's logit per point: every member of every
-    set they return is among the K1 best-scored points (stage 1's list is the later stages' pool). The 2-finger
-    graph, exported before that output, has none; its ranker still runs."""
+def test_every_shipped_graph_scores_every_point(objects: dict[str, Obj]) -> None:
+    """Every graph's ``point_scores`` output is stage 1's logit per point: every member of every set it returns
+    is among the K1 best-scored points (stage 1's list is the later stages' pool). The 2-finger graph has it
+    since its re-export in session 33 (the service orders the baseline by it from 3 fingers on only)."""
     from service.models import load_models
 
     ranker = load_models(MODELS).rankers["pssn"]
@@ -114,13 +114,34 @@ def test_the_shipped_graphs_from_three_fingers_on_score_every_point(objects: dic
         sets, _, point_scores = net.run(cloud.points.astype(np.float32), feature,
                                         cloud.normals.astype(np.float32))
         assert len(sets) > 0 and sets.shape[1] == n
-        if n == 2:
-            assert point_scores is None
-            continue
         assert point_scores is not None and point_scores.shape == (len(cloud.points),)
         assert np.isfinite(point_scores).all()
         pool = np.argsort(-point_scores)[: net.ks[0]]
         assert np.isin(sets, pool).all(), n
+
+
+def test_a_graph_exported_without_point_scores_still_ranks(objects: dict[str, Obj]) -> None:
+    """A models folder exported before graphs had the ``point_scores`` output (the shipped 2-finger graph with
+    that output cut off): the network gives the same sets and scores, and no point scores."""
+    import dataclasses
+
+    onnx = pytest.importorskip("onnx")
+    import onnxruntime as ort
+
+    from service.models import load_models
+
+    net = load_models(MODELS).rankers["pssn"].networks[2]
+    graph = onnx.load(str(MODELS / "pssn_2f.onnx"))
+    assert graph.graph.output[-1].name == "point_scores"
+    graph.graph.output.pop()
+    old = dataclasses.replace(net, session=ort.InferenceSession(graph.SerializeToString()))
+    cloud = objects["box"]
+    feature = np.random.default_rng(0).normal(size=768).astype(np.float32)
+    args = (cloud.points.astype(np.float32), feature, cloud.normals.astype(np.float32))
+    sets, scores, point_scores = old.run(*args)
+    new_sets, new_scores, new_points = net.run(*args)
+    assert point_scores is None and new_points is not None and len(sets) > 0
+    assert np.array_equal(sets, new_sets) and np.allclose(scores, new_scores, atol=1e-6)
 
 
 @pytest.fixture(scope="module")

@@ -188,6 +188,33 @@ def test_add_keeps_the_encoder_and_other_models_and_adds_a_finger_count(models: 
         add_models(folder, [path])
 
 
+def test_add_with_accuracy_alone_replaces_the_record_and_keeps_every_file(models: Path, tmp_path: Path) -> None:
+    """``unigrasp export --add --accuracy FILE`` with no ``--pssn``: the manifest's measured accuracy is FILE's,
+    every model file and entry stays byte for byte; ``--add`` with neither is refused."""
+    import shutil
+    import subprocess
+    import sys
+
+    folder = tmp_path / "models"
+    shutil.copytree(models, folder)
+    before = json.loads((folder / "manifest.json").read_text())
+    record = tmp_path / "accuracy.json"
+    record.write_text(json.dumps({"benchmark": "accuracy", "rows": {"2|test|T panda-hand": {"cases": 1}}}))
+    cli = [sys.executable, "-m", "unigrasp.cli", "export", "--out", str(folder), "--add"]
+    done = subprocess.run([*cli, "--accuracy", str(record), "--command", "a record"], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    after = json.loads((folder / "manifest.json").read_text())
+    assert after["metrics"]["accuracy"] == json.loads(record.read_text())
+    assert after["models"] == before["models"] and after["commands"] == before["commands"] + ["a record"]
+    assert {k: v for k, v in after["metrics"].items() if k != "accuracy"} == {
+        k: v for k, v in before["metrics"].items() if k != "accuracy"}
+    for e in before["models"]:
+        assert sha256_file(folder / e["file"]) == e["sha256"]
+    refused = subprocess.run(cli, capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 2 and "--accuracy" in refused.stderr
+
+
 def test_a_network_is_recovered_from_its_graph_with_the_same_scores(models: Path) -> None:
     """model_export.recover: the initialisers of an exported graph load back into the PyTorch network and
     reproduce the graph's scores (the export's parity test); a file the manifest does not name is refused."""

@@ -46,6 +46,17 @@ def network(tmp_path_factory: pytest.TempPathFactory) -> tuple[PSSN, Path]:
 
 
 @pytest.fixture(scope="module")
+def two(tmp_path_factory: pytest.TempPathFactory) -> tuple[PSSN, Path]:
+    """A 2-finger network: its last stage is stage 2, over the stage-1 points (no earlier sets)."""
+    torch.manual_seed(1)
+    cfg = PSSNConfig(n_fingers=2, ks=[128, 64], normals_input=True, set_geometry=True, masks="recall")
+    model = PSSN(cfg).eval()
+    path = tmp_path_factory.mktemp("net2") / "pssn-2.pt"
+    Checkpoint("pssn", {"model": dataclasses.asdict(cfg)}, model.state_dict()).save(path)
+    return model, path
+
+
+@pytest.fixture(scope="module")
 def grown(network: tuple[PSSN, Path], tmp_path_factory: pytest.TempPathFactory) -> tuple[PSSN, Path]:
     """The 3-finger network grown to 4 fingers (training/grow.py), as the shipped 4-finger one is made."""
     from training.grow import grow_state
@@ -73,10 +84,10 @@ def _labelled(model: PSSN, root: Path, name: str, hand: str, seed: int) -> Path:
     return path
 
 
-@pytest.mark.parametrize("fingers", [3, 4])
+@pytest.mark.parametrize("fingers", [2, 3, 4])
 def test_the_cached_last_stage_gives_the_networks_logits_and_finds_the_checked_sets(
         fingers: int, request: pytest.FixtureRequest, tmp_path: Path) -> None:
-    model, _ = request.getfixturevalue("network" if fingers == 3 else "grown")
+    model, _ = request.getfixturevalue({2: "two", 3: "network", 4: "grown"}[fingers])
     assert model.cfg.n_fingers == fingers
     path = _labelled(model, tmp_path, "a", "allegro-3f", 0)
     sample, logits = prepare(model, path)
