@@ -113,6 +113,25 @@ def test_the_3_finger_test_build_holds_cpus_test_objects_and_more():
     assert {i.object_id for i in plan(cpu)[0] if i.split == "test"} <= mine
 
 
+@pytest.mark.parametrize(("name", "smaller"), [("cpu-2f-test", "cpu"), ("cpu-many-test", "cpu-many-wide")])
+def test_the_larger_choosing_builds_hold_the_smaller_ones_test_objects(name: str, smaller: str) -> None:
+    """cpu-2f-test and cpu-many-test: cpu-3f-test's test objects (which hold `cpu`'s and `cpu-many-wide`'s) with
+    the 2-finger hands of `cpu`, resp. the allegro and the Shadow; no training instances."""
+    cfg = load_config(CONFIGS / f"{name}.yaml")
+    instances, pairs = plan(cfg)
+    assert {i.split for i in instances} == {"test"} and len(instances) == 3 * cfg.test_objects
+    mine = {i.object_id for i in instances}
+    assert mine == {i.object_id for i in plan(load_config(CONFIGS / "cpu-3f-test.yaml"))[0]}
+    small = load_config(CONFIGS / f"{smaller}.yaml")
+    assert {i.object_id for i in plan(small)[0] if i.split == "test"} <= mine
+    if name == "cpu-2f-test":
+        cpu = load_config(CONFIGS / "cpu.yaml")
+        two = {h for h in [*cpu.train_hands, *cpu.held_out_hands] if len(load_dataset_hand(h).fingers) == 2}
+        assert {h for p in pairs for h in p.hands} == two and set(cfg.held_out_hands) == set(cpu.held_out_hands) & two
+    else:
+        assert {h for p in pairs for h in p.hands} == {"allegro", "shadow"}
+
+
 def test_the_final_test_build_shares_no_object_with_the_builds_that_chose_the_models():
     """cpu-final: cpu-3f-test's evenly spaced test ids moved 3 places (object_phase), so none of its objects is
     one that the 3-finger (cpu-3f-test) or 2-finger (cpu) candidates were chosen on; every cpu hand on each."""
@@ -140,7 +159,7 @@ def test_the_many_finger_final_build_shares_no_object_with_the_builds_before_it(
     assert {i.split for i in instances} == {"test"} and len(instances) == 3 * final.test_objects
     mine = {i.object_id for i in instances}
     assert mine == {i.object_id for i in plan(load_config(CONFIGS / "cpu-final.yaml"))[0]}
-    for other in ("cpu-many-wide", "cpu-many", "cpu", "cpu-3f-test"):
+    for other in ("cpu-many-wide", "cpu-many", "cpu", "cpu-3f-test", "cpu-many-test", "cpu-2f-test"):
         assert not mine & {i.object_id for i in plan(load_config(CONFIGS / f"{other}.yaml"))[0]}, other
     assert {h for p in pairs for h in p.hands} == {"allegro", "shadow"}
 
