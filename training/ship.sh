@@ -6,7 +6,8 @@
 #   pip install -e ".[data,train]" && bash training/ship.sh [data autoencoder pssn accuracy export]
 # (pssn-2 or pssn-3 in place of pssn trains one chain alone; pssn-3-last export-3 retrains the shipped 3-finger
 # model's last stage alone, from its own first two, as the shipped one was made on 2026-12-23; pssn-3-more then
-# trains that stage 1000 steps more, as the one shipped on 2026-12-24 was.)
+# trains that stage 1000 steps more, as the one shipped on 2026-12-24 was; pssn-3-onpolicy export-3 and
+# pssn-2-onpolicy export-2 train the 3- and 2-finger networks' last stages on their own lists, sessions 31 and 33.)
 # The 4- and 5-finger models come after: the shipped 3-finger network grown to 4 and 5 fingers (training/grow.py:
 # its three stages as they are, each added stage a copy of its last that does not look at the added member),
 # measured on their own data and exported beside it (the weights they share with it stored once):
@@ -39,7 +40,7 @@ BASE3=${BASE3:-7fec31c}  # the commit whose models/ hold the 3-finger model of 2
 BASE3_ONPOLICY=${BASE3_ONPOLICY:-48970b4}  # ... and the one of 2026-12-24 (pssn-3-onpolicy and grow-many start there)
 BASE_MANY_ONPOLICY=${BASE_MANY_ONPOLICY:-04d9a65}  # the commit whose models/ hold the grown 4- and 5-finger networks
 MANY_ONPOLICY=${MANY_ONPOLICY:-"4 5"}  # the finger counts pssn-many-onpolicy and export-many-onpolicy make
-BASE2_ONPOLICY=${BASE2_ONPOLICY:-85374d6}  # the commit whose models/ hold the 2-finger network of 2026-12-17 (pssn-2-onpolicy starts there)
+BASE2_ONPOLICY=${BASE2_ONPOLICY:-85374d6}  # models/ with the 2-finger network of 2026-12-17 (pssn-2-onpolicy starts there)
 
 recover_at() {  # recover_at COMMIT GRAPH OUT: that commit's models/GRAPH recovered as a checkpoint (model_export.recover)
     local dir="$RUNS/models-$1"
