@@ -6,7 +6,7 @@ paper-form table per finger count (:func:`benchmarks.accuracy.table`) and, per f
 
     python benchmarks/compose_accuracy.py results/accuracy_s33_final_2f.json results/accuracy_s33_final_3f.json \\
         results/accuracy_s31_onpolicy_heldout_3f.json results/accuracy_s32_many_final.json \\
-        results/accuracy_s32_heldout_many.json
+        results/accuracy_s32_heldout_many.json results/accuracy_s33_tiago.json
 
 models/manifest.json records results/accuracy.json as the models' measured accuracy (``unigrasp export --add
 --accuracy results/accuracy.json`` with no ``--pssn`` updates that record alone).
