@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.candidates import wilson
 from benchmarks.common import from_root, publish_with_chart
+from benchmarks.compose_accuracy import compose
 
 
 def last_stage(rows: dict[str, dict], key: str) -> dict[str, float | int] | None:
@@ -41,12 +42,9 @@ def last_stage(rows: dict[str, dict], key: str) -> dict[str, float | int] | None
 
 
 def collect(files: list[Path], chosen: list[Path]) -> dict[str, object]:
-    rows: dict[str, dict] = {}
-    datasets = set()
-    for f in files:
-        d = json.loads(f.read_text())
-        rows.update(d["rows"])
-        datasets |= {r["dataset"] for r in d["runs"]}
+    merged = compose(files)
+    rows: dict[str, dict] = merged["rows"]
+    datasets = {r["dataset"] for r in merged["runs"]}
     before: dict[str, dict] = {}
     for f in chosen:
         d = json.loads(f.read_text())

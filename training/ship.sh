@@ -49,6 +49,11 @@ recover_at() {  # recover_at COMMIT GRAPH OUT: that commit's models/GRAPH recove
     python -m model_export.recover "$dir/models" "$2" "$3"
 }
 
+train_onpolicy() {  # train_onpolicy N INIT: the N-finger network INIT's last stage on its own lists (config
+    # onpolicy-N, training/onpolicy.py) into RUNS/onpolicy-N, its progress in RUNS/onpolicy-N.log
+    unigrasp train onpolicy --config "onpolicy-$1" --out "$RUNS/onpolicy-$1" --init "$2" --quiet > "$RUNS/onpolicy-$1.log" 2>&1
+}
+
 export_onpolicy() {  # export_onpolicy N STEPS: RUNS/onpolicy-N into models/ in place of the N-finger network, the
     # other models kept byte for byte (its labels are its own: the config in the manifest's training record; the card
     # stays its start's)
@@ -120,14 +125,12 @@ for step in $STEPS; do
         # recovered from its ONNX file) trained on its own lists: its first 48 sets on training-split clouds checked
         # by the oracle, then 1500 steps on them (training/onpolicy.py, config onpolicy-3)
         recover_at "$BASE3_ONPOLICY" pssn_3f.onnx "$RUNS/recovered/pssn-3-more.pt"
-        unigrasp train onpolicy --config onpolicy-3 --out "$RUNS/onpolicy-3" --init "$RUNS/recovered/pssn-3-more.pt" \
-            --quiet > "$RUNS/onpolicy-3.log" 2>&1
+        train_onpolicy 3 "$RUNS/recovered/pssn-3-more.pt"
         ;;
     pssn-2-onpolicy)  # session 33: the 2-finger network shipped 2026-12-17 (commit $BASE2_ONPOLICY, recovered from its
         # ONNX file) with its last stage trained on its own lists as the 3-finger one's (config onpolicy-2)
         recover_at "$BASE2_ONPOLICY" pssn_2f.onnx "$RUNS/recovered/pssn-2-base.pt"
-        unigrasp train onpolicy --config onpolicy-2 --out "$RUNS/onpolicy-2" --init "$RUNS/recovered/pssn-2-base.pt" \
-            --quiet > "$RUNS/onpolicy-2.log" 2>&1
+        train_onpolicy 2 "$RUNS/recovered/pssn-2-base.pt"
         ;;
     export-2)  # that network into models/ in place of the 2-finger one
         export_onpolicy 2 "pssn-2-onpolicy export-2"
@@ -181,8 +184,7 @@ for step in $STEPS; do
         pids=()
         for n in $MANY_ONPOLICY; do
             recover_at "$BASE_MANY_ONPOLICY" "pssn_${n}f.onnx" "$RUNS/recovered/pssn-$n-grown.pt"
-            unigrasp train onpolicy --config "onpolicy-$n" --out "$RUNS/onpolicy-$n" --init "$RUNS/recovered/pssn-$n-grown.pt" \
-                --quiet > "$RUNS/onpolicy-$n.log" 2>&1 &
+            train_onpolicy "$n" "$RUNS/recovered/pssn-$n-grown.pt" &  # recovered first, one at a time (one archive)
             pids+=($!)
         done
         for p in "${pids[@]}"; do wait "$p"; done
